@@ -1,0 +1,283 @@
+// settee/scheduler/chase_lev_deque.hpp — growable work-stealing deque, one owner, many thieves.
+//
+// Design note
+// -----------
+// Chase & Lev, "Dynamic Circular Work-Stealing Deque" (SPAA'05), with the C11 memory orderings
+// of Le, Pop, Cohen & Zappa Nardelli, "Correct and Efficient Work-Stealing for Weak Memory
+// Models" (PPoPP'13, fig. 1). The owner pushes and pops at `bottom_`; thieves take from `top_`
+// with a CAS. Indices grow without bound (64-bit); the buffer is a power-of-two ring indexed
+// modulo its capacity.
+//
+//      top_ (thieves CAS +1)            bottom_ (owner only)
+//        v                                v
+//   ... [ t | t+1 | ... | b-1 ] [free] ...
+//
+//  * Owner and thieves are separate types (Owner, Stealer) so a role cannot call the other's
+//    operations by mistake. Fields are split by writer: `top_` and the thief count on one cache
+//    line (thieves write them), `bottom_` and the buffer pointer on another (owner writes them).
+//  * The one-element race: pop() decrements bottom, fences, reads top; if exactly one element is
+//    left both sides CAS top, and exactly one wins.
+//  * Growth: the owner copies [top, bottom) into a buffer twice as large and publishes it. A
+//    thief that read the old buffer pointer reads the element at `t` from it; the copy has the
+//    same element at `t`, and whichever copy it read, its CAS on top decides whether it got the
+//    element. So a steal racing a growth never duplicates or loses an element (the hazard of
+//    crossbeam CVE-2021-32810 was reading after the buffer could be freed, see next point).
+//  * Reclamation: retired buffers are freed, not hoarded until destruction. A thief announces
+//    itself in `thieves_` (seq_cst RMW) before it loads the buffer pointer and retracts after its
+//    last buffer read. The owner, after publishing a new buffer (seq_cst store), frees retired
+//    buffers whenever it reads `thieves_ == 0` (seq_cst load; checked on growth and on pop while
+//    something is retired). Argument: a thief whose announcement is after that read in the
+//    single total order S loads the buffer pointer after the owner's store, so it sees a new
+//    buffer; a thief announced before it has retracted (the read saw 0), and its release
+//    retraction makes its buffer reads happen-before the free. Under continuous stealing the
+//    retired buffers (at most half the size of the live one, geometrically) wait for the next
+//    quiet moment.
+//  * Elements are copied through std::atomic<T> slots with relaxed loads and stores: a thief may
+//    read a slot the owner is overwriting; the value is then discarded by its failed CAS, and
+//    the atomic slot keeps that read free of data races.
+//
+// Hazards: T must be trivially copyable and lock-free as std::atomic<T> (pointers, integers).
+#pragma once
+
+#include <atomic>
+#include <cassert>
+#include <cstddef>
+#include <cstdint>
+#include <new>
+#include <optional>
+#include <type_traits>
+
+namespace settee::scheduler {
+
+/// Result of one steal attempt.
+template <class T>
+struct Steal {
+    enum class Status {
+        success,    ///< `value` holds the stolen element
+        empty,      ///< the deque looked empty
+        lost_race,  ///< another thief or the owner took the element first; retrying may succeed
+    };
+    Status status;
+    T value{};
+};
+
+/// A work-stealing deque. Make it, hand out one Owner and any number of Stealers; the deque
+/// must outlive every handle.
+///
+///   ChaseLevDeque<Job*> dq;
+///   auto owner = dq.owner();            // one thread at a time
+///   auto thief = dq.stealer();          // any thread, copyable
+///   owner.push(&job);
+///   if (auto j = owner.pop()) run(**j);
+///   auto s = thief.steal();              // s.status == Steal<Job*>::Status::success -> s.value
+template <class T>
+class ChaseLevDeque {
+    static_assert(std::is_trivially_copyable_v<T>, "elements are copied through atomics");
+    static_assert(std::atomic<T>::is_always_lock_free, "elements must be lock-free atomics");
+
+public:
+    explicit ChaseLevDeque(std::size_t initial_capacity = 256) {
+        std::size_t cap = 2;
+        while (cap < initial_capacity) cap *= 2;
+        buffer_.store(Buffer::make(cap), std::memory_order_relaxed);
+    }
+    ChaseLevDeque(const ChaseLevDeque&) = delete;
+    ChaseLevDeque& operator=(const ChaseLevDeque&) = delete;
+    ~ChaseLevDeque() {
+        free_list(retired_);
+        Buffer::destroy(buffer_.load(std::memory_order_relaxed));
+    }
+
+    /// The owner's end. Exactly one thread uses it at a time (handing it to another thread needs
+    /// a happens-before edge, e.g. a mutex or a release/acquire pair).
+    class Owner {
+    public:
+        /// Pushes at the bottom; grows the buffer when full (allocates only then).
+        void push(T value) noexcept { d_->push(value); }
+        /// Pops the most recently pushed element, or nullopt when empty.
+        std::optional<T> pop() noexcept { return d_->pop(); }
+        /// Racy element count, exact when no thief is active.
+        [[nodiscard]] std::size_t size_hint() const noexcept { return d_->size_hint(); }
+        [[nodiscard]] std::size_t capacity() const noexcept { return d_->capacity(); }
+        /// Buffers grown out of but not yet freed (waiting for a moment without thieves).
+        [[nodiscard]] std::size_t retired_buffers() const noexcept { return d_->retired_count(); }
+
+    private:
+        friend class ChaseLevDeque;
+        explicit Owner(ChaseLevDeque* d) : d_(d) {}
+        ChaseLevDeque* d_;
+    };
+
+    /// A thief's end. Copyable; any thread.
+    class Stealer {
+    public:
+        Stealer() = default;
+        /// Tries to take the oldest element. Never blocks; lock-free.
+        Steal<T> steal() noexcept { return d_->steal(); }
+        /// Racy: true when the deque looked empty.
+        [[nodiscard]] bool empty_hint() const noexcept { return d_->size_hint() == 0; }
+
+    private:
+        friend class ChaseLevDeque;
+        explicit Stealer(ChaseLevDeque* d) : d_(d) {}
+        ChaseLevDeque* d_ = nullptr;
+    };
+
+    /// The owner handle; call once.
+    Owner owner() noexcept {
+        assert(!owner_taken_ && "ChaseLevDeque has exactly one owner");
+        owner_taken_ = true;
+        return Owner(this);
+    }
+    Stealer stealer() noexcept { return Stealer(this); }
+
+private:
+    struct Buffer {
+        std::size_t mask;
+        Buffer* retired_next;  // owner-private list of buffers waiting to be freed
+        std::atomic<T>* slots() noexcept { return reinterpret_cast<std::atomic<T>*>(this + 1); }
+
+        static Buffer* make(std::size_t cap) {
+            void* raw = ::operator new(sizeof(Buffer) + cap * sizeof(std::atomic<T>));
+            auto* b = ::new (raw) Buffer{cap - 1, nullptr};
+            for (std::size_t i = 0; i < cap; ++i) ::new (b->slots() + i) std::atomic<T>();
+            return b;
+        }
+        static void destroy(Buffer* b) noexcept { ::operator delete(b); }
+        T load(std::int64_t i) noexcept {
+            return slots()[static_cast<std::size_t>(i) & mask].load(std::memory_order_relaxed);
+        }
+        void store(std::int64_t i, T v) noexcept {
+            slots()[static_cast<std::size_t>(i) & mask].store(v, std::memory_order_relaxed);
+        }
+    };
+
+    void push(T value) noexcept {
+        const std::int64_t b = bottom_.load(std::memory_order_relaxed);
+        Buffer* buf = buffer_.load(std::memory_order_relaxed);  // owner is the only writer
+        if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) {
+            // acquire: pairs with the thieves' CAS on top_, so slots they consumed may be reused.
+            top_cache_ = top_.load(std::memory_order_acquire);
+            if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) buf = grow(buf, top_cache_, b);
+        }
+        buf->store(b, value);
+        // release: the slot write above becomes visible to a thief whose acquire load of
+        // bottom_ in steal() reads this value.
+        std::atomic_thread_fence(std::memory_order_release);
+        bottom_.store(b + 1, std::memory_order_relaxed);
+    }
+
+    std::optional<T> pop() noexcept {
+        const std::int64_t b = bottom_.load(std::memory_order_relaxed) - 1;
+        Buffer* buf = buffer_.load(std::memory_order_relaxed);
+        bottom_.store(b, std::memory_order_relaxed);
+        // seq_cst: orders the bottom_ store before the top_ load against the thief's seq_cst
+        // fence between its top_ and bottom_ loads (the store-load pair of the algorithm).
+        std::atomic_thread_fence(std::memory_order_seq_cst);
+        std::int64_t t = top_.load(std::memory_order_relaxed);
+        std::optional<T> result;
+        if (t <= b) {
+            result = buf->load(b);
+            if (t == b) {
+                // Last element: race the thieves for it.
+                if (!top_.compare_exchange_strong(t, t + 1, std::memory_order_seq_cst,
+                                                  std::memory_order_relaxed))
+                    result.reset();
+                bottom_.store(b + 1, std::memory_order_relaxed);
+            }
+        } else {
+            bottom_.store(b + 1, std::memory_order_relaxed);
+        }
+        if (retired_ != nullptr) [[unlikely]]
+            try_reclaim();
+        return result;
+    }
+
+    Steal<T> steal() noexcept {
+        // Cheap emptiness check first so idle workers scanning victims write nothing shared.
+        // relaxed: a hint; the real check follows.
+        if (top_.load(std::memory_order_relaxed) >= bottom_.load(std::memory_order_relaxed))
+            return {Steal<T>::Status::empty};
+        // seq_cst: the announcement precedes our buffer_ load in S (see reclamation note).
+        thieves_.fetch_add(1, std::memory_order_seq_cst);
+        // acquire: pairs with the thieves' CAS on top_ (and owner's), for the slot contents.
+        std::int64_t t = top_.load(std::memory_order_acquire);
+        // seq_cst: pairs with the fence in pop(); see the one-element race.
+        std::atomic_thread_fence(std::memory_order_seq_cst);
+        // acquire: pairs with the release fence in push(), so slot b-1 is written.
+        const std::int64_t b = bottom_.load(std::memory_order_acquire);
+        Steal<T> result{Steal<T>::Status::empty};
+        if (t < b) {
+            // seq_cst load: after our announcement in S, so a buffer we see is not freed
+            // before we retract (reclamation note). It is also the consume/acquire of the
+            // buffer contents copied by grow().
+            Buffer* buf = buffer_.load(std::memory_order_seq_cst);
+            T value = buf->load(t);
+            if (top_.compare_exchange_strong(t, t + 1, std::memory_order_seq_cst,
+                                             std::memory_order_relaxed))
+                result = {Steal<T>::Status::success, value};
+            else
+                result = {Steal<T>::Status::lost_race};
+        }
+        // release: our buffer reads happen-before a free by the owner whose seq_cst load of
+        // thieves_ reads the value this decrement wrote (or a later one).
+        thieves_.fetch_sub(1, std::memory_order_release);
+        return result;
+    }
+
+    Buffer* grow(Buffer* old, std::int64_t t, std::int64_t b) noexcept {
+        Buffer* bigger = Buffer::make((old->mask + 1) * 2);
+        for (std::int64_t i = t; i < b; ++i) bigger->store(i, old->load(i));
+        // seq_cst: publishes the copied slots (release) and is the owner's half of the
+        // reclamation argument (before the thieves_ read in try_reclaim()).
+        buffer_.store(bigger, std::memory_order_seq_cst);
+        old->retired_next = retired_;
+        retired_ = old;
+        try_reclaim();
+        return bigger;
+    }
+
+    void try_reclaim() noexcept {
+        // seq_cst: after the buffer_ store in S; acquire half pairs with the thieves' release
+        // decrement.
+        if (thieves_.load(std::memory_order_seq_cst) != 0) return;
+        free_list(retired_);
+        retired_ = nullptr;
+    }
+
+    static void free_list(Buffer* b) noexcept {
+        while (b != nullptr) {
+            Buffer* next = b->retired_next;
+            Buffer::destroy(b);
+            b = next;
+        }
+    }
+
+    std::size_t size_hint() const noexcept {
+        const std::int64_t n =
+            bottom_.load(std::memory_order_relaxed) - top_.load(std::memory_order_relaxed);
+        return n > 0 ? static_cast<std::size_t>(n) : 0;
+    }
+    std::size_t capacity() const noexcept {
+        return buffer_.load(std::memory_order_relaxed)->mask + 1;
+    }
+    std::size_t retired_count() const noexcept {
+        std::size_t n = 0;
+        for (Buffer* b = retired_; b != nullptr; b = b->retired_next) ++n;
+        return n;
+    }
+
+    static constexpr std::size_t kLine = 64;
+
+    // Written by thieves (and by the owner's last-element CAS).
+    alignas(kLine) std::atomic<std::int64_t> top_{0};
+    std::atomic<std::uint32_t> thieves_{0};
+    // Written by the owner only.
+    alignas(kLine) std::atomic<std::int64_t> bottom_{0};
+    std::atomic<Buffer*> buffer_{nullptr};
+    std::int64_t top_cache_ = 0;  // owner's last view of top_ (top_ only grows)
+    Buffer* retired_ = nullptr;
+    bool owner_taken_ = false;
+};
+
+}  // namespace settee::scheduler

@@ -1,0 +1,79 @@
+// settee/scheduler/executor.hpp — the seam between whatever emits work and whatever runs it.
+//
+// The runtime, the fork-join helpers and embedders talk to executors only through this class:
+// submit a job, wait on a counter while helping, know how many workers there are. settee ships
+// four implementations (make_executor in scheduler.hpp); an embedder can provide their own.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+#include "settee/scheduler/job.hpp"
+
+namespace settee::scheduler {
+
+class WaitCounter;
+
+/// Per-worker counters, for tracing and benchmarks. Read them while the executor is quiet.
+struct WorkerStats {
+    std::uint64_t jobs = 0;            ///< jobs run by this worker
+    std::uint64_t steals = 0;          ///< successful steals from another worker's deque
+    std::uint64_t steal_attempts = 0;  ///< steal attempts, successful or not
+    std::uint64_t parks = 0;           ///< times this worker went to sleep
+    std::uint64_t idle_ns = 0;         ///< time spent sleeping
+};
+
+/// Abstract executor. All members are thread-safe unless stated otherwise.
+class Executor {
+public:
+    virtual ~Executor() = default;
+
+    /// Enqueues `job`; returns without running it (except the serial executor, which runs it
+    /// inline). Callable from any thread, including from inside a running job. Never blocks and
+    /// never allocates on a worker thread.
+    virtual void submit(Job& job) noexcept = 0;
+
+    /// Like submit(), but hints that `worker` (in [0, concurrency())) should run it: the worker
+    /// that ran it last time, for cache affinity. Other workers may still take it when idle.
+    virtual void submit_to(Job& job, unsigned worker) noexcept {
+        (void)worker;
+        submit(job);
+    }
+
+    /// If `job` is the calling thread's most recently submitted job and nobody has started it,
+    /// removes it from the queue and returns true: the caller then runs it inline (work-first
+    /// fork-join, no synchronisation). Otherwise returns false and changes nothing.
+    virtual bool try_take_back(Job& job) noexcept {
+        (void)job;
+        return false;
+    }
+
+    /// Returns when `counter` reaches zero, running other jobs meanwhile (help-first). Callable
+    /// from any thread; sleeps (no CPU) when there is nothing to help with.
+    virtual void wait(const WaitCounter& counter) noexcept = 0;
+
+    /// Waits for `counter` without blocking the worker thread: on a fiber-enabled pool worker the
+    /// calling job's fiber is suspended and the worker runs other jobs; the fiber is resumed
+    /// (possibly on another worker) once the counter is zero. Elsewhere it is wait().
+    virtual void suspend(WaitCounter& counter) noexcept;
+
+    /// Number of threads that run jobs (workers; the serial executor reports 1).
+    [[nodiscard]] virtual unsigned concurrency() const noexcept = 0;
+
+    /// Index of the calling thread among this executor's workers, or -1 for other threads.
+    [[nodiscard]] virtual int current_worker() const noexcept = 0;
+
+    /// Wakes threads sleeping in wait(); called by WaitCounter::done() on reaching zero. Cheap
+    /// (one load) when nobody sleeps.
+    virtual void notify_waiters() noexcept = 0;
+
+    /// Per-worker statistics since construction or the last reset_stats(); empty if unsupported.
+    [[nodiscard]] virtual std::vector<WorkerStats> worker_stats() const { return {}; }
+    virtual void reset_stats() noexcept {}
+
+    /// Human-readable name of the strategy ("ws-random", "central", ...).
+    [[nodiscard]] virtual const char* name() const noexcept = 0;
+};
+
+}  // namespace settee::scheduler

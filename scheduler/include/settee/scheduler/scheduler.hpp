@@ -1,0 +1,60 @@
+// settee/scheduler/scheduler.hpp — choose and build an executor at run time.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "settee/scheduler/executor.hpp"
+#include "settee/scheduler/task.hpp"
+#include "settee/scheduler/wait_counter.hpp"
+
+namespace settee::scheduler {
+
+/// The executors settee ships. All implement the same Executor seam.
+enum class Strategy {
+    work_stealing,           ///< Chase-Lev deque per worker, random victims (default)
+    work_stealing_locality,  ///< as above, victims tried nearest first (shared L2, L3, NUMA node)
+    central_queue,           ///< one locked FIFO shared by all workers (baseline)
+    serial,                  ///< runs every job inline in submit(); no threads
+};
+
+/// Parses "ws", "ws-random", "ws-locality", "central", "serial"; throws std::invalid_argument
+/// naming the bad value and the accepted ones.
+Strategy parse_strategy(std::string_view name);
+const char* to_string(Strategy s) noexcept;
+
+/// Construction options. Zero means "pick a default".
+struct Options {
+    Strategy strategy = Strategy::work_stealing;
+    /// Threads that run jobs, counting the one slot reserved for an outside thread that waits
+    /// (as in oneTBB): `threads - 1` background workers are started. 0: the number of cores
+    /// hwloc reports, else std::thread::hardware_concurrency().
+    unsigned threads = 0;
+    /// Pin each worker to one core (hwloc). Ignored without hwloc.
+    bool pin = false;
+    /// Run jobs on fibers so Executor::suspend() does not block the worker (Boost.Context on
+    /// POSIX, Windows fibers on Windows). Off: suspend() helps like wait().
+    bool fibers = true;
+    /// Stack size of each fiber.
+    std::size_t fiber_stack_bytes = 256 * 1024;
+    /// Idle rounds a worker spins (with pause) before it parks.
+    unsigned spin_rounds = 0;
+    /// Seed for victim selection.
+    std::uint64_t seed = 0x5e77ee;
+};
+
+/// Builds an executor. Destroying it finishes the work already submitted, then joins its
+/// threads; it never hangs while that work can complete.
+std::unique_ptr<Executor> make_executor(const Options& options = {});
+
+/// Cores as hwloc reports them (or hardware_concurrency without hwloc); at least 1.
+unsigned default_thread_count() noexcept;
+
+/// Whether this build has hwloc placement and fibers.
+bool has_hwloc() noexcept;
+bool has_fibers() noexcept;
+
+}  // namespace settee::scheduler

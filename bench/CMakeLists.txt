@@ -1,0 +1,69 @@
+# bench/CMakeLists.txt — settee-bench, one executable for every benchmark subcommand.
+#
+# Sources are globbed (CONFIGURE_DEPENDS), so a new bench/*.cpp is picked up by the next build
+# without editing this file. Optional subcommands are compiled in when their file exists:
+#   bench/graph_main.cpp   -> SETTEE_BENCH_HAS_GRAPH  (register_graph, `settee-bench graph`)
+#   bench/fiber_switch.cpp -> SETTEE_BENCH_HAS_FIBER  (register_fiber, `settee-bench fiber`)
+# Peers are optional too: without oneTBB or OpenMP the bench still builds and runs the others.
+
+find_package(CLI11 CONFIG QUIET)
+find_package(nlohmann_json 3 CONFIG QUIET)
+if(NOT CLI11_FOUND OR NOT nlohmann_json_FOUND)
+  message(WARNING "settee-bench needs CLI11 and nlohmann_json (Debian: libcli11-dev "
+                  "nlohmann-json3-dev; scripts/setup installs them); not building it")
+  return()
+endif()
+find_package(TBB CONFIG QUIET)
+find_package(OpenMP QUIET)
+
+file(GLOB settee_bench_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+
+add_executable(settee-bench ${settee_bench_sources})
+target_include_directories(settee-bench PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(settee-bench PRIVATE settee::scheduler CLI11::CLI11 nlohmann_json::nlohmann_json)
+if(COMMAND settee_target_defaults)
+  settee_target_defaults(settee-bench)  # C++20, warnings, SETTEE_SANITIZE
+else()
+  target_compile_features(settee-bench PRIVATE cxx_std_20)
+endif()
+
+if(TARGET settee::runtime)
+  target_link_libraries(settee-bench PRIVATE settee::runtime)
+  target_compile_definitions(settee-bench PRIVATE SETTEE_BENCH_HAS_RUNTIME)
+endif()
+
+if(TBB_FOUND)
+  target_link_libraries(settee-bench PRIVATE TBB::tbb)
+  target_compile_definitions(settee-bench PRIVATE SETTEE_BENCH_HAS_TBB)
+else()
+  message(STATUS "settee-bench: oneTBB not found, its peer rows are left out")
+endif()
+
+if(OpenMP_CXX_FOUND)
+  # Name the OpenMP runtime in the results: with g++ find_package(OpenMP) gives GCC's libgomp,
+  # with clang LLVM's libomp.
+  set(settee_bench_omp_impl "${OpenMP_CXX_LIB_NAMES}")
+  if(settee_bench_omp_impl MATCHES "gomp")
+    set(settee_bench_omp_impl "libgomp")
+  elseif(settee_bench_omp_impl MATCHES "iomp")
+    set(settee_bench_omp_impl "libiomp")
+  elseif(settee_bench_omp_impl MATCHES "omp")
+    set(settee_bench_omp_impl "libomp")
+  endif()
+  target_link_libraries(settee-bench PRIVATE OpenMP::OpenMP_CXX)
+  target_compile_definitions(settee-bench PRIVATE SETTEE_BENCH_HAS_OMP
+                                                  SETTEE_BENCH_OMP_IMPL="${settee_bench_omp_impl}")
+else()
+  message(STATUS "settee-bench: OpenMP not found, its peer rows are left out")
+endif()
+
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/graph_main.cpp")
+  target_compile_definitions(settee-bench PRIVATE SETTEE_BENCH_HAS_GRAPH)
+endif()
+
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/fiber_switch.cpp")
+  # The fiber switch benchmark drives the scheduler's private fiber context directly.
+  target_compile_definitions(settee-bench PRIVATE SETTEE_BENCH_HAS_FIBER)
+  set_property(SOURCE "${CMAKE_CURRENT_SOURCE_DIR}/fiber_switch.cpp" APPEND PROPERTY
+               INCLUDE_DIRECTORIES "${PROJECT_SOURCE_DIR}/scheduler/src")
+endif()

@@ -1,0 +1,29 @@
+// bench/main.cpp — settee-bench: fork-join, deque, graph and fiber micro-benchmarks.
+//
+//   settee-bench spawn  [--workload fib,skynet,flat] [--fib-n 32] ...
+//   settee-bench deque  [--items N] ...
+//   settee-bench graph  ...                          (when built with bench/graph_main.cpp)
+//   settee-bench fiber  ...                          (when built with bench/fiber_switch.cpp)
+// Common options (before or after the subcommand): --threads 1,2 --reps 7
+//   --strategy ws,ws-locality,central,serial --runtime settee,tbb,omp,serial --table --json
+#include "bench_common.hpp"
+
+int main(int argc, char** argv) {
+    CLI::App app{"settee-bench: settee scheduler benchmarks against oneTBB, OpenMP and serial code. "
+                 "One JSON object per line on stdout; an aligned table on a terminal or with --table."};
+    app.require_subcommand(1);
+
+    settee::bench::BenchContext ctx;
+    ctx.add_common_options(app);
+    settee::bench::register_spawn(app, ctx);
+    settee::bench::register_deque(app, ctx);
+#ifdef SETTEE_BENCH_HAS_GRAPH
+    settee::bench::register_graph(app, ctx);
+#endif
+#ifdef SETTEE_BENCH_HAS_FIBER
+    settee::bench::register_fiber(app, ctx);
+#endif
+
+    CLI11_PARSE(app, argc, argv);
+    return ctx.run_selected();
+}

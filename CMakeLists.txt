@@ -1,0 +1,66 @@
+# settee — deformable-object simulation on a task-graph runtime with its own work-stealing
+# scheduler. Layers, lowest first: scheduler/ <- runtime/ <- sim/. This file only declares the
+# project, its options and the install/export of the package; every layer owns its own targets.
+cmake_minimum_required(VERSION 3.21)  # PROJECT_IS_TOP_LEVEL, presets v3
+
+project(settee VERSION 0.1.0 LANGUAGES CXX
+        DESCRIPTION "Task-graph runtime and work-stealing scheduler for deformable-object simulation")
+
+# ---- options -----------------------------------------------------------------------------------
+# Tests and benchmarks only when settee is the top-level project: an embedder's add_subdirectory
+# builds the libraries and nothing else.
+option(SETTEE_BUILD_TESTS "Build the Catch2 tests and register them with ctest" ${PROJECT_IS_TOP_LEVEL})
+option(SETTEE_BUILD_BENCH "Build the benchmark drivers in bench/" ${PROJECT_IS_TOP_LEVEL})
+option(SETTEE_WITH_HWLOC "Use hwloc for worker placement and locality-aware stealing (falls back without)" ON)
+option(SETTEE_WITH_FIBERS "Fibers for suspending waits (Boost.Context on POSIX, Windows fibers on WIN32)" ON)
+option(SETTEE_WERROR "Treat compiler warnings in settee's own targets as errors" OFF)
+set(SETTEE_SANITIZE "" CACHE STRING "Sanitizers for settee's targets: '', 'thread', 'address,undefined'")
+set_property(CACHE SETTEE_SANITIZE PROPERTY STRINGS "" "thread" "address" "undefined" "address,undefined")
+
+list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
+include(GNUInstallDirs)
+include(settee_target_options)  # settee_target_defaults(<target>)
+
+# Programs land in one place (build/bin/settee-bench, build/bin/<tests>) whatever folder they are
+# defined in. Only when top level: an embedder decides where its own binaries go.
+if(PROJECT_IS_TOP_LEVEL)
+    set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${PROJECT_BINARY_DIR}/bin")
+endif()
+
+# Threads is the one dependency every layer has; the layers find their private ones themselves.
+set(THREADS_PREFER_PTHREAD_FLAG ON)
+find_package(Threads REQUIRED)
+
+# ---- layers ------------------------------------------------------------------------------------
+add_subdirectory(scheduler)
+foreach(layer IN ITEMS runtime sim)
+    if(EXISTS "${PROJECT_SOURCE_DIR}/${layer}/CMakeLists.txt")
+        add_subdirectory(${layer})
+    endif()
+endforeach()
+
+# Umbrella: settee::settee links every layer this build has.
+add_library(settee_settee INTERFACE)
+add_library(settee::settee ALIAS settee_settee)
+set_target_properties(settee_settee PROPERTIES EXPORT_NAME settee)
+foreach(layer IN ITEMS scheduler runtime sim)
+    if(TARGET settee_${layer})
+        target_link_libraries(settee_settee INTERFACE settee_${layer})
+    endif()
+endforeach()
+
+if(SETTEE_BUILD_TESTS)
+    enable_testing()
+    add_subdirectory(tests)
+endif()
+
+if(SETTEE_BUILD_BENCH AND EXISTS "${PROJECT_SOURCE_DIR}/bench/CMakeLists.txt")
+    add_subdirectory(bench)
+endif()
+
+# ---- install / export --------------------------------------------------------------------------
+# The layers install their own targets into the export set `settee-targets` and their headers;
+# cmake/settee_package.cmake adds the umbrella, the targets file, settee-config.cmake (which
+# re-finds what the exported targets link) and the version file.
+include(settee_package)
+settee_install_package(EXPORT settee-targets LAYERS scheduler runtime sim)

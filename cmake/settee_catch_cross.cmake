@@ -1,0 +1,81 @@
+# settee_catch_cross.cmake — Catch2 for a cross build (mingw-w64, tests run under wine).
+#
+# Debian's Catch2 is header-only for our purposes, but it lives in the host's /usr/include, which
+# the cross compiler must never search (it holds glibc's headers). And catch_discover_tests runs
+# every test executable at build time to list its cases and then starts it once per case: under
+# wine that is a process start of about a second per case. So, when cross compiling:
+#
+#   * Catch2::Catch2 is an imported interface target whose include directory is a folder in the
+#     build tree holding only the symlink  catch2 -> <host include>/catch2;
+#   * Catch2::Catch2WithMain is a static library built for the target from CATCH_CONFIG_MAIN;
+#   * catch_discover_tests(<target> ...) registers the whole executable as one ctest (the same
+#     signature as Catch's, so layer CMakeLists need no cross-compiling branch). TEST_SPEC becomes
+#     part of the test name; PROPERTIES apply, except that TIMEOUT is raised to
+#     SETTEE_CROSS_TEST_TIMEOUT: a timeout meant for one case does not fit a whole executable.
+
+include_guard(GLOBAL)
+
+set(SETTEE_CROSS_TEST_TIMEOUT 900 CACHE STRING
+    "Seconds one cross-built test executable may run under the emulator")
+
+find_path(SETTEE_HOST_CATCH2_INCLUDE_DIR catch2/catch.hpp
+          PATHS /usr/include /usr/local/include
+          NO_DEFAULT_PATH NO_CMAKE_FIND_ROOT_PATH)
+if(NOT SETTEE_HOST_CATCH2_INCLUDE_DIR)
+    message(FATAL_ERROR "catch2/catch.hpp not found on the host (Debian package catch2)")
+endif()
+
+set(_settee_catch2_dir "${CMAKE_BINARY_DIR}/catch2-include")
+file(MAKE_DIRECTORY "${_settee_catch2_dir}")
+if(NOT EXISTS "${_settee_catch2_dir}/catch2/catch.hpp")
+    file(CREATE_LINK "${SETTEE_HOST_CATCH2_INCLUDE_DIR}/catch2" "${_settee_catch2_dir}/catch2" SYMBOLIC)
+endif()
+
+add_library(Catch2::Catch2 INTERFACE IMPORTED GLOBAL)
+set_target_properties(Catch2::Catch2 PROPERTIES INTERFACE_INCLUDE_DIRECTORIES "${_settee_catch2_dir}")
+
+file(CONFIGURE OUTPUT "${_settee_catch2_dir}/catch_with_main.cpp"
+     CONTENT "#define CATCH_CONFIG_MAIN\n#include <catch2/catch.hpp>\n")
+add_library(settee_catch2_with_main STATIC EXCLUDE_FROM_ALL "${_settee_catch2_dir}/catch_with_main.cpp")
+target_link_libraries(settee_catch2_with_main PUBLIC Catch2::Catch2)
+target_compile_features(settee_catch2_with_main PUBLIC cxx_std_20)
+add_library(Catch2::Catch2WithMain ALIAS settee_catch2_with_main)
+
+## catch_discover_tests(<target> [TEST_SPEC spec...] [EXTRA_ARGS arg...] [PROPERTIES k v...]
+##                      [TEST_PREFIX p] [TEST_SUFFIX s] [WORKING_DIRECTORY dir] ...)
+## Cross-build stand-in for Catch's function: one ctest per call, running the whole executable.
+## The reporter/output options of Catch's version are accepted and ignored.
+function(catch_discover_tests target)
+    cmake_parse_arguments(arg ""
+        "TEST_PREFIX;TEST_SUFFIX;WORKING_DIRECTORY;TEST_LIST;REPORTER;OUTPUT_DIR;OUTPUT_PREFIX;OUTPUT_SUFFIX"
+        "TEST_SPEC;EXTRA_ARGS;PROPERTIES" ${ARGN})
+    set(name "${arg_TEST_PREFIX}${target}${arg_TEST_SUFFIX}")
+    if(arg_TEST_SPEC)
+        string(JOIN "_" spec ${arg_TEST_SPEC})
+        string(REGEX REPLACE "[^A-Za-z0-9_.-]+" "_" spec "${spec}")
+        string(REGEX REPLACE "^_+|_+$" "" spec "${spec}")
+        string(APPEND name ".${spec}")
+    endif()
+    # Two calls with the same spec (different EXTRA_ARGS) still get distinct names.
+    get_property(used GLOBAL PROPERTY SETTEE_CROSS_TEST_NAMES)
+    set(unique "${name}")
+    set(n 2)
+    while(unique IN_LIST used)
+        set(unique "${name}.${n}")
+        math(EXPR n "${n} + 1")
+    endwhile()
+    set_property(GLOBAL APPEND PROPERTY SETTEE_CROSS_TEST_NAMES "${unique}")
+
+    if(NOT arg_WORKING_DIRECTORY)
+        set(arg_WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
+    endif()
+    add_test(NAME "${unique}" COMMAND ${target} ${arg_TEST_SPEC} ${arg_EXTRA_ARGS}
+             WORKING_DIRECTORY "${arg_WORKING_DIRECTORY}")
+    if(arg_PROPERTIES)
+        set_tests_properties("${unique}" PROPERTIES ${arg_PROPERTIES})
+    endif()
+    get_test_property("${unique}" TIMEOUT timeout)
+    if(NOT timeout OR timeout LESS SETTEE_CROSS_TEST_TIMEOUT)
+        set_tests_properties("${unique}" PROPERTIES TIMEOUT ${SETTEE_CROSS_TEST_TIMEOUT})
+    endif()
+endfunction()

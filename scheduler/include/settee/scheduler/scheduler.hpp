@@ -40,8 +40,10 @@ struct Options {
     bool fibers = true;
     /// Stack size of each fiber.
     std::size_t fiber_stack_bytes = 256 * 1024;
-    /// Idle rounds a worker spins (with pause) before it parks.
-    unsigned spin_rounds = 0;
+    /// How long an idle worker keeps looking for work before it sleeps, in microseconds. Waking
+    /// a sleeper costs tens of microseconds on a VM, so a short spin pays for itself; idle CPU
+    /// use stays ~0 because the spin ends.
+    unsigned spin_us = 50;
     /// Seed for victim selection.
     std::uint64_t seed = 0x5e77ee;
 };

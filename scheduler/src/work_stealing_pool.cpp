@@ -1,0 +1,463 @@
+// scheduler/src/work_stealing_pool.cpp — see the design note in work_stealing_pool.hpp.
+#include "work_stealing_pool.hpp"
+
+#include <cassert>
+#include <chrono>
+
+#include "settee/scheduler/wait_counter.hpp"
+
+#if defined(SETTEE_HAVE_FIBERS)
+#include "fiber_context.hpp"
+#endif
+
+namespace settee::scheduler::detail {
+
+// ---------------------------------------------------------------------------------------------
+// JobQueue
+
+void JobQueue::push(Job& job) noexcept {
+    job.next = nullptr;
+    std::lock_guard lock(mutex_);
+    if (tail_ != nullptr)
+        tail_->next = &job;
+    else
+        head_ = &job;
+    tail_ = &job;
+    // relaxed: the mutex orders the list; the count is only a hint for scans.
+    size_.store(size_.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+}
+
+Job* JobQueue::pop() noexcept {
+    if (empty_hint()) return nullptr;
+    std::lock_guard lock(mutex_);
+    Job* job = head_;
+    if (job == nullptr) return nullptr;
+    head_ = job->next;
+    if (head_ == nullptr) tail_ = nullptr;
+    size_.store(size_.load(std::memory_order_relaxed) - 1, std::memory_order_relaxed);
+    return job;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Slots and fibers
+
+namespace {
+// Single-writer statistics counter: the slot's current thread is the only writer, so a plain
+// load + store suffices (no locked RMW on the hot path); readers see a recent value.
+void bump(std::atomic<std::uint64_t>& c, std::uint64_t by = 1) noexcept {
+    c.store(c.load(std::memory_order_relaxed) + by, std::memory_order_relaxed);
+}
+
+std::uint64_t splitmix(std::uint64_t& x) noexcept {
+    std::uint64_t z = (x += 0x9e3779b97f4a7c15ull);
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    return z ^ (z >> 31);
+}
+
+std::uint64_t now_ns() noexcept {
+    return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                          std::chrono::steady_clock::now().time_since_epoch())
+                                          .count());
+}
+}  // namespace
+
+struct WorkStealingPool::Fiber {
+    Job resume;  // first member: resume_fiber() recovers the Fiber from the Job
+    WorkStealingPool* pool = nullptr;
+#if defined(SETTEE_HAVE_FIBERS)
+    FiberContext* ctx = nullptr;
+#endif
+    unsigned depth = 0;     // jobs running on this fiber's stack
+    bool started = false;   // has run at least once (else it can be destroyed unstarted)
+    Fiber* next_idle = nullptr;
+};
+
+struct alignas(64) WorkStealingPool::Slot {
+    Slot(WorkStealingPool& p, unsigned i) : pool(&p), index(i), owner(deque.owner()), stealer(deque.stealer()) {}
+
+    WorkStealingPool* const pool;
+    const unsigned index;
+    ChaseLevDeque<Job*> deque;
+    ChaseLevDeque<Job*>::Owner owner;
+    ChaseLevDeque<Job*>::Stealer stealer;
+    JobQueue mailbox;
+    std::vector<unsigned> victims;  // other slots, nearest first (locality) or index order
+    std::vector<unsigned> groups;   // distance class of each victim
+    std::uint64_t rng = 0;
+
+    // Fiber state; touched only by the thread currently running on this slot.
+#if defined(SETTEE_HAVE_FIBERS)
+    FiberContext* main_ctx = nullptr;
+#endif
+    Fiber* current = nullptr;
+    Fiber* idle = nullptr;
+
+    // Statistics (single writer, see bump()).
+    std::atomic<std::uint64_t> jobs{0}, steals{0}, steal_attempts{0}, parks{0}, idle_ns{0};
+};
+
+namespace {
+thread_local WorkStealingPool::Slot* tls_slot = nullptr;
+
+// Opaque on purpose: after a fiber switch the same code may run on another thread, and the
+// compiler must not reuse a thread-local address computed before the switch.
+[[gnu::noinline]] WorkStealingPool::Slot* current_slot() noexcept {
+    WorkStealingPool::Slot* s = tls_slot;
+    asm volatile("" ::: "memory");
+    return s;
+}
+[[gnu::noinline]] void set_current_slot(WorkStealingPool::Slot* s) noexcept { tls_slot = s; }
+
+void run_job(WorkStealingPool::Slot& s, Job* job) noexcept {
+    bump(s.jobs);
+    WorkStealingPool::Fiber* f = s.current;  // our own stack's fiber, whatever slot we end on
+    if (f != nullptr) ++f->depth;
+    job->fn(*job);
+    if (f != nullptr) --f->depth;
+}
+}  // namespace
+
+// ---------------------------------------------------------------------------------------------
+// Construction and shutdown
+
+WorkStealingPool::WorkStealingPool(const Options& options, bool locality)
+    : options_(options), locality_(locality) {
+    const unsigned n = options.threads != 0 ? options.threads : topology_.cores();
+    const Topology::VictimOrder order = topology_.victim_order(n);
+    std::uint64_t seed = options.seed;
+    for (unsigned i = 0; i < n; ++i) {
+        slots_.push_back(std::make_unique<Slot>(*this, i));
+        slots_[i]->victims = order.order[i];
+        slots_[i]->groups = order.group[i];
+        slots_[i]->rng = splitmix(seed);
+    }
+#if defined(SETTEE_HAVE_FIBERS)
+    fibers_ = options.fibers && n > 1;  // fibers are resumed by background workers only
+#endif
+    threads_.reserve(n - 1);
+    for (unsigned i = 1; i < n; ++i) threads_.emplace_back([this, i] { worker_main(i); });
+}
+
+WorkStealingPool::~WorkStealingPool() {
+    stop_.store(true, std::memory_order_seq_cst);
+    idle_.notify(true);
+    for (std::thread& t : threads_) t.join();
+    // Run what is left (only possible without background workers), as the slot-0 thread.
+    bool expected = false;
+    while (!caller_slot_busy_.compare_exchange_weak(expected, true, std::memory_order_acquire)) {
+        expected = false;  // an outside thread is still inside wait(): misuse, but do not race it
+        std::this_thread::yield();
+    }
+    Slot* previous = current_slot();
+    set_current_slot(slots_[0].get());
+    while (Job* job = find_work(*slots_[0])) run_job(*slots_[0], job);
+    set_current_slot(previous);
+#if defined(SETTEE_HAVE_FIBERS)
+    for (std::unique_ptr<Fiber>& f : all_fibers_) FiberContext::destroy(f->ctx);
+#endif
+}
+
+// ---------------------------------------------------------------------------------------------
+// The seam
+
+void WorkStealingPool::submit(Job& job) noexcept {
+    if (job.fn == &resume_fiber) {
+        injection_ready_.push(job);
+        idle_.notify(false);
+        return;
+    }
+    Slot* s = current_slot();
+    if (s != nullptr && s->pool == this) {
+        s->owner.push(&job);
+        idle_.notify_hint();
+        return;
+    }
+    injection_.push(job);
+    idle_.notify(false);
+}
+
+void WorkStealingPool::submit_to(Job& job, unsigned worker) noexcept {
+    Slot* s = current_slot();
+    if (worker >= slots_.size() || (s != nullptr && s->pool == this && s->index == worker)) {
+        submit(job);
+        return;
+    }
+    slots_[worker]->mailbox.push(job);
+    idle_.notify(false);
+}
+
+bool WorkStealingPool::try_take_back(Job& job) noexcept {
+    Slot* s = current_slot();
+    if (s == nullptr || s->pool != this) return false;
+    std::optional<Job*> top = s->owner.pop();
+    if (!top) return false;
+    if (*top == &job) return true;
+    s->owner.push(*top);  // not ours (non-nested use): put it back where it was
+    return false;
+}
+
+void WorkStealingPool::wait(const WaitCounter& counter) noexcept {
+    if (counter.is_zero()) return;
+    Slot* s = current_slot();
+    if (s != nullptr && s->pool == this) {
+        run_until([&] { return counter.is_zero(); });
+        return;
+    }
+    // An outside thread (or a worker of another pool): take slot 0 if it is free.
+    bool expected = false;
+    if (caller_slot_busy_.compare_exchange_strong(expected, true, std::memory_order_acquire)) {
+        // acquire: pairs with the release store below by the previous holder of slot 0, which
+        // hands its deque (Owner role) and statistics over to us.
+        set_current_slot(slots_[0].get());
+        run_until([&] { return counter.is_zero(); });
+        const bool leftovers = slots_[0]->owner.size_hint() != 0;
+        set_current_slot(s);
+        caller_slot_busy_.store(false, std::memory_order_release);
+        if (leftovers) idle_.notify(false);  // jobs left in slot 0 were announced by hints only
+        return;
+    }
+    // Slot 0 is taken by another outside thread: sleep until the counter is zero.
+    while (!counter.is_zero()) {
+        const std::uint32_t epoch = idle_.prepare_wait();
+        if (counter.is_zero()) {
+            idle_.cancel_wait();
+            break;
+        }
+        idle_.commit_wait(epoch);
+    }
+}
+
+unsigned WorkStealingPool::concurrency() const noexcept { return static_cast<unsigned>(slots_.size()); }
+
+int WorkStealingPool::current_worker() const noexcept {
+    const Slot* s = current_slot();
+    return s != nullptr && s->pool == this ? static_cast<int>(s->index) : -1;
+}
+
+void WorkStealingPool::notify_waiters() noexcept { idle_.notify_after_fence(true); }
+
+std::vector<WorkerStats> WorkStealingPool::worker_stats() const {
+    std::vector<WorkerStats> out;
+    for (const std::unique_ptr<Slot>& s : slots_)
+        out.push_back({s->jobs.load(std::memory_order_relaxed), s->steals.load(std::memory_order_relaxed),
+                       s->steal_attempts.load(std::memory_order_relaxed),
+                       s->parks.load(std::memory_order_relaxed), s->idle_ns.load(std::memory_order_relaxed)});
+    return out;
+}
+
+void WorkStealingPool::reset_stats() noexcept {
+    for (std::unique_ptr<Slot>& s : slots_)
+        for (std::atomic<std::uint64_t>* c : {&s->jobs, &s->steals, &s->steal_attempts, &s->parks, &s->idle_ns})
+            c->store(0, std::memory_order_relaxed);
+}
+
+const char* WorkStealingPool::name() const noexcept { return locality_ ? "ws-locality" : "ws-random"; }
+
+// ---------------------------------------------------------------------------------------------
+// Finding and running work
+
+Job* WorkStealingPool::find_work(Slot& s) noexcept {
+    if (s.owner.size_hint() != 0)
+        if (std::optional<Job*> j = s.owner.pop()) return *j;
+    if (Job* j = s.mailbox.pop()) return j;
+    if (s.current != nullptr)  // only fiber-running workers can resume fibers
+        if (Job* j = injection_ready_.pop()) return j;
+    if (Job* j = injection_.pop()) return j;
+    return steal(s);
+}
+
+Job* WorkStealingPool::steal(Slot& s) noexcept {
+    const std::size_t n = s.victims.size();
+    if (n == 0) return nullptr;
+    // Start at a random victim; with locality, at a random victim of the nearest class and
+    // class by class outwards (the order is sorted by class).
+    std::size_t start = splitmix(s.rng) % n;
+    std::size_t class_begin = 0;
+    for (std::size_t k = 0; k < n;) {
+        std::size_t class_end = n;
+        if (locality_) {
+            class_end = class_begin;
+            while (class_end < n && s.groups[class_end] == s.groups[class_begin]) ++class_end;
+            start = class_begin + splitmix(s.rng) % (class_end - class_begin);
+        }
+        const std::size_t width = class_end - class_begin;
+        for (std::size_t i = 0; i < width; ++i, ++k) {
+            Slot& victim = *slots_[s.victims[class_begin + (start - class_begin + i) % width]];
+            for (int attempt = 0; attempt < 4; ++attempt) {
+                if (victim.stealer.empty_hint()) break;
+                bump(s.steal_attempts);
+                Steal<Job*> got = victim.stealer.steal();
+                if (got.status == Steal<Job*>::Status::success) {
+                    bump(s.steals);
+                    return got.value;
+                }
+                if (got.status == Steal<Job*>::Status::empty) break;
+            }
+        }
+        class_begin = class_end;
+    }
+    // Last: affinity hints addressed to other workers that are busy.
+    for (std::size_t i = 0; i < n; ++i)
+        if (Job* j = slots_[s.victims[i]]->mailbox.pop()) return j;
+    return nullptr;
+}
+
+bool WorkStealingPool::work_visible(const Slot& s) const noexcept {
+    if (!injection_.empty_hint() || (s.current != nullptr && !injection_ready_.empty_hint())) return true;
+    for (const std::unique_ptr<Slot>& o : slots_)
+        if (o->owner.size_hint() != 0 || !o->mailbox.empty_hint()) return true;
+    return false;
+}
+
+template <class Done>
+void WorkStealingPool::run_until(Done done) noexcept {
+    const std::uint64_t spin_ns = std::uint64_t{options_.spin_us} * 1000;
+    std::uint64_t idle_since = 0;
+    while (!done()) {
+        Slot& s = *current_slot();  // re-read: a fiber may have moved us to another thread
+        if (Job* job = find_work(s)) {
+            run_job(s, job);
+            idle_since = 0;
+            continue;
+        }
+        const std::uint64_t now = now_ns();
+        if (idle_since == 0) idle_since = now;
+        if (now - idle_since < spin_ns) {
+            for (int i = 0; i < 32; ++i) cpu_relax();
+            continue;
+        }
+        const std::uint32_t epoch = idle_.prepare_wait();
+        if (done() || work_visible(s)) {
+            idle_.cancel_wait();
+            continue;
+        }
+        bump(s.parks);
+        idle_.commit_wait(epoch);
+        bump(current_slot()->idle_ns, now_ns() - now);
+        idle_since = 0;
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Workers and fibers
+
+void WorkStealingPool::worker_main(unsigned index) {
+    Slot& s = *slots_[index];
+    set_current_slot(&s);
+    if (options_.pin) topology_.pin_current_thread(index);
+    auto finished = [this] {
+        // relaxed load of a flag set with seq_cst before the notify that woke us.
+        return stop_.load(std::memory_order_acquire) && !work_visible(*current_slot());
+    };
+#if defined(SETTEE_HAVE_FIBERS)
+    if (fibers_) {
+        s.main_ctx = FiberContext::adopt_current_thread();
+        s.current = make_fiber();
+        FiberContext::switch_to(s.main_ctx, s.current->ctx);
+        // A loop fiber finished and switched back here. Idle fibers parked on this slot were
+        // suspended at the top of their loop: let each run to its end too.
+        while (Fiber* f = s.idle) {
+            s.idle = f->next_idle;
+            if (!f->started) continue;
+            s.current = f;
+            FiberContext::switch_to(s.main_ctx, f->ctx);
+        }
+        s.current = nullptr;
+        FiberContext::destroy(s.main_ctx);
+        s.main_ctx = nullptr;
+        return;
+    }
+#endif
+    run_until(finished);
+}
+
+#if defined(SETTEE_HAVE_FIBERS)
+
+WorkStealingPool::Fiber* WorkStealingPool::make_fiber() {
+    auto f = std::make_unique<Fiber>();
+    f->pool = this;
+    f->resume.fn = &resume_fiber;
+    f->ctx = FiberContext::create(options_.fiber_stack_bytes, &fiber_entry, this);
+    std::lock_guard lock(fibers_mutex_);
+    all_fibers_.push_back(std::move(f));
+    return all_fibers_.back().get();
+}
+
+void WorkStealingPool::fiber_entry(void* pool) { static_cast<WorkStealingPool*>(pool)->fiber_loop(); }
+
+void WorkStealingPool::fiber_loop() {
+    current_slot()->current->started = true;
+    run_until([this] { return stop_.load(std::memory_order_acquire) && !work_visible(*current_slot()); });
+    Slot& s = *current_slot();
+    FiberContext::final_switch(s.current->ctx, s.main_ctx);
+}
+
+void WorkStealingPool::suspend(WaitCounter& counter) noexcept {
+    Slot* s = current_slot();
+    if (!fibers_ || s == nullptr || s->pool != this || s->current == nullptr) {
+        wait(counter);
+        return;
+    }
+    if (counter.is_zero()) return;
+    Fiber* me = s->current;
+    Fiber* next = s->idle;
+    if (next != nullptr) {
+        s->idle = next->next_idle;
+    } else {
+        try {
+            next = make_fiber();
+        } catch (...) {
+            wait(counter);  // no memory for a stack: help instead of suspending
+            return;
+        }
+    }
+    s->current = next;
+    struct Registration {
+        WaitCounter* counter;
+        Fiber* me;
+    } reg{&counter, me};
+    // Runs on `next` after our context is saved: only now may anyone resume us.
+    auto hook = [](void* arg) {
+        auto* r = static_cast<Registration*>(arg);
+        Fiber* saved = r->me;
+        if (!r->counter->try_register_resume(saved->resume)) saved->pool->submit(saved->resume);
+    };
+    FiberContext::switch_to(me->ctx, next->ctx, hook, &reg);
+    // Resumed, possibly on another worker: resume_fiber() made us that slot's current fiber.
+}
+
+void WorkStealingPool::resume_fiber(Job& job) noexcept {
+    Fiber* target = reinterpret_cast<Fiber*>(&job);  // Job is Fiber's first member
+    Slot& s = *current_slot();
+    Fiber* me = s.current;
+    assert(me != nullptr && "resume jobs run only on fiber workers");
+    s.current = target;
+    target->started = true;
+    // Runs on `target` once we are saved. depth 1 = only this resume job is on our stack: we
+    // are at the top of our loop and can be reused for anything (idle list); otherwise we hold
+    // a running job's frames and must be resumed later (queue ourselves as ready).
+    auto hook = [](void* arg) {
+        Fiber* saved = static_cast<Fiber*>(arg);
+        if (saved->depth == 1) {
+            Slot& here = *current_slot();
+            saved->next_idle = here.idle;
+            here.idle = saved;
+        } else {
+            saved->pool->submit(saved->resume);
+        }
+    };
+    FiberContext::switch_to(me->ctx, target->ctx, hook, me);
+}
+
+#else  // no fibers
+
+WorkStealingPool::Fiber* WorkStealingPool::make_fiber() { return nullptr; }
+void WorkStealingPool::fiber_entry(void*) {}
+void WorkStealingPool::fiber_loop() {}
+void WorkStealingPool::suspend(WaitCounter& counter) noexcept { wait(counter); }
+void WorkStealingPool::resume_fiber(Job&) noexcept {}
+
+#endif
+
+}  // namespace settee::scheduler::detail

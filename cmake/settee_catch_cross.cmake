@@ -53,7 +53,7 @@ function(catch_discover_tests target)
     if(arg_TEST_SPEC)
         string(JOIN "_" spec ${arg_TEST_SPEC})
         string(REGEX REPLACE "[^A-Za-z0-9_.-]+" "_" spec "${spec}")
-        string(REGEX REPLACE "^_+|_+$" "" spec "${spec}")
+        string(REGEX REPLACE "^[_.]+|[_.]+$" "" spec "${spec}")
         string(APPEND name ".${spec}")
     endif()
     # Two calls with the same spec (different EXTRA_ARGS) still get distinct names.

@@ -1,0 +1,179 @@
+// settee/runtime/compiled_graph.hpp — a task graph compiled to flat arrays, replayed many times.
+//
+// compile() turns the builder's stream into: successor lists in CSR form, predecessor counts,
+// a topological order, levels, per-task cost estimates, the critical path, total work, span and
+// parallelism. run() replays it on an Executor with one of the graph strategies (strategy.hpp)
+// without touching the heap: every job is embedded in a node allocated at compile time (or when
+// a strategy is first prepared for a worker count), every counter is reset in place.
+//
+//   CompiledGraph step = graph.compile();
+//   step.prepare(Strategy::static_partition, exec.concurrency());  // optional: plan up front
+//   for (int i = 0; i < steps; ++i) step.run(exec, Strategy::static_partition);
+//
+// Exceptions: a task that throws cancels the rest of its run: tasks that have not started are
+// skipped (not called) but still released, so the run completes. run() then rethrows the first
+// exception recorded (the first to reach the run's error slot, in real time). The graph stays
+// usable: the next run starts from scratch.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <iosfwd>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "settee/runtime/data_handle.hpp"
+#include "settee/runtime/strategy.hpp"
+#include "settee/runtime/task_id.hpp"
+
+namespace settee::scheduler {
+class Executor;
+}
+
+namespace settee::runtime {
+
+class Graph;
+class TaskContext;
+
+namespace detail {
+struct CompiledData;
+}
+
+/// Shape of a compiled graph. Work and span are in the unit of the cost estimates.
+struct GraphStats {
+    std::size_t tasks = 0;
+    std::size_t edges = 0;           ///< after deduplication and reduction
+    std::size_t inferred_edges = 0;  ///< produced by dependency inference (deduplicated per task)
+    std::size_t explicit_edges = 0;  ///< given with precede/succeed
+    std::size_t removed_edges = 0;   ///< dropped as implied by another predecessor
+    std::size_t roots = 0;           ///< tasks without predecessors
+    std::size_t sinks = 0;           ///< tasks without successors
+    std::size_t levels = 0;          ///< longest path, in tasks
+    std::size_t clusters = 0;        ///< jobs of Strategy::coarse
+    double work = 0;                 ///< sum of costs
+    double span = 0;                 ///< costliest path
+    double parallelism = 0;          ///< work / span (0 for an empty graph)
+};
+
+/// What one worker did during a run (stats runs only).
+struct WorkerRunStats {
+    std::uint64_t tasks = 0;  ///< tasks of this graph it ran (traced or stats runs)
+    std::uint64_t jobs = 0;   ///< executor jobs it ran (any graph)
+    std::uint64_t steals = 0;
+    std::uint64_t steal_attempts = 0;
+    std::uint64_t parks = 0;
+    std::uint64_t idle_ns = 0;
+};
+
+/// One run, as measured by a run with RunOptions::stats.
+struct RunStats {
+    Strategy strategy = Strategy::fine;
+    unsigned workers = 0;        ///< executor concurrency
+    std::size_t tasks = 0;
+    std::size_t edges = 0;
+    double work = 0;
+    double span = 0;
+    double parallelism = 0;
+    std::uint64_t wall_ns = 0;
+    std::uint64_t tasks_outside = 0;  ///< tasks run by a thread outside the pool (the caller)
+    std::vector<WorkerRunStats> per_worker;  ///< empty when the executor gives no statistics
+};
+
+/// One access annotation as compiled (for DOT, tools and tests).
+struct AccessRecord {
+    DataHandle handle;
+    Access access = Access::read;
+    AccumulateOrder order = AccumulateOrder::deterministic;
+};
+
+/// A compiled, replayable graph. Move-only. One run at a time: run() from two threads at once,
+/// or a graph that runs itself, throws std::logic_error. Queries are for quiet moments (no run).
+class CompiledGraph {
+public:
+    /// An empty graph: run() returns at once.
+    CompiledGraph();
+    ~CompiledGraph();
+    CompiledGraph(CompiledGraph&&) noexcept;
+    CompiledGraph& operator=(CompiledGraph&&) noexcept;
+    CompiledGraph(const CompiledGraph&) = delete;
+    CompiledGraph& operator=(const CompiledGraph&) = delete;
+
+    /// Runs every task once and returns when all have finished; rethrows the first exception.
+    /// Call from any thread (inside a task, use TaskContext::run). The first run with a strategy
+    /// and worker count prepares its plan (allocates); later runs do not allocate.
+    void run(scheduler::Executor& exec, Strategy strategy = Strategy::fine);
+    void run(scheduler::Executor& exec, const RunOptions& options);
+
+    /// Builds the plan of `strategy` for `workers` workers now, so that the first run does not
+    /// allocate. Static partition plans are kept per worker count; a later prepare or run with
+    /// another count computes a new one.
+    void prepare(Strategy strategy, unsigned workers);
+
+    // ---- structure ---------------------------------------------------------------------------
+    [[nodiscard]] std::string_view name() const noexcept;
+    [[nodiscard]] std::size_t task_count() const noexcept;
+    [[nodiscard]] std::size_t edge_count() const noexcept;
+    [[nodiscard]] bool empty() const noexcept { return task_count() == 0; }
+    [[nodiscard]] std::string_view task_name(TaskId t) const;
+    [[nodiscard]] std::string_view task_category(TaskId t) const;
+    /// The cluster key given with TaskBuilder::cluster, if any.
+    [[nodiscard]] std::optional<std::uint64_t> task_cluster(TaskId t) const;
+    [[nodiscard]] double task_cost(TaskId t) const;
+    /// Successors / predecessors of t, as task indices ascending.
+    [[nodiscard]] std::span<const std::uint32_t> successors(TaskId t) const;
+    [[nodiscard]] std::span<const std::uint32_t> predecessors(TaskId t) const;
+    [[nodiscard]] std::span<const AccessRecord> accesses(TaskId t) const;
+    [[nodiscard]] std::string_view buffer_name(BufferId b) const;
+    /// All tasks, predecessors before successors (emission order where edges allow).
+    [[nodiscard]] std::span<const std::uint32_t> topological_order() const noexcept;
+    /// Level of t: 0 for roots, else 1 + the largest level of its predecessors.
+    [[nodiscard]] std::uint32_t level(TaskId t) const;
+    /// The costliest path, root first.
+    [[nodiscard]] std::span<const std::uint32_t> critical_path() const noexcept;
+    [[nodiscard]] const GraphStats& stats() const noexcept;
+
+    /// Replaces a cost estimate (for instance by a measured duration); span, critical path and
+    /// static partition plans are recomputed.
+    void set_cost(TaskId t, double estimate);
+    /// Sets every task's cost to its duration in the last traced run (ns; skipped tasks keep
+    /// theirs). Returns false, changing nothing, when no traced run has completed.
+    bool costs_from_trace();
+
+    // ---- strategies --------------------------------------------------------------------------
+    /// The static partition for `workers` workers: the worker each task is mapped to (computed
+    /// on first use for that count).
+    [[nodiscard]] std::span<const std::uint32_t> static_mapping(unsigned workers);
+    /// The worker that ran t in the last run that recorded it (affinity, traced and stats runs),
+    /// -1 when unknown or when it ran outside the pool.
+    [[nodiscard]] int last_worker(TaskId t) const;
+
+    // ---- observability -----------------------------------------------------------------------
+    /// Preallocates the per-task trace slots (on) or frees them (off).
+    void set_tracing(bool on);
+    [[nodiscard]] bool has_trace() const noexcept;
+    /// Chrome Trace Event JSON of the last traced run: one "X" event per task that ran (name,
+    /// category, start and duration in microseconds, tid = worker, the caller's thread after the
+    /// workers), with thread-name metadata. Opens in Perfetto and chrome://tracing.
+    void write_chrome_trace(std::ostream& out) const;
+    [[nodiscard]] std::string chrome_trace() const;
+    /// Graphviz DOT: a node per task labelled with its name and its reads and writes, an edge
+    /// per dependency.
+    void write_dot(std::ostream& out) const;
+    [[nodiscard]] std::string dot() const;
+    /// Statistics of the last run made with RunOptions::stats.
+    [[nodiscard]] const RunStats& last_run_stats() const noexcept;
+
+private:
+    friend class Graph;
+    friend class TaskContext;
+    explicit CompiledGraph(std::unique_ptr<detail::CompiledData> d) noexcept;
+    void run_impl(scheduler::Executor& exec, const RunOptions& options);
+
+    std::unique_ptr<detail::CompiledData> d_;
+};
+
+}  // namespace settee::runtime

@@ -1,0 +1,53 @@
+// settee/runtime/task_context.hpp — what a running task may ask of the run it belongs to.
+#pragma once
+
+#include <cstdint>
+
+#include "settee/runtime/strategy.hpp"
+#include "settee/runtime/task_id.hpp"
+
+namespace settee::scheduler {
+class Executor;
+}
+
+namespace settee::runtime {
+
+class CompiledGraph;
+
+namespace detail {
+struct RunState;
+}
+
+/// Passed to task closures that take a `TaskContext&` (closures may also take nothing). Valid
+/// only during the call; the task's own thread only.
+///
+///   graph.emit("solve", [&](TaskContext& ctx) {
+///       while (residual() > tol) ctx.run(cg_iteration);   // sub-graph; the worker is not blocked
+///   });
+class TaskContext {
+public:
+    /// The executor the run is on.
+    [[nodiscard]] scheduler::Executor& executor() const noexcept;
+    /// The calling worker's index (Executor::current_worker(); -1 on a thread outside the pool).
+    [[nodiscard]] int worker() const noexcept;
+    /// The running task.
+    [[nodiscard]] TaskId task() const noexcept { return task_; }
+    /// The strategy of the run.
+    [[nodiscard]] Strategy strategy() const noexcept;
+    /// True once another task of this run has thrown: the rest of the run is being skipped.
+    [[nodiscard]] bool cancelled() const noexcept;
+
+    /// Runs `graph` to completion as part of this task, on the same executor with the same
+    /// strategy, and rethrows its first exception. Waits with Executor::suspend(): on a fiber the
+    /// worker runs other jobs meanwhile; without fibers it helps. `graph` must not be running
+    /// already (std::logic_error).
+    void run(CompiledGraph& graph) const;
+
+    TaskContext(detail::RunState& run, std::uint32_t task) noexcept : run_(&run), task_{task} {}
+
+private:
+    detail::RunState* run_;
+    TaskId task_;
+};
+
+}  // namespace settee::runtime

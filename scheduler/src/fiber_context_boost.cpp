@@ -1,0 +1,269 @@
+// scheduler/src/fiber_context_boost.cpp — FiberContext on Boost.Context (every non-Windows target).
+//
+// How the contract maps onto boost::context::fiber (see the design note in fiber_context.hpp):
+//
+// - A suspended context owns the Boost handle of its saved state (`suspended_`); a running one
+//   holds a null handle. switch_to(from, to) takes to's handle and calls resume_with(Arrival).
+//   Boost runs Arrival on top of to's stack with the handle of the context just left, which it
+//   creates only after `from` is completely saved. Arrival stores it into `from` and then runs
+//   the hook. So by the time the hook can publish `from`, from->suspended_ is valid. Arrival
+//   returns a null handle, which is what every resume_with in this file then returns.
+// - First start: Boost's fiber_entry trampoline is parked right after creation; Arrival runs on
+//   top of it, then Boost calls FiberStart, which calls entry(arg).
+// - Ending: final_switch does the same as switch_to; the handle Arrival stores is never resumed.
+//   destroy() does NOT let ~fiber run on a live handle: that would resume the fiber to throw
+//   boost::context::detail::forced_unwind from its suspension point, i.e. through the noexcept
+//   switch_to, which terminates. Instead the handle is kept in a union that is never destroyed
+//   and the stack mapping is released directly. That skips Boost's control block on the stack,
+//   which is sound because its members (stack_context, the allocator, FiberStart) are trivially
+//   destructible (static_assert below) and Boost keeps no other record of a fiber.
+//   Consequence: forced unwinding never happens; a fiber that started and has not finished must
+//   not be destroyed (asserted), and objects alive on a fiber stack at final_switch are leaked.
+// - Exceptions: FiberStart calls the entry through the noexcept run_entry, so an exception that
+//   escapes an entry calls std::terminate on the fiber, before Boost's trampoline sees it.
+// - The guard page: protected_fixedsize_stack only asserts that its mprotect succeeded; create()
+//   repeats the (idempotent) mprotect and fails with std::system_error if the guard is missing,
+//   so a process short of mappings gets an error instead of an unguarded stack.
+#if !defined(_WIN32)
+
+#include "fiber_context.hpp"
+
+#include <boost/context/fiber.hpp>
+#include <boost/context/preallocated.hpp>
+#include <boost/context/protected_fixedsize_stack.hpp>
+#include <boost/context/stack_context.hpp>
+#include <boost/context/stack_traits.hpp>
+
+#include <sys/mman.h>
+
+#include <algorithm>
+#include <cassert>
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <memory>
+#include <new>
+#include <system_error>
+#include <type_traits>
+#include <utility>
+
+#if defined(__SANITIZE_THREAD__)
+#define SETTEE_FIBER_TSAN 1
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+#define SETTEE_FIBER_TSAN 1
+#endif
+#endif
+
+#if defined(__SANITIZE_ADDRESS__)
+#define SETTEE_FIBER_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define SETTEE_FIBER_ASAN 1
+#endif
+#endif
+
+#if defined(SETTEE_FIBER_TSAN)
+#include <sanitizer/tsan_interface.h>
+#endif
+#if defined(SETTEE_FIBER_ASAN)
+#include <sanitizer/common_interface_defs.h>
+#endif
+
+namespace settee::scheduler::detail {
+namespace {
+
+namespace bctx = boost::context;
+
+struct BoostFiberContext final : FiberContext {
+    BoostFiberContext() noexcept : suspended_{} {}
+    // Deliberately leaves suspended_ alone: see "Ending" in the file comment.
+    ~BoostFiberContext() {}
+
+    // Valid while this context is suspended (or finished), null while it runs.
+    union {
+        bctx::fiber suspended_;
+    };
+    // The fiber's mapping (guard page included); sp == nullptr for a thread context.
+    bctx::stack_context stack_{};
+    Entry entry_ = nullptr;
+    void* arg_ = nullptr;
+    // Written by the fiber itself, read by destroy() after the final hook handed it over.
+    bool started_ = false;
+    bool finished_ = false;
+#if defined(SETTEE_FIBER_TSAN)
+    void* tsan_fiber_ = nullptr;
+#endif
+#if defined(SETTEE_FIBER_ASAN)
+    // ASan's fake stack of this context while it is switched out; its stack extent (a thread
+    // context learns its own from the first switch away from it).
+    void* asan_fake_stack_ = nullptr;
+    const void* asan_stack_bottom_ = nullptr;
+    std::size_t asan_stack_size_ = 0;
+#endif
+};
+
+BoostFiberContext* impl(FiberContext* c) noexcept {
+    return static_cast<BoostFiberContext*>(c);
+}
+
+// Sanitizer bookkeeping, called right before the jump (leaving) and first thing on the target's
+// stack (arriving). Both compile to nothing in ordinary builds.
+void sanitizer_leave(BoostFiberContext* from, BoostFiberContext* to, bool for_good) noexcept {
+#if defined(SETTEE_FIBER_ASAN)
+    __sanitizer_start_switch_fiber(for_good ? nullptr : &from->asan_fake_stack_,
+                                   to->asan_stack_bottom_, to->asan_stack_size_);
+#else
+    (void)from;
+    (void)for_good;
+#endif
+#if defined(SETTEE_FIBER_TSAN)
+    __tsan_switch_to_fiber(to->tsan_fiber_, 0);
+#else
+    (void)to;
+#endif
+}
+
+void sanitizer_arrive(BoostFiberContext* from, BoostFiberContext* to) noexcept {
+#if defined(SETTEE_FIBER_ASAN)
+    __sanitizer_finish_switch_fiber(to->asan_fake_stack_, &from->asan_stack_bottom_,
+                                    &from->asan_stack_size_);
+#else
+    (void)from;
+    (void)to;
+#endif
+}
+
+// Runs on top of the target's stack, with `from` completely saved into `left`.
+struct Arrival {
+    BoostFiberContext* from;
+    BoostFiberContext* to;
+    FiberContext::Hook hook;
+    void* hook_arg;
+
+    bctx::fiber operator()(bctx::fiber&& left) const noexcept {
+        sanitizer_arrive(from, to);
+        assert(!from->suspended_ && "switch_to: `from` was not the running context");
+        from->suspended_ = std::move(left);
+        if (hook != nullptr) {
+            hook(hook_arg);
+        }
+        return bctx::fiber{};
+    }
+};
+
+[[noreturn]] void run_entry(BoostFiberContext* self) noexcept {
+    self->started_ = true;
+    self->entry_(self->arg_);
+    std::fputs("settee: a FiberContext entry returned; it must end with final_switch\n", stderr);
+    std::abort();
+}
+
+// Boost's context function. Its argument is the null handle Arrival returned.
+struct FiberStart {
+    BoostFiberContext* self;
+
+    bctx::fiber operator()(bctx::fiber&& /*null*/) const { run_entry(self); }
+};
+
+using StackAllocator = bctx::protected_fixedsize_stack;
+
+// destroy() skips the destructor of Boost's control block on the fiber stack; these are its
+// members besides the stack_context.
+static_assert(std::is_trivially_destructible_v<StackAllocator>);
+static_assert(std::is_trivially_destructible_v<FiberStart>);
+static_assert(std::is_trivially_destructible_v<bctx::stack_context>);
+
+}  // namespace
+
+FiberContext* FiberContext::adopt_current_thread() {
+    auto c = std::make_unique<BoostFiberContext>();
+#if defined(SETTEE_FIBER_TSAN)
+    c->tsan_fiber_ = __tsan_get_current_fiber();
+#endif
+    return c.release();
+}
+
+FiberContext* FiberContext::create(std::size_t stack_bytes, Entry entry, void* arg) {
+    assert(entry != nullptr);
+    auto c = std::make_unique<BoostFiberContext>();
+    c->entry_ = entry;
+    c->arg_ = arg;
+
+    StackAllocator allocator(std::max(stack_bytes, bctx::stack_traits::minimum_size()));
+    c->stack_ = allocator.allocate();  // throws std::bad_alloc
+    void* guard = static_cast<char*>(c->stack_.sp) - c->stack_.size;
+    if (::mprotect(guard, bctx::stack_traits::page_size(), PROT_NONE) != 0) {
+        const int error = errno;
+        allocator.deallocate(c->stack_);
+        throw std::system_error(error, std::generic_category(), "fiber stack guard page");
+    }
+
+#if defined(SETTEE_FIBER_TSAN)
+    // Boost enters the new stack once while constructing (and parks there): let TSan account that
+    // frame to the new fiber instead of leaving it on this thread's shadow stack.
+    void* const creator = __tsan_get_current_fiber();
+    c->tsan_fiber_ = __tsan_create_fiber(0);
+    __tsan_switch_to_fiber(c->tsan_fiber_, 0);
+#endif
+    c->suspended_ = bctx::fiber(std::allocator_arg,
+                                bctx::preallocated(c->stack_.sp, c->stack_.size, c->stack_),
+                                allocator, FiberStart{c.get()});
+#if defined(SETTEE_FIBER_TSAN)
+    __tsan_switch_to_fiber(creator, 0);
+#endif
+#if defined(SETTEE_FIBER_ASAN)
+    c->asan_stack_bottom_ = guard;
+    c->asan_stack_size_ = c->stack_.size;
+#endif
+    return c.release();
+}
+
+void FiberContext::destroy(FiberContext* base) noexcept {
+    if (base == nullptr) {
+        return;
+    }
+    BoostFiberContext* c = impl(base);
+    if (c->stack_.sp == nullptr) {
+        assert(!c->suspended_ && "destroy: a thread context must be the running context");
+    } else {
+        assert((!c->started_ || c->finished_) && "destroy: fiber started but did not finish");
+#if defined(SETTEE_FIBER_TSAN)
+        __tsan_destroy_fiber(c->tsan_fiber_);
+#endif
+        StackAllocator{}.deallocate(c->stack_);
+    }
+    delete c;
+}
+
+void FiberContext::switch_to(FiberContext* from_base, FiberContext* to_base, Hook hook,
+                             void* hook_arg) noexcept {
+    BoostFiberContext* from = impl(from_base);
+    BoostFiberContext* to = impl(to_base);
+    assert(from != to);
+    assert(to->suspended_ && "switch_to: `to` is not suspended");
+    assert(!to->finished_ && "switch_to: `to` has finished");
+    sanitizer_leave(from, to, false);
+    bctx::fiber back = std::move(to->suspended_).resume_with(Arrival{from, to, hook, hook_arg});
+    // Whoever switched back to `from` ran an Arrival, which returns a null handle.
+    assert(!back);
+}
+
+void FiberContext::final_switch(FiberContext* from_base, FiberContext* to_base, Hook hook,
+                                void* hook_arg) noexcept {
+    BoostFiberContext* from = impl(from_base);
+    BoostFiberContext* to = impl(to_base);
+    assert(from != to);
+    assert(from->stack_.sp != nullptr && "final_switch: only a fiber can finish");
+    assert(to->suspended_ && "final_switch: `to` is not suspended");
+    from->finished_ = true;
+    sanitizer_leave(from, to, true);
+    bctx::fiber back = std::move(to->suspended_).resume_with(Arrival{from, to, hook, hook_arg});
+    (void)back;
+    std::fputs("settee: a FiberContext was resumed after final_switch\n", stderr);
+    std::abort();
+}
+
+}  // namespace settee::scheduler::detail
+
+#endif  // !defined(_WIN32)

@@ -17,6 +17,8 @@ find_package(TBB CONFIG QUIET)
 find_package(OpenMP QUIET)
 
 file(GLOB settee_bench_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+# settee_stress.cpp is its own program (settee-stress, bench/stress.cmake).
+list(FILTER settee_bench_sources EXCLUDE REGEX "/settee_stress\\.cpp$")
 
 add_executable(settee-bench ${settee_bench_sources})
 target_include_directories(settee-bench PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
@@ -67,3 +69,6 @@ if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/fiber_switch.cpp")
   set_property(SOURCE "${CMAKE_CURRENT_SOURCE_DIR}/fiber_switch.cpp" APPEND PROPERTY
                INCLUDE_DIRECTORIES "${PROJECT_SOURCE_DIR}/scheduler/src")
 endif()
+
+# settee-stress: the runtime stress tester and its short ctest.
+include("${CMAKE_CURRENT_SOURCE_DIR}/stress.cmake" OPTIONAL)

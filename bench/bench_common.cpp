@@ -122,6 +122,7 @@ void Reporter::note(std::string text) {
 
 void Reporter::finish() {
     if (!table_) return;
+    if (SETTEE_BENCH_ISATTY(2)) std::cerr << "\r\033[K" << std::flush;  // erase the progress line
     if (rows_.empty() && notes_.empty()) return;
 
     // Reference (oneTBB) median per instance and thread count, for the "vs tbb" column. If
@@ -296,7 +297,8 @@ bool BenchContext::skip_serial_strategy(scheduler::Strategy s, unsigned threads)
 }
 
 void BenchContext::progress(std::string_view what) const {
-    if (reporter_.table_mode()) std::cerr << "  running " << what << "...\r" << std::flush;
+    // Only for a human watching a terminal: "\r" + erase-line keeps it to one line.
+    if (reporter_.table_mode() && SETTEE_BENCH_ISATTY(2)) std::cerr << "\r\033[K  running " << what << "..." << std::flush;
 }
 
 }  // namespace settee::bench

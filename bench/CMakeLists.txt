@@ -20,6 +20,20 @@ file(GLOB settee_bench_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.
 # settee_stress.cpp is its own program (settee-stress, bench/stress.cmake).
 list(FILTER settee_bench_sources EXCLUDE REGEX "/settee_stress\\.cpp$")
 
+# The fiber switch benchmark drives the scheduler's private FiberContext directly: it needs the
+# header from scheduler/src and a scheduler built with a fiber backend (whose objects, with
+# Boost.Context, come with settee::scheduler).
+set(settee_bench_fiber OFF)
+if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/fiber_switch.cpp")
+  get_target_property(settee_bench_scheduler_sources settee_scheduler SOURCES)
+  if(settee_bench_scheduler_sources MATCHES "fiber_context_")
+    set(settee_bench_fiber ON)
+  else()
+    message(STATUS "settee-bench: the scheduler has no fiber backend here, no `fiber` subcommand")
+    list(FILTER settee_bench_sources EXCLUDE REGEX "/fiber_switch\\.cpp$")
+  endif()
+endif()
+
 add_executable(settee-bench ${settee_bench_sources})
 target_include_directories(settee-bench PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}")
 target_link_libraries(settee-bench PRIVATE settee::scheduler CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -63,8 +77,7 @@ if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/graph_main.cpp")
   target_compile_definitions(settee-bench PRIVATE SETTEE_BENCH_HAS_GRAPH)
 endif()
 
-if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/fiber_switch.cpp")
-  # The fiber switch benchmark drives the scheduler's private fiber context directly.
+if(settee_bench_fiber)
   target_compile_definitions(settee-bench PRIVATE SETTEE_BENCH_HAS_FIBER)
   set_property(SOURCE "${CMAKE_CURRENT_SOURCE_DIR}/fiber_switch.cpp" APPEND PROPERTY
                INCLUDE_DIRECTORIES "${PROJECT_SOURCE_DIR}/scheduler/src")

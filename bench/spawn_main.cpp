@@ -6,6 +6,8 @@
 //           children, then waits for them. tasks = spawns = 10 + 100 + ... + 10^d.
 //   flat    N empty tasks spawned one after another by one thread, then one wait. Each task sets
 //           its own byte (so the result is checkable); tasks = N.
+//   nqueens count the placements of n queens (bitmask board): every node spawns one task per
+//           free square of its row, then waits for them. tasks = spawns (counted serially).
 // The same structure runs on every runtime:
 //   settee  Task fork/join (fib, skynet) and TaskGroup (flat) on make_executor() of each strategy;
 //           the root is a Task forked and joined from the main thread (see run_root), or with
@@ -114,6 +116,59 @@ std::uint64_t skynet_settee(Executor& ex, std::uint64_t num, std::uint64_t size)
     return skynet_settee_children(ex, num, size / kSkynetWidth, 0);
 }
 
+// n-queens state: the queens placed so far as column and diagonal masks.
+struct Board {
+    unsigned n, row;
+    std::uint32_t cols, diag1, diag2;
+    [[nodiscard]] std::uint32_t free() const noexcept {
+        return ~(cols | diag1 | diag2) & ((std::uint32_t{1} << n) - 1);
+    }
+    [[nodiscard]] Board place(std::uint32_t bit) const noexcept {
+        return {n, row + 1, cols | bit, (diag1 | bit) << 1, (diag2 | bit) >> 1};
+    }
+};
+
+// Solutions of n-queens (OEIS A000170), n = 0..16: the check for the nqueens workload.
+constexpr std::uint64_t kQueensSolutions[] = {1, 1, 0, 0, 2, 10, 4, 40, 92, 352, 724, 2680, 14200,
+                                              73712, 365596, 2279184, 14772512};
+
+std::uint64_t nqueens_serial(const Board& b) {
+    if (b.row == b.n) return 1;
+    std::uint64_t sum = 0;
+    for (std::uint32_t avail = b.free(); avail != 0; avail &= avail - 1)
+        sum += nqueens_serial(b.place(avail & (~avail + 1)));
+    return sum;
+}
+
+// Spawns made by the nqueens workload: one per child of every node.
+std::uint64_t nqueens_spawns(const Board& b) {
+    if (b.row == b.n) return 0;
+    std::uint64_t s = 0;
+    for (std::uint32_t avail = b.free(); avail != 0; avail &= avail - 1)
+        s += 1 + nqueens_spawns(b.place(avail & (~avail + 1)));
+    return s;
+}
+
+std::uint64_t nqueens_settee(Executor& ex, const Board& b);
+
+// Spawns one child per bit of `avail`, each frame on this stack, joined newest first.
+std::uint64_t nqueens_settee_children(Executor& ex, const Board& b, std::uint32_t avail) {
+    const Board child = b.place(avail & (~avail + 1));
+    avail &= avail - 1;
+    std::uint64_t mine = 0;
+    Task t{ex, [&mine, &ex, child] { mine = nqueens_settee(ex, child); }};
+    t.fork();
+    const std::uint64_t rest = avail != 0 ? nqueens_settee_children(ex, b, avail) : 0;
+    t.join();
+    return mine + rest;
+}
+
+std::uint64_t nqueens_settee(Executor& ex, const Board& b) {
+    if (b.row == b.n) return 1;
+    const std::uint32_t avail = b.free();
+    return avail != 0 ? nqueens_settee_children(ex, b, avail) : 0;
+}
+
 struct FlatTask {
     std::uint8_t* flags;
     std::size_t i;
@@ -131,6 +186,19 @@ std::uint64_t fib_tbb(unsigned n) {
     const std::uint64_t b = fib_tbb(n - 2);
     g.wait();
     return a + b;
+}
+
+std::uint64_t nqueens_tbb(const Board& b) {
+    if (b.row == b.n) return 1;
+    std::uint64_t sums[32];
+    unsigned k = 0;
+    tbb::task_group g;
+    for (std::uint32_t avail = b.free(); avail != 0; avail &= avail - 1, ++k)
+        g.run([&sums, k, child = b.place(avail & (~avail + 1))] { sums[k] = nqueens_tbb(child); });
+    g.wait();
+    std::uint64_t sum = 0;
+    for (unsigned i = 0; i < k; ++i) sum += sums[i];
+    return sum;
 }
 
 std::uint64_t skynet_tbb(std::uint64_t num, std::uint64_t size) {
@@ -174,6 +242,21 @@ std::uint64_t skynet_omp(std::uint64_t num, std::uint64_t size) {
     return sum;
 }
 
+std::uint64_t nqueens_omp(const Board& b) {
+    if (b.row == b.n) return 1;
+    std::uint64_t sums[32];
+    unsigned k = 0;
+    for (std::uint32_t avail = b.free(); avail != 0; avail &= avail - 1, ++k) {
+        const Board child = b.place(avail & (~avail + 1));
+#pragma omp task shared(sums) firstprivate(child, k)
+        sums[k] = nqueens_omp(child);
+    }
+#pragma omp taskwait
+    std::uint64_t sum = 0;
+    for (unsigned i = 0; i < k; ++i) sum += sums[i];
+    return sum;
+}
+
 void flat_omp(std::uint8_t* flags, std::size_t n) {
     for (std::size_t i = 0; i < n; ++i) {
 #pragma omp task firstprivate(flags, i)
@@ -198,10 +281,11 @@ std::uint64_t omp_root(unsigned threads, F&& f) {
 // ---- driver -------------------------------------------------------------------------------
 
 struct SpawnOptions {
-    std::vector<std::string> workloads{"fib", "skynet", "flat"};
+    std::vector<std::string> workloads{"fib", "skynet", "flat", "nqueens"};
     unsigned fib_n = 32;
     unsigned skynet_depth = 6;
     std::size_t flat_n = 1000000;
+    unsigned queens = 12;
 };
 
 class SpawnBench {
@@ -213,6 +297,7 @@ public:
             if (w == "fib") run_fib();
             if (w == "skynet") run_skynet();
             if (w == "flat") run_flat();
+            if (w == "nqueens") run_nqueens();
         }
     }
 
@@ -327,6 +412,21 @@ private:
         }
     }
 
+    void run_nqueens() {
+        const Board root{o_.queens, 0, 0, 0, 0};
+        const std::uint64_t tasks = nqueens_spawns(root), expected = kQueensSolutions[o_.queens];
+        for (unsigned threads : ctx_.options().threads) {
+            serial_row("nqueens", threads, tasks, expected, [root] { return nqueens_serial(root); });
+            settee_rows("nqueens", threads, tasks, expected, [root](Executor& ex) { return nqueens_settee(ex, root); });
+#ifdef SETTEE_BENCH_HAS_TBB
+            tbb_row("nqueens", threads, tasks, expected, [root] { return nqueens_tbb(root); });
+#endif
+#ifdef SETTEE_BENCH_HAS_OMP
+            omp_row("nqueens", threads, tasks, expected, [root] { return nqueens_omp(root); });
+#endif
+        }
+    }
+
     void run_flat() {
         const std::size_t n = o_.flat_n;
         std::vector<std::uint8_t> flags(n);
@@ -417,10 +517,10 @@ private:
 
 void register_spawn(CLI::App& app, BenchContext& ctx) {
     auto opts = std::make_shared<SpawnOptions>();
-    CLI::App* sub = app.add_subcommand("spawn", "Fork-join spawn cost: fib, skynet, flat");
-    sub->add_option("-w,--workload", opts->workloads, "Workloads, comma-separated: fib, skynet, flat")
+    CLI::App* sub = app.add_subcommand("spawn", "Fork-join spawn cost: fib, skynet, flat, nqueens");
+    sub->add_option("-w,--workload", opts->workloads, "Workloads, comma-separated: fib, skynet, flat, nqueens")
         ->delimiter(',')
-        ->check(CLI::IsMember({"fib", "skynet", "flat"}))
+        ->check(CLI::IsMember({"fib", "skynet", "flat", "nqueens"}))
         ->capture_default_str();
     sub->add_option("--fib-n", opts->fib_n, "n of fib(n); spawns = fib(n+1)-1")
         ->check(CLI::Range(2u, 45u))
@@ -430,6 +530,9 @@ void register_spawn(CLI::App& app, BenchContext& ctx) {
         ->capture_default_str();
     sub->add_option("--flat-n", opts->flat_n, "Number of flat empty tasks")
         ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 32))
+        ->capture_default_str();
+    sub->add_option("--queens", opts->queens, "Board size of nqueens")
+        ->check(CLI::Range(1u, 16u))
         ->capture_default_str();
     ctx.add_command(sub, [&ctx, opts] { SpawnBench{ctx, *opts}.run(); });
 }

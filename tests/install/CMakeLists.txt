@@ -37,7 +37,11 @@ add_executable(settee-consumer main.cpp)
 target_link_libraries(settee-consumer PRIVATE settee::scheduler)
 if(TARGET settee::runtime)
     target_link_libraries(settee-consumer PRIVATE settee::runtime)
+    target_compile_definitions(settee-consumer PRIVATE SETTEE_CONSUMER_WITH_RUNTIME=1)
 endif()
-# The umbrella target must resolve as well.
+# The umbrella target must carry every layer.
 add_executable(settee-consumer-umbrella main.cpp)
 target_link_libraries(settee-consumer-umbrella PRIVATE settee::settee)
+if(TARGET settee::runtime)
+    target_compile_definitions(settee-consumer-umbrella PRIVATE SETTEE_CONSUMER_WITH_RUNTIME=1)
+endif()

@@ -9,6 +9,13 @@
 
 #include <settee/scheduler/scheduler.hpp>
 
+#if defined(SETTEE_CONSUMER_WITH_RUNTIME)
+#include <algorithm>
+#include <vector>
+
+#include <settee/runtime/synthetic_graph.hpp>
+#endif
+
 namespace {
 
 namespace ss = settee::scheduler;
@@ -67,11 +74,77 @@ bool check(std::string_view strategy) {
     return ok;
 }
 
+#if defined(SETTEE_CONSUMER_WITH_RUNTIME)
+// Runs a generated 2D wavefront level by level on the work-stealing executor and checks that
+// every task ran once, after all of its predecessors.
+struct StampJob : ss::Job {
+    std::atomic<std::uint32_t>* clock = nullptr;
+    std::uint32_t* stamp = nullptr;
+    std::atomic<std::uint32_t>* runs = nullptr;
+    ss::WaitCounter* pending = nullptr;
+
+    StampJob() {
+        fn = [](ss::Job& j) noexcept {
+            auto& self = static_cast<StampJob&>(j);
+            *self.stamp = self.clock->fetch_add(1, std::memory_order_relaxed) + 1;
+            self.runs->fetch_add(1, std::memory_order_relaxed);
+            self.pending->done();
+        };
+    }
+};
+
+bool check_runtime() {
+    namespace sr = settee::runtime;
+    const sr::SyntheticGraph graph = sr::make_synthetic_graph(sr::Shape::wavefront, 400, 7);
+    const std::uint32_t n = graph.size();
+
+    std::vector<std::uint32_t> level(n, 0);
+    std::uint32_t levels = 0;
+    for (const std::uint32_t t : sr::topological_order(graph)) {
+        for (const std::uint32_t p : graph.predecessors(t)) level[t] = std::max(level[t], level[p] + 1);
+        levels = std::max(levels, level[t] + 1);
+    }
+
+    ss::Options options;
+    options.threads = 2;
+    const std::unique_ptr<ss::Executor> exec = ss::make_executor(options);
+    std::vector<StampJob> jobs(n);
+    std::vector<std::uint32_t> stamps(n, 0);
+    std::atomic<std::uint32_t> clock{0};
+    std::atomic<std::uint32_t> runs{0};
+    for (std::uint32_t l = 0; l < levels; ++l) {
+        ss::WaitCounter pending{*exec};
+        for (std::uint32_t t = 0; t < n; ++t) {
+            if (level[t] != l) continue;
+            jobs[t].clock = &clock;
+            jobs[t].stamp = &stamps[t];
+            jobs[t].runs = &runs;
+            jobs[t].pending = &pending;
+            pending.add(1);
+            exec->submit(jobs[t]);
+        }
+        exec->wait(pending);
+    }
+
+    bool ordered = true;
+    for (std::uint32_t t = 0; t < n; ++t)
+        for (const std::uint32_t p : graph.predecessors(t)) ordered = ordered && stamps[p] < stamps[t];
+    const bool ok = runs.load() == n && ordered;
+    std::printf("runtime      %s: %u tasks, %zu edges, %u levels, %u runs, order %s: %s\n",
+                graph.describe().c_str(), n, graph.edge_count(), levels, runs.load(),
+                ordered ? "kept" : "BROKEN", ok ? "ok" : "WRONG");
+    return ok;
+}
+#endif
+
 }  // namespace
 
 int main() {
     bool ok = true;
     for (const char* strategy : {"ws", "ws-locality", "central", "serial"}) ok = check(strategy) && ok;
+#if defined(SETTEE_CONSUMER_WITH_RUNTIME)
+    ok = check_runtime() && ok;
+#endif
     std::printf("hwloc: %s, fibers: %s, default threads: %u\n", ss::has_hwloc() ? "yes" : "no",
                 ss::has_fibers() ? "yes" : "no", ss::default_thread_count());
     std::puts(ok ? "settee consumer: all checks passed" : "settee consumer: FAILED");

@@ -1,0 +1,243 @@
+// bench/graph_main.cpp — `settee-bench graph`: replaying prebuilt synthetic task graphs.
+//
+//   settee-bench graph [--shape chain,tree,...] [--tasks 1000,10000,...] [--cost empty]
+//                      [--seed 1] [--graph-strategy fine,coarse,static,affinity] [--threads 1,2]
+//
+// For every (shape, size, thread count) the same graph runs on settee (each graph strategy on
+// each selected executor strategy), oneTBB flow_graph (continue_nodes, built once, replayed),
+// OpenMP tasks with `depend` clauses, and a serial loop over a topological order (the floor).
+// One JSON line per configuration: the standard fields of bench_common.hpp plus `shape`, `edges`,
+// `cost`, `seed`, `replays_per_rep`, `replays_per_s` and, where a graph is built ahead of the
+// replays, `build_ns_per_task`. Every repetition is validated (graph_workload.hpp).
+//
+// Default sizes are 1e3, 1e4, 1e5 and 1e6 tasks, but the 1e6 size only runs for the shapes whose
+// replays are cheap on every peer (chain, fanout, wavefront): on the others OpenMP with two
+// threads costs microseconds per task and a million-task graph alone would take minutes. Name
+// sizes with --tasks to run any of them on any shape.
+#include "bench_common.hpp"
+
+#ifdef SETTEE_BENCH_HAS_RUNTIME
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+#include <iostream>
+#include <memory>
+#include <stdexcept>
+
+#include "graph_workload.hpp"
+
+namespace settee::bench {
+namespace graph {
+
+Checker::Checker(const runtime::SyntheticGraph& graph, const runtime::BusyWork& work)
+    : graph_(graph), work_(work), count_(new std::atomic<std::uint32_t>[graph.size()]) {
+    reset();
+}
+
+void Checker::reset() noexcept {
+    for (std::uint32_t t = 0; t < graph_.size(); ++t) count_[t].store(0, std::memory_order_relaxed);
+    violations_.store(0, std::memory_order_relaxed);
+    replays_done_ = 0;
+}
+
+TaskBody Checker::body() noexcept {
+    TaskBody b;
+    b.pred_begin = graph_.pred_begin.data();
+    b.preds = graph_.preds.data();
+    b.count = count_.get();
+    b.cost_ns = graph_.total_cost_ns() == 0 ? nullptr : graph_.cost_ns.data();
+    b.work = &work_;
+    b.violations = &violations_;
+    return b;
+}
+
+std::uint64_t Checker::finish_rep(unsigned replays, const char* who) {
+    replays_done_ += replays;
+    const std::uint64_t violations = violations_.load(std::memory_order_relaxed);
+    std::uint64_t wrong = 0;
+    std::uint32_t first_wrong = 0;
+    for (std::uint32_t t = graph_.size(); t-- > 0;)
+        if (count_[t].load(std::memory_order_relaxed) != replays_done_) {
+            ++wrong;
+            first_wrong = t;
+        }
+    if (violations == 0 && wrong == 0) return graph_.size();
+    std::cerr << "settee-bench graph: " << who << " on " << graph_.describe() << ": " << violations
+              << " order violations, " << wrong << " tasks with a wrong run count";
+    if (wrong != 0)
+        std::cerr << " (first: task " << first_wrong << " ran " << count_[first_wrong].load() << " times, expected "
+                  << replays_done_ << ")";
+    std::cerr << '\n';
+    return (1ULL << 63) | (wrong << 32) | (violations & 0xffffffffULL);
+}
+
+void report(const RunSpec& spec, const std::string& runtime_name, const std::string& strategy, Timing timing,
+            double build_ns, Json extra) {
+    const runtime::SyntheticGraph& g = spec.gc->graph;
+    Record r;
+    r.bench = "graph";
+    r.runtime = runtime_name;
+    r.strategy = strategy;
+    r.threads = spec.threads;
+    r.tasks = g.size();
+    std::vector<double> sorted = timing.rep_ns;
+    std::sort(sorted.begin(), sorted.end());
+    const double median = sorted.empty() ? 0.0
+                          : sorted.size() % 2 ? sorted[sorted.size() / 2]
+                                              : 0.5 * (sorted[sorted.size() / 2 - 1] + sorted[sorted.size() / 2]);
+    r.timing = std::move(timing);
+    r.extra["shape"] = runtime::to_string(g.shape);
+    r.extra["edges"] = g.edge_count();
+    r.extra["cost"] = g.cost.to_string();
+    r.extra["seed"] = g.seed;
+    r.extra["replays_per_rep"] = spec.gc->replays_per_rep;
+    r.extra["replays_per_s"] = median > 0 ? std::round(1e9 / median * 10.0) / 10.0 : 0.0;
+    if (build_ns >= 0)
+        r.extra["build_ns_per_task"] = std::round(build_ns / std::max<double>(1, g.size()) * 1000.0) / 1000.0;
+    for (const auto& [key, value] : extra.items()) r.extra[key] = value;
+    spec.ctx->reporter().report(std::move(r), g.size());
+}
+
+void run_serial(const RunSpec& spec) {
+    const TaskBody body = spec.checker->body();
+    const std::vector<std::uint32_t>& order = spec.gc->order;
+    Timing t = time_replays(spec, "serial", [&] {
+        for (const std::uint32_t task : order) body(task);
+    });
+    report(spec, "serial", "topo-loop", std::move(t), -1.0);
+}
+
+namespace {
+
+struct GraphOptions {
+    std::vector<std::string> shapes;
+    std::vector<std::uint32_t> tasks;
+    std::string cost = "empty";
+    std::uint64_t seed = 1;
+    unsigned min_tasks_per_rep = 100000;
+    SetteeOptions settee;
+};
+
+bool default_million(runtime::Shape s) {
+    return s == runtime::Shape::chain || s == runtime::Shape::fanout || s == runtime::Shape::wavefront;
+}
+
+void run_graph(BenchContext& ctx, const GraphOptions& opt, bool tasks_given) {
+    std::vector<runtime::Shape> shapes;
+    for (const auto& s : opt.shapes) shapes.push_back(runtime::parse_shape(s));
+    const runtime::CostModel cost = runtime::CostModel::parse(opt.cost);
+    const runtime::BusyWork work;
+
+    std::vector<unsigned> threads = ctx.options().threads;
+    std::sort(threads.begin(), threads.end());
+    threads.erase(std::unique(threads.begin(), threads.end()), threads.end());
+
+    if (!tasks_given)
+        ctx.reporter().note("graph: the 1e6-task size runs only for chain, fanout and wavefront by default "
+                            "(--tasks 1000000 runs it for every shape)");
+    for (const runtime::Shape shape : shapes) {
+        for (const std::uint32_t n : opt.tasks) {
+            if (!tasks_given && n > 100000 && !default_million(shape)) continue;
+            GraphCase gc;
+            gc.graph = runtime::make_synthetic_graph(shape, n, opt.seed, cost);
+            gc.order = runtime::topological_order(gc.graph);
+            gc.replays_per_rep = std::max<unsigned>(1, opt.min_tasks_per_rep / gc.graph.size());
+            gc.work = &work;
+            Checker checker(gc.graph, work);
+
+            for (const unsigned t : threads) {
+                RunSpec spec{&ctx, &opt.settee, &gc, &checker, t, ctx.options().reps};
+                const std::string what =
+                    std::string(runtime::to_string(shape)) + " " + std::to_string(gc.graph.size()) + " tasks, " +
+                    std::to_string(t) + " threads";
+                if (ctx.wants("serial") && t == threads.front()) {
+                    ctx.progress("serial " + what);
+                    RunSpec one = spec;
+                    one.threads = 1;
+                    run_serial(one);
+                }
+                if (ctx.wants("settee")) {
+                    ctx.progress("settee " + what);
+                    run_settee(spec);
+                }
+#ifdef SETTEE_BENCH_HAS_TBB
+                if (ctx.wants("tbb")) {
+                    ctx.progress("tbb " + what);
+                    run_tbb(spec);
+                }
+#endif
+#ifdef SETTEE_BENCH_HAS_OMP
+                if (ctx.wants("omp")) {
+                    ctx.progress("omp " + what);
+                    run_omp(spec);
+                }
+#endif
+            }
+        }
+    }
+}
+
+}  // namespace
+}  // namespace graph
+
+void register_graph(CLI::App& app, BenchContext& ctx) {
+    auto opt = std::make_shared<graph::GraphOptions>();
+    for (const runtime::Shape s : runtime::all_shapes) opt->shapes.emplace_back(runtime::to_string(s));
+    opt->tasks = {1000, 10000, 100000, 1000000};
+
+    CLI::App* sub = app.add_subcommand("graph", "Replay prebuilt synthetic task graphs: settee strategies vs "
+                                                "oneTBB flow_graph, OpenMP depend tasks and a serial loop");
+    sub->add_option("--shape", opt->shapes, "Shapes, comma-separated: chain, tree, fanout, forkjoin, wavefront, "
+                                            "layered, random, series_parallel")
+        ->delimiter(',')
+        ->capture_default_str();
+    CLI::Option* tasks = sub->add_option("-n,--tasks", opt->tasks, "Graph sizes (tasks), comma-separated")
+                             ->delimiter(',')
+                             ->check(CLI::Range(1u, 1u << 30))
+                             ->capture_default_str();
+    sub->add_option("--cost", opt->cost,
+                    "Task cost model: empty, fixed:NS, uniform:LO:HI, pareto:XMIN[:ALPHA[:CAP]], "
+                    "lognormal:MEDIAN[:SIGMA[:CAP]]")
+        ->capture_default_str();
+    sub->add_option("--seed", opt->seed, "Seed of the random shapes and costs")->capture_default_str();
+    sub->add_option("--min-tasks-per-rep", opt->min_tasks_per_rep,
+                    "Small graphs are replayed until a timed repetition covers this many tasks")
+        ->check(CLI::Range(1u, 1u << 30))
+        ->capture_default_str();
+    graph::add_settee_options(*sub, opt->settee);
+
+    ctx.add_command(sub, [&ctx, opt, tasks] {
+        try {
+            for (const auto& s : opt->shapes) (void)runtime::parse_shape(s);
+            (void)runtime::CostModel::parse(opt->cost);
+        } catch (const std::invalid_argument& e) {
+            std::cerr << "settee-bench graph: " << e.what() << '\n';
+            std::exit(2);
+        }
+        graph::run_graph(ctx, *opt, tasks->count() != 0);
+    });
+}
+
+}  // namespace settee::bench
+
+#else  // !SETTEE_BENCH_HAS_RUNTIME
+
+#include <cstdlib>
+#include <iostream>
+
+namespace settee::bench {
+
+// Without the runtime library there are no synthetic graphs to replay; the subcommand says so.
+void register_graph(CLI::App& app, BenchContext& ctx) {
+    CLI::App* sub = app.add_subcommand("graph", "Replay synthetic task graphs (needs settee::runtime)");
+    sub->allow_extras();
+    ctx.add_command(sub, [] {
+        std::cerr << "settee-bench graph: this settee-bench was built without settee::runtime\n";
+        std::exit(1);
+    });
+}
+
+}  // namespace settee::bench
+
+#endif  // SETTEE_BENCH_HAS_RUNTIME

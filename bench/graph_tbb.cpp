@@ -1,0 +1,70 @@
+// bench/graph_tbb.cpp — the oneTBB peer of `settee-bench graph`: a flow graph of continue_nodes,
+// one per task, with one make_edge per dependency, built once inside a task_arena of the
+// requested concurrency and replayed by putting a message into every source node and waiting
+// for the graph (oneTBB's way of re-running a dependency graph).
+#if defined(SETTEE_BENCH_HAS_TBB) && defined(SETTEE_BENCH_HAS_RUNTIME)
+
+#include <chrono>
+#include <deque>
+#include <optional>
+
+#include <tbb/flow_graph.h>
+#include <tbb/task_arena.h>
+
+#include "graph_workload.hpp"
+
+namespace settee::bench::graph {
+
+void run_tbb(const RunSpec& spec) {
+    using Node = tbb::flow::continue_node<tbb::flow::continue_msg>;
+    const runtime::SyntheticGraph& g = spec.gc->graph;
+    const TaskBody body = spec.checker->body();
+    const TaskBody* const b = &body;
+
+    tbb::task_arena arena(static_cast<int>(spec.threads));
+    // Declared before the nodes so the nodes are destroyed first.
+    std::optional<tbb::flow::graph> flow;
+    std::deque<Node> nodes;
+    std::vector<std::uint32_t> sources;
+    double build_ns = 0;
+    const auto build = [&] {
+        // The graph attaches to the arena it is constructed in; its tasks run there.
+        const auto t0 = std::chrono::steady_clock::now();
+        flow.emplace();
+        for (std::uint32_t t = 0; t < g.size(); ++t)
+            nodes.emplace_back(*flow, [b, t](const tbb::flow::continue_msg&) {
+                (*b)(t);
+                return tbb::flow::continue_msg{};
+            });
+        for (std::uint32_t t = 0; t < g.size(); ++t)
+            for (const std::uint32_t s : g.successors(t)) tbb::flow::make_edge(nodes[t], nodes[s]);
+        build_ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
+    };
+    const auto destroy = [&] {
+        nodes.clear();
+        flow.reset();
+    };
+    // Built twice, the second build timed (as for settee): the first one pays for first-touch
+    // page faults and the allocator's warm-up.
+    arena.execute([&] {
+        build();
+        destroy();
+        build();
+    });
+    for (std::uint32_t t = 0; t < g.size(); ++t)
+        if (g.predecessors(t).empty()) sources.push_back(t);
+
+    Timing timing = time_replays(spec, "tbb flow_graph", [&] {
+        arena.execute([&] {
+            for (const std::uint32_t s : sources) nodes[s].try_put(tbb::flow::continue_msg{});
+            flow->wait_for_all();
+        });
+    });
+    report(spec, "tbb", "flow_graph", std::move(timing), build_ns);
+
+    arena.execute(destroy);
+}
+
+}  // namespace settee::bench::graph
+
+#endif  // SETTEE_BENCH_HAS_TBB

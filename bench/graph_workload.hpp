@@ -1,0 +1,141 @@
+// bench/graph_workload.hpp — what every runtime of `settee-bench graph` runs, and how it is checked.
+//
+// One GraphCase is a synthetic graph (settee/runtime/synthetic_graph.hpp) plus a topological
+// order of it. Every runtime (settee's strategies, oneTBB flow_graph, OpenMP `depend` tasks, the
+// serial loop) runs the same TaskBody on every task:
+//
+//   mine = count[t] + 1                  // this replay's number for t
+//   for p in preds(t): count[p] == mine  // each predecessor already ran in this replay
+//   spin(cost[t])                        // optional busy work
+//   count[t] = mine                      // exactly once: after replay r every count is r
+//
+// So ordering is checked inside the task (a predecessor that has not finished still holds the
+// previous replay's number) and exactly-once after each timed repetition (Checker::finish_rep:
+// every count equals the number of replays so far, no order violation was recorded). The check
+// reads only the task's own predecessors, like a real task reads its inputs: no shared counter
+// that would turn every task into a cross-core cache-line transfer. The counters are relaxed
+// atomics so that a broken runtime is a detected failure, not undefined behaviour; the runtimes'
+// own synchronisation provides the happens-before that makes the values meaningful.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "bench_common.hpp"
+#include "settee/runtime/synthetic_graph.hpp"
+
+namespace settee::bench::graph {
+
+/// The per-task body all runtimes call. Trivially copyable; call from any thread.
+struct TaskBody {
+    const std::uint32_t* pred_begin = nullptr;
+    const std::uint32_t* preds = nullptr;
+    std::atomic<std::uint32_t>* count = nullptr;
+    const std::uint64_t* cost_ns = nullptr;  ///< null when every cost is zero
+    const runtime::BusyWork* work = nullptr;
+    std::atomic<std::uint64_t>* violations = nullptr;
+
+    void operator()(std::uint32_t t) const noexcept {
+        // relaxed: the runtime's edge p -> t orders p's store before this load.
+        const std::uint32_t mine = count[t].load(std::memory_order_relaxed) + 1;
+        for (std::uint32_t i = pred_begin[t], e = pred_begin[t + 1]; i < e; ++i)
+            if (count[preds[i]].load(std::memory_order_relaxed) != mine) [[unlikely]]
+                violations->fetch_add(1, std::memory_order_relaxed);
+        if (cost_ns != nullptr) keep(work->spin(cost_ns[t]));
+        // relaxed: published to successors by the runtime's completion of t.
+        count[t].store(mine, std::memory_order_relaxed);
+    }
+};
+
+/// Per-configuration state: one counter per task, reset between configurations.
+class Checker {
+public:
+    explicit Checker(const runtime::SyntheticGraph& graph, const runtime::BusyWork& work);
+
+    /// Zeroes the counters (before each runtime/strategy/thread-count configuration).
+    void reset() noexcept;
+
+    /// The body to run on every task.
+    [[nodiscard]] TaskBody body() noexcept;
+
+    /// After a repetition of `replays` replays: checks every count and the violation counter.
+    /// Returns the task count when everything is right; otherwise prints the first bad task to
+    /// stderr and returns a value with the top bit set (the Reporter then aborts).
+    std::uint64_t finish_rep(unsigned replays, const char* who);
+
+private:
+    const runtime::SyntheticGraph& graph_;
+    const runtime::BusyWork& work_;
+    std::unique_ptr<std::atomic<std::uint32_t>[]> count_;
+    std::atomic<std::uint64_t> violations_{0};
+    std::uint32_t replays_done_ = 0;
+};
+
+/// One benchmark instance: the graph, a topological order, and how often to replay it per
+/// timed repetition (small graphs are replayed several times so a repetition is not dominated
+/// by the clock and the first wake-up).
+struct GraphCase {
+    runtime::SyntheticGraph graph;
+    std::vector<std::uint32_t> order;
+    unsigned replays_per_rep = 1;
+    const runtime::BusyWork* work = nullptr;
+};
+
+/// Options of the settee runner (graph_settee.cpp).
+struct SetteeOptions {
+    /// Graph strategies to run on the first selected executor strategy.
+    std::vector<std::string> graph_strategies{"fine", "coarse", "static", "affinity"};
+    /// Graph strategies to run on the other executor strategies.
+    std::vector<std::string> other_executor_strategies{"fine"};
+    /// Tasks per cluster for the coarse strategy (consecutive runs of a topological order).
+    std::uint32_t cluster_tasks = 64;
+};
+
+/// Adds the settee runner's options to the graph subcommand.
+void add_settee_options(CLI::App& sub, SetteeOptions& options);
+
+/// One configuration to run and report.
+struct RunSpec {
+    BenchContext* ctx = nullptr;
+    const SetteeOptions* settee = nullptr;
+    const GraphCase* gc = nullptr;
+    Checker* checker = nullptr;
+    unsigned threads = 1;
+    unsigned reps = 1;
+};
+
+/// Fills the standard parts of a record (bench, shape, sizes, per-replay timing) and reports it.
+/// `build_ns` < 0: nothing is built ahead of the replays (no build_ns_per_task field).
+void report(const RunSpec& spec, const std::string& runtime, const std::string& strategy, Timing timing,
+            double build_ns, Json extra = Json::object());
+
+/// Times `replay()` (one replay of the graph) spec.reps times, after one warm-up, with the
+/// Checker's validation after each repetition.
+template <class Replay>
+Timing time_replays(const RunSpec& spec, const char* who, Replay&& replay) {
+    spec.checker->reset();
+    const unsigned k = spec.gc->replays_per_rep;
+    Timing t = measure(
+        spec.reps, [] {},
+        [&] {
+            for (unsigned i = 0; i < k; ++i) replay();
+        },
+        [&] { return spec.checker->finish_rep(k, who); });
+    for (double& ns : t.rep_ns) ns /= k;
+    return t;
+}
+
+// ---- the runtimes (one file each) ----
+void run_serial(const RunSpec& spec);    // graph_main.cpp
+void run_settee(const RunSpec& spec);    // graph_settee.cpp: every selected strategy
+#ifdef SETTEE_BENCH_HAS_TBB
+void run_tbb(const RunSpec& spec);       // graph_tbb.cpp
+#endif
+#ifdef SETTEE_BENCH_HAS_OMP
+void run_omp(const RunSpec& spec);       // graph_omp.cpp
+#endif
+
+}  // namespace settee::bench::graph

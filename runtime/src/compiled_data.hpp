@@ -1,0 +1,176 @@
+// runtime/src/compiled_data.hpp — the internals of a CompiledGraph: flat arrays, the per-run
+// state and the execution plans of the strategies.
+//
+// Layout. Structure lives in CSR arrays indexed by task (successors, predecessors, accesses),
+// closures in the arena moved over from the Graph. A plan is what a strategy replays:
+//
+//   DagPlan   a DAG of nodes, each an embedded Job with its predecessor counter. Fine and
+//             affinity use one node per task (identity plan); coarse uses one node per cluster,
+//             with the cluster's tasks in topological order (members).
+//   ListPlan  static partition: one task list per worker, one runner Job per list, and the
+//             edges that cross lists.
+//
+// Plans are built at compile time (fine) or on first use (the others) and then only reset in
+// place, so a run allocates nothing. See replay.cpp for the protocol that runs them.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <exception>
+#include <limits>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "exclusion_token.hpp"
+#include "graph_data.hpp"
+#include "settee/runtime/compiled_graph.hpp"
+#include "settee/scheduler/job.hpp"
+
+namespace settee::scheduler {
+class Executor;
+class WaitCounter;
+}  // namespace settee::scheduler
+
+namespace settee::runtime::detail {
+
+inline constexpr std::uint32_t kNone = std::numeric_limits<std::uint32_t>::max();
+
+struct CompiledData;
+struct DagPlan;
+struct ListPlan;
+
+/// One task's record in a traced run. start_ns < 0: the task was skipped (cancelled run).
+struct TraceSlot {
+    std::int64_t start_ns = -1;
+    std::int64_t end_ns = -1;
+    std::int32_t worker = -1;
+};
+
+/// What the jobs of one run share. Lives in its CompiledData; reset at each run start.
+struct RunState {
+    CompiledData* graph = nullptr;
+    scheduler::Executor* exec = nullptr;
+    scheduler::WaitCounter* done = nullptr;
+    Strategy strategy = Strategy::fine;
+    bool trace = false;
+    bool record_worker = false;
+    bool affinity = false;
+    std::chrono::steady_clock::time_point t0{};
+
+    /// Completion units outstanding (sink nodes or task lists). Written by every finishing
+    /// unit: on its own cache line.
+    alignas(64) std::atomic<std::int64_t> units_left{0};
+    /// Read by every task: on another line, written only when a task throws.
+    alignas(64) std::atomic<bool> cancelled{false};
+    std::atomic<bool> failed{false};
+    std::exception_ptr error;
+
+    /// Records the exception of a throwing task and cancels the rest of the run.
+    void fail(std::exception_ptr e) noexcept;
+};
+
+/// A node of a DagPlan: a job with its predecessor counter, 32 bytes.
+struct alignas(32) DagNode : scheduler::Job {
+    DagPlan* plan = nullptr;
+    std::int32_t pending = 0;  ///< predecessors still running this run (accessed with atomic_ref)
+    std::int32_t init = 0;     ///< predecessors in the plan
+};
+
+/// A job over the roots root_seq[begin, end) that, when it starts, also spawns the chunks
+/// (this one, split_end) by halving.
+struct RootChunk : scheduler::Job {
+    DagPlan* plan = nullptr;
+    std::uint32_t begin = 0;
+    std::uint32_t end = 0;
+    std::uint32_t split_end = 0;
+};
+
+struct DagPlan {
+    RunState* run = nullptr;
+    CompiledData* graph = nullptr;
+    bool identity = true;  ///< node i is task i
+    std::uint32_t size = 0;
+    std::unique_ptr<DagNode[]> nodes;
+    /// Successors in CSR; for the identity plan these point at the graph's arrays.
+    std::vector<std::uint32_t> own_succ_off, own_succ;
+    const std::uint32_t* succ_off = nullptr;
+    const std::uint32_t* succ = nullptr;
+    /// Coarse: the tasks of node c are members[member_off[c] .. member_off[c + 1]).
+    std::vector<std::uint32_t> member_off, members;
+    std::vector<std::uint32_t> roots;       ///< nodes without predecessors
+    std::vector<std::uint32_t> root_seq;    ///< roots in submission order (affinity: by worker)
+    std::vector<std::uint32_t> bucket;      ///< affinity: per-worker counts (concurrency + 1)
+    std::vector<RootChunk> chunks;          ///< capacity: one per root
+    std::uint32_t sinks = 0;
+    /// Fine/affinity with relaxed accumulates: exclusion class per task (kNone: none).
+    const std::uint32_t* exclusion = nullptr;
+    std::unique_ptr<ExclusionToken[]> tokens;
+};
+
+/// A runner of one static-partition task list.
+struct ListRunner : scheduler::Job {
+    ListPlan* plan = nullptr;
+    std::uint32_t list = 0;
+    std::uint32_t cursor = 0;
+    bool arrived = false;  ///< the runner took its arrival token of tasks[cursor] and parked
+};
+
+struct ListPlan {
+    RunState* run = nullptr;
+    CompiledData* graph = nullptr;
+    unsigned workers = 0;
+    std::vector<std::uint32_t> list_off, tasks;  ///< list w: tasks[list_off[w] .. list_off[w + 1])
+    std::vector<std::uint32_t> owner;            ///< list of each task
+    /// Cross-list predecessors + 1 (the runner's arrival) for tasks that have any, else 0.
+    std::vector<std::int32_t> init;
+    std::unique_ptr<std::int32_t[]> pending;     ///< accessed with atomic_ref
+    std::vector<std::uint32_t> cross_off, cross; ///< successors on other lists
+    std::vector<ListRunner> runners;
+    std::uint32_t nonempty = 0;
+};
+
+struct CompiledData {
+    std::string name;
+    CallableArena arena;
+    TaskTable tasks;
+    std::vector<double> cost;  ///< dense
+    std::vector<BufferInfo> buffers;
+    std::vector<std::uint32_t> access_off;
+    std::vector<AccessRecord> accesses;
+
+    std::vector<std::uint32_t> succ_off, succ, pred_off, pred;
+    std::vector<std::uint32_t> topo, topo_pos, level;
+    std::vector<std::uint32_t> critical;
+    GraphStats stats;
+
+    /// Relaxed accumulates: exclusion class per task (kNone: none), and the same classes as
+    /// chains in topological order (edges for the plans that do not use tokens).
+    std::vector<std::uint32_t> exclusion;
+    std::uint32_t exclusion_classes = 0;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> exclusion_chain;
+
+    std::unique_ptr<DagPlan> fine;
+    std::unique_ptr<DagPlan> coarse;
+    std::vector<std::unique_ptr<ListPlan>> statics;  ///< one per worker count used
+
+    RunState run;
+    std::atomic<bool> running{false};
+    std::vector<std::int16_t> ran_on;  ///< worker of each task's last recorded run (-1: unknown)
+    std::vector<TraceSlot> trace;
+    bool trace_complete = false;       ///< the last traced run finished
+    RunStats last_stats;
+
+    [[nodiscard]] std::uint32_t size() const noexcept { return static_cast<std::uint32_t>(tasks.size()); }
+
+    // Derived data (plans.cpp).
+    void compute_paths();                            ///< levels, span, work, critical path
+    void build_fine_plan();
+    DagPlan& coarse_plan();
+    ListPlan& static_plan(unsigned workers);
+    /// Successor CSR of the graph plus the exclusion chains (the graph's own when no chains).
+    void ordering_successors(std::vector<std::uint32_t>& off, std::vector<std::uint32_t>& out) const;
+};
+
+}  // namespace settee::runtime::detail

@@ -1,0 +1,258 @@
+// runtime/src/compiled_graph.cpp — CompiledGraph: run(), plans on demand, queries; TaskContext.
+#include "settee/runtime/compiled_graph.hpp"
+
+#include <chrono>
+#include <stdexcept>
+#include <string>
+
+#include "compiled_data.hpp"
+#include "replay.hpp"
+#include "settee/runtime/task_context.hpp"
+#include "settee/scheduler/executor.hpp"
+#include "settee/scheduler/wait_counter.hpp"
+
+namespace settee::runtime {
+
+using detail::CompiledData;
+
+namespace {
+
+void check_task(const CompiledData& d, TaskId t) {
+    if (t.value >= d.size()) throw std::out_of_range("CompiledGraph: no task " + std::to_string(t.value));
+}
+
+}  // namespace
+
+CompiledGraph::CompiledGraph() : d_(std::make_unique<CompiledData>()) {
+    d_->build_fine_plan();
+}
+CompiledGraph::CompiledGraph(std::unique_ptr<CompiledData> d) noexcept : d_(std::move(d)) {}
+CompiledGraph::~CompiledGraph() = default;
+CompiledGraph::CompiledGraph(CompiledGraph&&) noexcept = default;
+CompiledGraph& CompiledGraph::operator=(CompiledGraph&&) noexcept = default;
+
+void CompiledGraph::run(scheduler::Executor& exec, Strategy strategy) {
+    RunOptions options;
+    options.strategy = strategy;
+    run_impl(exec, options);
+}
+
+void CompiledGraph::run(scheduler::Executor& exec, const RunOptions& options) { run_impl(exec, options); }
+
+void CompiledGraph::prepare(Strategy strategy, unsigned workers) {
+    CompiledData& d = *d_;
+    switch (strategy) {
+        case Strategy::fine: break;
+        case Strategy::affinity:
+            if (d.fine->bucket.size() < workers + 1) d.fine->bucket.assign(workers + 1, 0);
+            break;
+        case Strategy::coarse: d.coarse_plan(); break;
+        case Strategy::static_partition: d.static_plan(workers); break;
+    }
+}
+
+void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& options) {
+    if (!d_) throw std::logic_error("CompiledGraph::run: moved-from graph");
+    CompiledData& d = *d_;
+    if (d.running.exchange(true))
+        throw std::logic_error("CompiledGraph::run: graph '" + d.name + "' is already running");
+    struct Guard {
+        std::atomic<bool>& running;
+        ~Guard() { running.store(false); }
+    } guard{d.running};
+    if (d.size() == 0) return;
+
+    const unsigned workers = exec.concurrency();
+    detail::DagPlan* dag = nullptr;
+    detail::ListPlan* list = nullptr;
+    switch (options.strategy) {
+        case Strategy::fine: dag = d.fine.get(); break;
+        case Strategy::affinity:
+            dag = d.fine.get();
+            if (dag->bucket.size() < workers + 1) dag->bucket.assign(workers + 1, 0);
+            break;
+        case Strategy::coarse: dag = &d.coarse_plan(); break;
+        case Strategy::static_partition: list = &d.static_plan(workers); break;
+    }
+    if (options.trace && d.trace.size() != d.size()) d.trace.assign(d.size(), {});
+
+    detail::RunState& run = d.run;
+    run.graph = &d;
+    run.exec = &exec;
+    run.strategy = options.strategy;
+    run.trace = options.trace;
+    run.affinity = options.strategy == Strategy::affinity;
+    run.record_worker = run.affinity || options.trace || options.stats;
+    run.cancelled.store(false, std::memory_order_relaxed);  // relaxed: published by the submits below
+    run.failed.store(false, std::memory_order_relaxed);     // relaxed: as above
+    run.error = nullptr;
+    d.trace_complete = false;
+
+    std::vector<scheduler::WorkerStats> before;
+    if (options.stats) before = exec.worker_stats();
+    const auto t0 = std::chrono::steady_clock::now();
+    run.t0 = t0;
+
+    scheduler::WaitCounter done(exec, 1);
+    run.done = &done;
+    if (dag != nullptr) {
+        // relaxed: published to the jobs by the submits in start_dag.
+        run.units_left.store(dag->sinks, std::memory_order_relaxed);
+        detail::start_dag(*dag, run, workers);
+    } else {
+        // relaxed: published by the submits in start_list.
+        run.units_left.store(list->nonempty, std::memory_order_relaxed);
+        detail::start_list(*list, run);
+    }
+    exec.suspend(done);
+    const auto t1 = std::chrono::steady_clock::now();
+
+    d.trace_complete = options.trace;
+    if (options.stats) {
+        RunStats& s = d.last_stats;
+        s.strategy = options.strategy;
+        s.workers = workers;
+        s.tasks = d.stats.tasks;
+        s.edges = d.stats.edges;
+        s.work = d.stats.work;
+        s.span = d.stats.span;
+        s.parallelism = d.stats.parallelism;
+        s.wall_ns = static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(t1 - t0).count());
+        const std::vector<scheduler::WorkerStats> after = exec.worker_stats();
+        s.per_worker.assign(after.size(), {});
+        for (std::size_t w = 0; w < after.size(); ++w) {
+            const scheduler::WorkerStats b = w < before.size() ? before[w] : scheduler::WorkerStats{};
+            s.per_worker[w].jobs = after[w].jobs - b.jobs;
+            s.per_worker[w].steals = after[w].steals - b.steals;
+            s.per_worker[w].steal_attempts = after[w].steal_attempts - b.steal_attempts;
+            s.per_worker[w].parks = after[w].parks - b.parks;
+            s.per_worker[w].idle_ns = after[w].idle_ns - b.idle_ns;
+        }
+        s.tasks_outside = 0;
+        for (std::uint32_t t = 0; t < d.size(); ++t) {
+            const int w = d.ran_on[t];
+            if (w >= 0 && static_cast<std::size_t>(w) < s.per_worker.size())
+                ++s.per_worker[static_cast<std::size_t>(w)].tasks;
+            else if (w < 0)
+                ++s.tasks_outside;
+        }
+    }
+    if (std::exception_ptr e = std::exchange(run.error, nullptr)) std::rethrow_exception(e);
+}
+
+std::string_view CompiledGraph::name() const noexcept { return d_->name; }
+std::size_t CompiledGraph::task_count() const noexcept { return d_->size(); }
+std::size_t CompiledGraph::edge_count() const noexcept { return d_->succ.size(); }
+
+std::string_view CompiledGraph::task_name(TaskId t) const {
+    check_task(*d_, t);
+    const detail::NameRef r = d_->tasks.name_refs[t.value];
+    return std::string_view(d_->tasks.names).substr(r.offset, r.length);
+}
+
+std::string_view CompiledGraph::task_category(TaskId t) const {
+    check_task(*d_, t);
+    const auto& tt = d_->tasks;
+    return tt.categories[tt.category.empty() ? 0 : tt.category[t.value]];
+}
+
+std::optional<std::uint64_t> CompiledGraph::task_cluster(TaskId t) const {
+    check_task(*d_, t);
+    const auto& tt = d_->tasks;
+    if (tt.has_cluster.empty() || !tt.has_cluster[t.value]) return std::nullopt;
+    return tt.cluster[t.value];
+}
+
+double CompiledGraph::task_cost(TaskId t) const {
+    check_task(*d_, t);
+    return d_->cost[t.value];
+}
+
+std::span<const std::uint32_t> CompiledGraph::successors(TaskId t) const {
+    check_task(*d_, t);
+    return {d_->succ.data() + d_->succ_off[t.value], d_->succ.data() + d_->succ_off[t.value + 1]};
+}
+
+std::span<const std::uint32_t> CompiledGraph::predecessors(TaskId t) const {
+    check_task(*d_, t);
+    return {d_->pred.data() + d_->pred_off[t.value], d_->pred.data() + d_->pred_off[t.value + 1]};
+}
+
+std::span<const AccessRecord> CompiledGraph::accesses(TaskId t) const {
+    check_task(*d_, t);
+    return {d_->accesses.data() + d_->access_off[t.value], d_->accesses.data() + d_->access_off[t.value + 1]};
+}
+
+std::string_view CompiledGraph::buffer_name(BufferId b) const {
+    if (b.value >= d_->buffers.size()) throw std::out_of_range("CompiledGraph::buffer_name: no such buffer");
+    return d_->buffers[b.value].name;
+}
+
+std::span<const std::uint32_t> CompiledGraph::topological_order() const noexcept { return d_->topo; }
+
+std::uint32_t CompiledGraph::level(TaskId t) const {
+    check_task(*d_, t);
+    return d_->level[t.value];
+}
+
+std::span<const std::uint32_t> CompiledGraph::critical_path() const noexcept { return d_->critical; }
+const GraphStats& CompiledGraph::stats() const noexcept { return d_->stats; }
+
+void CompiledGraph::set_cost(TaskId t, double estimate) {
+    check_task(*d_, t);
+    if (!(estimate >= 0)) throw std::invalid_argument("CompiledGraph::set_cost: negative or NaN cost");
+    d_->cost[t.value] = estimate;
+    d_->compute_paths();
+    d_->statics.clear();
+}
+
+bool CompiledGraph::costs_from_trace() {
+    CompiledData& d = *d_;
+    if (!d.trace_complete || d.trace.size() != d.size()) return false;
+    for (std::uint32_t t = 0; t < d.size(); ++t)
+        if (d.trace[t].start_ns >= 0) d.cost[t] = static_cast<double>(d.trace[t].end_ns - d.trace[t].start_ns);
+    d.compute_paths();
+    d.statics.clear();
+    return true;
+}
+
+std::span<const std::uint32_t> CompiledGraph::static_mapping(unsigned workers) {
+    return d_->static_plan(workers).owner;
+}
+
+int CompiledGraph::last_worker(TaskId t) const {
+    check_task(*d_, t);
+    return d_->ran_on[t.value];
+}
+
+void CompiledGraph::set_tracing(bool on) {
+    if (on) {
+        if (d_->trace.size() != d_->size()) d_->trace.assign(d_->size(), {});
+    } else {
+        std::vector<detail::TraceSlot>().swap(d_->trace);
+        d_->trace_complete = false;
+    }
+}
+
+bool CompiledGraph::has_trace() const noexcept { return d_->trace.size() == d_->size() && d_->size() != 0; }
+
+const RunStats& CompiledGraph::last_run_stats() const noexcept { return d_->last_stats; }
+
+// ---- TaskContext -----------------------------------------------------------------------------
+
+scheduler::Executor& TaskContext::executor() const noexcept { return *run_->exec; }
+int TaskContext::worker() const noexcept { return run_->exec->current_worker(); }
+Strategy TaskContext::strategy() const noexcept { return run_->strategy; }
+bool TaskContext::cancelled() const noexcept {
+    // relaxed: a hint, as in execute_task.
+    return run_->cancelled.load(std::memory_order_relaxed);
+}
+
+void TaskContext::run(CompiledGraph& graph) const {
+    RunOptions options;
+    options.strategy = run_->strategy;
+    options.trace = run_->trace && graph.has_trace();
+    graph.run_impl(*run_->exec, options);
+}
+
+}  // namespace settee::runtime

@@ -1,0 +1,152 @@
+// runtime/src/observability.cpp — Chrome Trace Event JSON and Graphviz DOT of a compiled graph.
+//
+// The trace is written from the per-task slots of the last traced run (TraceSlot: absolute
+// steady-clock start and end, worker). Times are shifted so the first task starts at 0 and
+// written in microseconds with nanosecond decimals, the unit of the "X" (complete) events.
+// Tracks: tid = worker index; a thread outside the pool (the caller of run) gets the track after
+// the last worker seen.
+#include <algorithm>
+#include <cstdio>
+#include <ostream>
+#include <sstream>
+#include <string>
+
+#include "compiled_data.hpp"
+#include "settee/runtime/compiled_graph.hpp"
+
+namespace settee::runtime {
+
+namespace {
+
+void write_json_string(std::ostream& out, std::string_view s) {
+    out << '"';
+    for (const char ch : s) {
+        const auto c = static_cast<unsigned char>(ch);
+        switch (ch) {
+            case '"': out << "\\\""; break;
+            case '\\': out << "\\\\"; break;
+            case '\n': out << "\\n"; break;
+            case '\t': out << "\\t"; break;
+            case '\r': out << "\\r"; break;
+            default:
+                if (c < 0x20) {
+                    char buf[8];
+                    std::snprintf(buf, sizeof buf, "\\u%04x", c);
+                    out << buf;
+                } else {
+                    out << ch;
+                }
+        }
+    }
+    out << '"';
+}
+
+void write_dot_string(std::ostream& out, std::string_view s) {
+    out << '"';
+    for (const char ch : s) {
+        if (ch == '"' || ch == '\\')
+            out << '\\' << ch;
+        else if (ch == '\n')
+            out << "\\n";
+        else
+            out << ch;
+    }
+    out << '"';
+}
+
+void write_micros(std::ostream& out, std::int64_t ns) {
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%lld.%03lld", static_cast<long long>(ns / 1000), static_cast<long long>(ns % 1000));
+    out << buf;
+}
+
+}  // namespace
+
+void CompiledGraph::write_chrome_trace(std::ostream& out) const {
+    const detail::CompiledData& d = *d_;
+    const bool have = d.trace_complete && d.trace.size() == d.size();
+    std::int64_t base = 0;
+    int max_worker = -1;
+    bool outside = false;
+    if (have) {
+        bool first = true;
+        for (const detail::TraceSlot& s : d.trace) {
+            if (s.start_ns < 0) continue;
+            if (first || s.start_ns < base) base = s.start_ns;
+            first = false;
+            max_worker = std::max(max_worker, s.worker);
+            outside = outside || s.worker < 0;
+        }
+    }
+    const int caller_tid = max_worker + 1;
+    out << "{\"traceEvents\":[";
+    out << "{\"name\":\"process_name\",\"ph\":\"M\",\"pid\":1,\"tid\":0,\"args\":{\"name\":";
+    write_json_string(out, "settee graph " + d.name);
+    out << "}}";
+    for (int w = 0; w <= max_worker; ++w)
+        out << ",{\"name\":\"thread_name\",\"ph\":\"M\",\"pid\":1,\"tid\":" << w << ",\"args\":{\"name\":\"worker " << w
+            << "\"}}";
+    if (outside)
+        out << ",{\"name\":\"thread_name\",\"ph\":\"M\",\"pid\":1,\"tid\":" << caller_tid
+            << ",\"args\":{\"name\":\"caller\"}}";
+    if (have) {
+        for (std::uint32_t t = 0; t < d.size(); ++t) {
+            const detail::TraceSlot& s = d.trace[t];
+            if (s.start_ns < 0) continue;
+            const detail::NameRef r = d.tasks.name_refs[t];
+            out << ",\n{\"name\":";
+            write_json_string(out, std::string_view(d.tasks.names).substr(r.offset, r.length));
+            out << ",\"cat\":";
+            write_json_string(out, d.tasks.categories[d.tasks.category.empty() ? 0 : d.tasks.category[t]]);
+            out << ",\"ph\":\"X\",\"ts\":";
+            write_micros(out, s.start_ns - base);
+            out << ",\"dur\":";
+            write_micros(out, s.end_ns - s.start_ns);
+            out << ",\"pid\":1,\"tid\":" << (s.worker < 0 ? caller_tid : s.worker) << ",\"args\":{\"task\":" << t
+                << "}}";
+        }
+    }
+    out << "],\"displayTimeUnit\":\"ns\"}\n";
+}
+
+std::string CompiledGraph::chrome_trace() const {
+    std::ostringstream s;
+    write_chrome_trace(s);
+    return s.str();
+}
+
+void CompiledGraph::write_dot(std::ostream& out) const {
+    const detail::CompiledData& d = *d_;
+    out << "digraph ";
+    write_dot_string(out, d.name);
+    out << " {\n  node [shape=box, fontname=\"monospace\"];\n";
+    for (std::uint32_t t = 0; t < d.size(); ++t) {
+        const detail::NameRef r = d.tasks.name_refs[t];
+        std::string label(std::string_view(d.tasks.names).substr(r.offset, r.length));
+        for (std::uint32_t k = d.access_off[t]; k < d.access_off[t + 1]; ++k) {
+            const AccessRecord& a = d.accesses[k];
+            const detail::BufferInfo& b = d.buffers[a.handle.buffer().value];
+            label += '\n';
+            label += to_string(a.access);
+            if (a.access == Access::accumulate && a.order == AccumulateOrder::relaxed) label += " (relaxed)";
+            label += ' ';
+            label += b.name;
+            if (a.handle.begin() != 0 || a.handle.end() != b.size)
+                label += '[' + std::to_string(a.handle.begin()) + ',' + std::to_string(a.handle.end()) + ')';
+        }
+        out << "  t" << t << " [label=";
+        write_dot_string(out, label);
+        out << "];\n";
+    }
+    for (std::uint32_t t = 0; t < d.size(); ++t)
+        for (std::uint32_t k = d.succ_off[t]; k < d.succ_off[t + 1]; ++k) out << "  t" << t << " -> t" << d.succ[k] << ";\n";
+    out << "}\n";
+}
+
+std::string CompiledGraph::dot() const {
+    std::ostringstream s;
+    write_dot(s);
+    return s.str();
+}
+
+}  // namespace settee::runtime

@@ -1,0 +1,349 @@
+// runtime/src/plans.cpp — derived structure of a compiled graph: paths and the strategies'
+// plans.
+//
+// Coarse plan. Tasks map to clusters by key (a task without a key is a cluster of its own);
+// the quotient graph has an edge between two clusters when any task edge crosses them. Running
+// each cluster as one job in topological order is correct only if that quotient is acyclic.
+// When it is not (a -> x -> b with a, b in one cluster and x in another), clusters are split
+// into stages: stage(t) = max over predecessors p of stage(p) if p is in t's cluster, else
+// stage(p) + 1, and the jobs are the (cluster, stage) pairs. Every edge between different jobs
+// then strictly increases the stage, so the split quotient is acyclic; it is used only when
+// needed, because it can split clusters that did not have to be.
+//
+// Static plan. Critical-path list scheduling (HLFET, as in Hermann, Raffin, Faure, EGPGV 2009,
+// section on static partitioning): priorities are bottom levels (cost of the costliest path
+// from a task to a sink); the highest-priority ready task goes to the worker where it can start
+// first, given each worker's finish time and its predecessors' finish times (ties: the worker
+// of its latest predecessor, then the lowest index). Each worker's list keeps the assignment
+// order, which is a topological order of the whole graph: the argument against deadlock in
+// replay.cpp rests on it.
+//
+// Both plans also order each relaxed-accumulate exclusion class as a chain (they have no
+// tokens).
+#include <algorithm>
+#include <numeric>
+#include <queue>
+#include <unordered_map>
+
+#include "compiled_data.hpp"
+#include "replay.hpp"
+
+namespace settee::runtime::detail {
+
+void CompiledData::compute_paths() {
+    const std::uint32_t n = size();
+    level.assign(n, 0);
+    std::vector<double> finish(n, 0.0);
+    std::vector<std::uint32_t> via(n, kNone);
+    double work = 0, span = 0;
+    std::uint32_t last = kNone, max_level = 0;
+    std::size_t roots = 0, sinks = 0;
+    for (const std::uint32_t t : topo) {
+        std::uint32_t lv = 0;
+        double start = 0;
+        std::uint32_t best = kNone;
+        for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) {
+            const std::uint32_t p = pred[k];
+            lv = std::max(lv, level[p] + 1);
+            if (best == kNone || finish[p] > start) {
+                start = finish[p];
+                best = p;
+            }
+        }
+        level[t] = lv;
+        max_level = std::max(max_level, lv);
+        finish[t] = start + cost[t];
+        via[t] = best;
+        work += cost[t];
+        if (last == kNone || finish[t] > span) {
+            span = finish[t];
+            last = t;
+        }
+        roots += pred_off[t] == pred_off[t + 1];
+        sinks += succ_off[t] == succ_off[t + 1];
+    }
+    critical.clear();
+    for (std::uint32_t t = last; t != kNone; t = via[t]) critical.push_back(t);
+    std::reverse(critical.begin(), critical.end());
+    stats.work = work;
+    stats.span = span;
+    stats.parallelism = span > 0 ? work / span : 0;
+    stats.levels = n == 0 ? 0 : max_level + 1;
+    stats.roots = roots;
+    stats.sinks = sinks;
+}
+
+void CompiledData::build_fine_plan() {
+    const std::uint32_t n = size();
+    fine = std::make_unique<DagPlan>();
+    DagPlan& p = *fine;
+    p.run = &run;
+    p.graph = this;
+    p.identity = true;
+    p.size = n;
+    p.nodes = std::make_unique<DagNode[]>(n);
+    p.succ_off = succ_off.data();
+    p.succ = succ.data();
+    for (std::uint32_t t = 0; t < n; ++t) {
+        DagNode& node = p.nodes[t];
+        node.fn = &dag_node_job;
+        node.plan = &p;
+        node.init = static_cast<std::int32_t>(pred_off[t + 1] - pred_off[t]);
+        node.pending = node.init;
+        if (node.init == 0) p.roots.push_back(t);
+        p.sinks += succ_off[t] == succ_off[t + 1];
+    }
+    p.root_seq = p.roots;
+    p.chunks.resize(p.roots.size());
+    for (RootChunk& c : p.chunks) {
+        c.fn = &root_chunk_job;
+        c.plan = &p;
+    }
+    if (!exclusion.empty()) {
+        p.exclusion = exclusion.data();
+        p.tokens = std::make_unique<ExclusionToken[]>(exclusion_classes);
+    }
+}
+
+void CompiledData::ordering_successors(std::vector<std::uint32_t>& off, std::vector<std::uint32_t>& out) const {
+    const std::uint32_t n = size();
+    if (exclusion_chain.empty()) {
+        off = succ_off;
+        out = succ;
+        return;
+    }
+    off.assign(n + 1, 0);
+    for (std::uint32_t t = 0; t < n; ++t) off[t + 1] = succ_off[t + 1] - succ_off[t];
+    for (const auto& [a, b] : exclusion_chain) ++off[a + 1];
+    for (std::uint32_t t = 0; t < n; ++t) off[t + 1] += off[t];
+    out.resize(off[n]);
+    std::vector<std::uint32_t> fill(off.begin(), off.end() - 1);
+    for (std::uint32_t t = 0; t < n; ++t)
+        for (std::uint32_t k = succ_off[t]; k < succ_off[t + 1]; ++k) out[fill[t]++] = succ[k];
+    for (const auto& [a, b] : exclusion_chain) out[fill[a]++] = b;
+    // Sort and deduplicate each list (a chain edge may repeat a graph edge).
+    std::uint32_t w = 0;
+    for (std::uint32_t t = 0; t < n; ++t) {
+        const std::uint32_t b = off[t], e = off[t + 1];
+        std::sort(out.begin() + b, out.begin() + e);
+        off[t] = w;
+        for (std::uint32_t k = b; k < e; ++k)
+            if (k == b || out[k] != out[k - 1]) out[w++] = out[k];
+    }
+    off[n] = w;
+    out.resize(w);
+}
+
+namespace {
+
+/// Quotient edges (deduplicated, CSR) of the task graph under `cluster`; false if cyclic.
+bool build_quotient(std::uint32_t clusters, const std::vector<std::uint32_t>& cluster,
+                    const std::vector<std::uint32_t>& off, const std::vector<std::uint32_t>& succ,
+                    std::vector<std::uint32_t>& q_off, std::vector<std::uint32_t>& q_succ,
+                    std::vector<std::int32_t>& q_indeg) {
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
+    const auto n = static_cast<std::uint32_t>(cluster.size());
+    for (std::uint32_t t = 0; t < n; ++t)
+        for (std::uint32_t k = off[t]; k < off[t + 1]; ++k)
+            if (cluster[t] != cluster[succ[k]]) pairs.emplace_back(cluster[t], cluster[succ[k]]);
+    std::sort(pairs.begin(), pairs.end());
+    pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+    q_off.assign(clusters + 1, 0);
+    q_indeg.assign(clusters, 0);
+    for (const auto& [a, b] : pairs) {
+        ++q_off[a + 1];
+        ++q_indeg[b];
+    }
+    for (std::uint32_t c = 0; c < clusters; ++c) q_off[c + 1] += q_off[c];
+    q_succ.resize(pairs.size());
+    for (std::size_t k = 0; k < pairs.size(); ++k) q_succ[k] = pairs[k].second;  // sorted by source
+    // Kahn on the quotient.
+    std::vector<std::int32_t> indeg = q_indeg;
+    std::vector<std::uint32_t> queue;
+    queue.reserve(clusters);
+    for (std::uint32_t c = 0; c < clusters; ++c)
+        if (indeg[c] == 0) queue.push_back(c);
+    for (std::size_t h = 0; h < queue.size(); ++h)
+        for (std::uint32_t k = q_off[queue[h]]; k < q_off[queue[h] + 1]; ++k)
+            if (--indeg[q_succ[k]] == 0) queue.push_back(q_succ[k]);
+    return queue.size() == clusters;
+}
+
+}  // namespace
+
+DagPlan& CompiledData::coarse_plan() {
+    if (coarse) return *coarse;
+    const std::uint32_t n = size();
+    std::vector<std::uint32_t> off, out;
+    ordering_successors(off, out);
+
+    // Clusters by key, numbered in order of first appearance.
+    std::vector<std::uint32_t> cluster(n);
+    std::uint32_t clusters = 0;
+    {
+        std::unordered_map<std::uint64_t, std::uint32_t> by_key;
+        for (std::uint32_t t = 0; t < n; ++t) {
+            if (!tasks.has_cluster.empty() && tasks.has_cluster[t]) {
+                auto [it, fresh] = by_key.try_emplace(tasks.cluster[t], clusters);
+                if (fresh) ++clusters;
+                cluster[t] = it->second;
+            } else {
+                cluster[t] = clusters++;
+            }
+        }
+    }
+    std::vector<std::uint32_t> q_off, q_succ;
+    std::vector<std::int32_t> q_indeg;
+    if (!build_quotient(clusters, cluster, off, out, q_off, q_succ, q_indeg)) {
+        // Split into (cluster, stage) jobs; see the design note.
+        std::vector<std::uint32_t> stage(n, 0);
+        for (const std::uint32_t t : topo)
+            for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) {
+                const std::uint32_t s = out[k];
+                stage[s] = std::max(stage[s], stage[t] + (cluster[t] == cluster[s] ? 0u : 1u));
+            }
+        std::unordered_map<std::uint64_t, std::uint32_t> by_pair;
+        std::uint32_t split = 0;
+        for (std::uint32_t t = 0; t < n; ++t) {
+            const std::uint64_t key = std::uint64_t{cluster[t]} * (std::uint64_t{n} + 1) + stage[t];
+            auto [it, fresh] = by_pair.try_emplace(key, split);
+            if (fresh) ++split;
+            cluster[t] = it->second;
+        }
+        clusters = split;
+        build_quotient(clusters, cluster, off, out, q_off, q_succ, q_indeg);
+    }
+
+    coarse = std::make_unique<DagPlan>();
+    DagPlan& p = *coarse;
+    p.run = &run;
+    p.graph = this;
+    p.identity = false;
+    p.size = clusters;
+    // Members of each cluster in topological order.
+    p.member_off.assign(clusters + 1, 0);
+    for (std::uint32_t t = 0; t < n; ++t) ++p.member_off[cluster[t] + 1];
+    for (std::uint32_t c = 0; c < clusters; ++c) p.member_off[c + 1] += p.member_off[c];
+    p.members.resize(n);
+    {
+        std::vector<std::uint32_t> fill(p.member_off.begin(), p.member_off.end() - 1);
+        for (const std::uint32_t t : topo) p.members[fill[cluster[t]]++] = t;
+    }
+    p.own_succ_off = std::move(q_off);
+    p.own_succ = std::move(q_succ);
+    p.succ_off = p.own_succ_off.data();
+    p.succ = p.own_succ.data();
+    p.nodes = std::make_unique<DagNode[]>(clusters);
+    for (std::uint32_t c = 0; c < clusters; ++c) {
+        DagNode& node = p.nodes[c];
+        node.fn = &dag_node_job;
+        node.plan = &p;
+        node.init = q_indeg[c];
+        node.pending = node.init;
+        if (node.init == 0) p.roots.push_back(c);
+        p.sinks += p.succ_off[c] == p.succ_off[c + 1];
+    }
+    p.root_seq = p.roots;
+    p.chunks.resize(p.roots.size());
+    for (RootChunk& c : p.chunks) {
+        c.fn = &root_chunk_job;
+        c.plan = &p;
+    }
+    stats.clusters = clusters;
+    return p;
+}
+
+ListPlan& CompiledData::static_plan(unsigned workers) {
+    if (workers == 0) workers = 1;
+    for (auto& sp : statics)
+        if (sp->workers == workers) return *sp;
+    const std::uint32_t n = size();
+    std::vector<std::uint32_t> off, out;
+    ordering_successors(off, out);
+    std::vector<std::uint32_t> indeg(n, 0);
+    for (const std::uint32_t s : out) ++indeg[s];
+
+    // Bottom levels, in reverse topological order (valid for the chains too: they follow it).
+    std::vector<double> bottom(n, 0.0);
+    for (std::uint32_t i = n; i-- > 0;) {
+        const std::uint32_t t = topo[i];
+        double best = 0;
+        for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) best = std::max(best, bottom[out[k]]);
+        bottom[t] = best + cost[t];
+    }
+
+    // List scheduling.
+    auto lower_priority = [&](std::uint32_t a, std::uint32_t b) {
+        if (bottom[a] != bottom[b]) return bottom[a] < bottom[b];
+        return topo_pos[a] > topo_pos[b];
+    };
+    std::priority_queue<std::uint32_t, std::vector<std::uint32_t>, decltype(lower_priority)> ready(lower_priority);
+    std::vector<double> ready_at(n, 0.0), free_at(workers, 0.0);
+    std::vector<std::uint32_t> preferred(n, kNone), owner(n, 0);
+    std::vector<std::vector<std::uint32_t>> lists(workers);
+    for (std::uint32_t t = 0; t < n; ++t)
+        if (indeg[t] == 0) ready.push(t);
+    while (!ready.empty()) {
+        const std::uint32_t t = ready.top();
+        ready.pop();
+        unsigned best = preferred[t] != kNone ? preferred[t] : 0;
+        double best_start = std::max(free_at[best], ready_at[t]);
+        for (unsigned w = 0; w < workers; ++w) {
+            const double start = std::max(free_at[w], ready_at[t]);
+            if (start < best_start) {
+                best = w;
+                best_start = start;
+            }
+        }
+        const double finish = best_start + cost[t];
+        free_at[best] = finish;
+        owner[t] = best;
+        lists[best].push_back(t);
+        for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) {
+            const std::uint32_t s = out[k];
+            if (preferred[s] == kNone || finish >= ready_at[s]) {
+                ready_at[s] = std::max(ready_at[s], finish);
+                preferred[s] = best;
+            }
+            if (--indeg[s] == 0) ready.push(s);
+        }
+    }
+
+    auto plan = std::make_unique<ListPlan>();
+    ListPlan& p = *plan;
+    p.run = &run;
+    p.graph = this;
+    p.workers = workers;
+    p.list_off.assign(workers + 1, 0);
+    for (unsigned w = 0; w < workers; ++w) {
+        p.list_off[w + 1] = p.list_off[w] + static_cast<std::uint32_t>(lists[w].size());
+        p.tasks.insert(p.tasks.end(), lists[w].begin(), lists[w].end());
+        p.nonempty += !lists[w].empty();
+    }
+    p.owner = std::move(owner);
+    p.init.assign(n, 0);
+    p.cross_off.assign(n + 1, 0);
+    for (std::uint32_t t = 0; t < n; ++t) {
+        for (std::uint32_t k = off[t]; k < off[t + 1]; ++k)
+            if (p.owner[out[k]] != p.owner[t]) {
+                p.cross.push_back(out[k]);
+                ++p.init[out[k]];
+            }
+        p.cross_off[t + 1] = static_cast<std::uint32_t>(p.cross.size());
+    }
+    p.pending = std::make_unique<std::int32_t[]>(n);
+    for (std::uint32_t t = 0; t < n; ++t) {
+        if (p.init[t] != 0) ++p.init[t];  // + the runner's arrival
+        p.pending[t] = p.init[t];
+    }
+    p.runners.resize(workers);
+    for (unsigned w = 0; w < workers; ++w) {
+        p.runners[w].fn = &list_runner_job;
+        p.runners[w].plan = &p;
+        p.runners[w].list = w;
+    }
+    statics.push_back(std::move(plan));
+    return *statics.back();
+}
+
+}  // namespace settee::runtime::detail

@@ -1,0 +1,403 @@
+// runtime/src/replay.cpp — running a compiled graph's plan on an Executor.
+//
+// Design note
+// -----------
+// Problem: run every task exactly once, each after all its predecessors, with no allocation, no
+// lock, and as few atomic read-modify-writes and queue round trips per task as possible; then
+// wake the thread waiting in run() exactly once, after the last task, without touching graph
+// memory afterwards (the waiter may destroy the graph the moment it returns).
+//
+// DagPlan (fine, affinity, coarse). Each node embeds its Job and a predecessor counter. A
+// finishing node decrements its successors' counters (acq_rel fetch_sub: the release publishes
+// its writes, the acquire of the decrement reaching zero collects every predecessor's); a node
+// with a single predecessor is released without any RMW (nobody else can release it). Of the
+// released successors one is kept and run inline by the same job (continuation passing: no
+// queue round trip along chains), the others are submitted. A released node resets its own
+// counter to its initial value before it runs: nobody touches that counter again in this run,
+// so the next run finds it ready and no reset pass over the graph is needed.
+//
+//   root chunk --runs--> r0 -> a -> b (inline)            completion: units_left counts sinks;
+//                         \--> c   (submitted)            each job subtracts the sinks it ran
+//                                                         (one RMW per job, not per sink); the
+//                                                         subtraction reaching 0 calls done().
+//
+// Lifetime: a job touches graph memory only while some of the graph's work is provably still
+// outstanding. While a job has not yet subtracted its sinks, or has successors left to
+// decrement, units_left cannot reach zero; after its last decrement that did not release
+// anything, and after its non-final subtraction, it touches nothing but its stack.
+//
+// Roots are run by RootChunk jobs: run() submits one chunk covering all chunks; a chunk hands
+// the second half of its range to a new submission and keeps halving (a binary spawn tree of
+// jobs preallocated per root), so the roots spread over the workers by stealing, and a thread
+// outside the pool submits one job, not thousands.
+//
+// Relaxed accumulates (fine and affinity only) take their class's ExclusionToken before they
+// run; a node that finds it held parks on it and is submitted by the holder's release.
+//
+// ListPlan (static partition). One runner job per worker list runs the list in order. Only
+// cross-list edges are counted: a task with cross-list predecessors has counter = their number
+// + 1, the +1 being the runner's arrival. The runner decrements on arrival; if that does not
+// reach zero it parks (returns, cursor saved); the cross-list predecessor whose decrement
+// reaches zero resubmits the runner (submit_to its worker). Exactly one of them sees zero, so a
+// runner is never resumed twice or lost. Lists are in a global topological order (the list
+// scheduler's assignment order), so the earliest unrun task is always runnable: no deadlock.
+//
+// Inline executors. An executor whose submit() runs the job at once (the serial one) would
+// turn every fan-out into recursion, deep enough to overflow on long ladders. So submissions
+// made while releasing successors are marked in a thread-local flag; a runtime job entered
+// under that flag only pushes itself onto a thread-local list and returns, and the job that
+// submitted it drains the list when it is done. Thread-local state is touched only inside
+// non-inlined functions: a job can be resumed on another thread after a fiber switch, and a
+// cached TLS address would then be the old thread's.
+//
+// Hazards: a task that suspends (TaskContext::run) may continue on another worker; everything
+// here re-reads current_worker() after a task ran. A skipped task (cancelled run) is still
+// released and counted, so a cancelled run completes like a normal one.
+#include "replay.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+
+#include "compiled_data.hpp"
+#include "settee/runtime/task_context.hpp"
+#include "settee/scheduler/executor.hpp"
+#include "settee/scheduler/wait_counter.hpp"
+
+namespace settee::runtime::detail {
+
+using scheduler::Executor;
+using scheduler::Job;
+
+namespace {
+
+thread_local bool t_releasing = false;
+thread_local Job* t_deferred = nullptr;
+
+[[gnu::noinline]] bool releasing() noexcept { return t_releasing; }
+
+[[gnu::noinline]] void defer(Job& job) noexcept {
+    job.next = t_deferred;
+    t_deferred = &job;
+}
+
+[[gnu::noinline]] Job* pop_deferred() noexcept {
+    Job* j = t_deferred;
+    if (j != nullptr) t_deferred = j->next;
+    return j;
+}
+
+[[gnu::noinline]] void submit_released(Executor& exec, Job& job) noexcept {
+    t_releasing = true;
+    exec.submit(job);
+    t_releasing = false;
+}
+
+[[gnu::noinline]] void submit_released_to(Executor& exec, Job& job, unsigned worker) noexcept {
+    t_releasing = true;
+    exec.submit_to(job, worker);
+    t_releasing = false;
+}
+
+void drain_deferred() noexcept {
+    while (Job* j = pop_deferred()) j->fn(*j);
+}
+
+std::int64_t now_ns() noexcept {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+        .count();
+}
+
+/// Subtracts `units` finished completion units; the subtraction reaching zero ends the run.
+void finish_units(RunState& run, std::uint32_t units) noexcept {
+    if (units == 0) return;
+    scheduler::WaitCounter* const done = run.done;  // read before: see "Lifetime"
+    // acq_rel: the release publishes this job's work; the final subtraction acquires every
+    // other job's (release sequence on units_left) before done() releases it all to the waiter.
+    if (run.units_left.fetch_sub(units, std::memory_order_acq_rel) == units) done->done();
+}
+
+[[gnu::noinline]] void execute_recorded(RunState& run, std::uint32_t t) noexcept {
+    CompiledData& g = *run.graph;
+    const int worker = run.exec->current_worker();
+    const std::int64_t start = run.trace ? now_ns() : 0;
+    TaskContext ctx(run, t);
+    const TaskFn f = g.tasks.fns[t];
+    try {
+        f.invoke(f.payload, ctx);
+    } catch (...) {
+        run.fail(std::current_exception());
+    }
+    if (run.trace) g.trace[t] = TraceSlot{start, now_ns(), worker};
+    g.ran_on[t] = static_cast<std::int16_t>(worker);
+}
+
+/// Runs task t unless the run is cancelled.
+inline void execute_task(RunState& run, std::uint32_t t) noexcept {
+    // relaxed: a hint; a task that misses a concurrent cancellation simply runs.
+    if (run.cancelled.load(std::memory_order_relaxed)) {
+        if (run.trace) run.graph->trace[t].start_ns = -1;
+        return;
+    }
+    if (run.record_worker) {
+        execute_recorded(run, t);
+        return;
+    }
+    const TaskFn f = run.graph->tasks.fns[t];
+    TaskContext ctx(run, t);
+    try {
+        f.invoke(f.payload, ctx);
+    } catch (...) {
+        run.fail(std::current_exception());
+    }
+}
+
+/// Submits released node s, to its previous worker under affinity.
+void submit_node(DagPlan& p, RunState& run, std::uint32_t s) noexcept {
+    DagNode& node = p.nodes[s];
+    if (run.affinity) {
+        const int w = run.graph->ran_on[s];
+        if (w >= 0) {
+            submit_released_to(*run.exec, node, static_cast<unsigned>(w));
+            return;
+        }
+    }
+    submit_released(*run.exec, node);
+}
+
+/// Runs node i (already released), then keeps running one released successor at a time.
+/// Adds the sinks it ran to `sinks`.
+template <bool kIdentity>
+void run_from(DagPlan& p, std::uint32_t i, bool holding, std::uint32_t& sinks) noexcept {
+    RunState& run = *p.run;
+    DagNode* const nodes = p.nodes.get();
+    for (;;) {
+        DagNode& n = nodes[i];
+        // relaxed: no other thread touches a released node's counter in this run; the next run
+        // reaches it only through the completion of this one.
+        std::atomic_ref<std::int32_t>(n.pending).store(n.init, std::memory_order_relaxed);
+        if constexpr (kIdentity) {
+            std::uint32_t cls = kNone;
+            if (p.exclusion != nullptr && (cls = p.exclusion[i]) != kNone && !holding) {
+                n.fn = &dag_resume_job;
+                if (!p.tokens[cls].acquire_or_wait(n)) return;  // the holder will hand it over
+                n.fn = &dag_node_job;
+            }
+            execute_task(run, i);
+            if (cls != kNone)
+                if (Job* next_holder = p.tokens[cls].release()) submit_released(*run.exec, *next_holder);
+            holding = false;
+        } else {
+            const std::uint32_t* m = p.members.data() + p.member_off[i];
+            const std::uint32_t* const m_end = p.members.data() + p.member_off[i + 1];
+            for (; m != m_end; ++m) execute_task(run, *m);
+        }
+
+        const std::uint32_t* s = p.succ + p.succ_off[i];
+        const std::uint32_t* const s_end = p.succ + p.succ_off[i + 1];
+        if (s == s_end) {
+            ++sinks;
+            return;
+        }
+        int me = -2;  // affinity: this thread's worker, looked up once per node
+        std::uint32_t next = kNone;
+        for (; s != s_end; ++s) {
+            DagNode& sn = nodes[*s];
+            // acq_rel: see the design note (release our writes; acquire the other predecessors').
+            if (sn.init != 1 && std::atomic_ref<std::int32_t>(sn.pending).fetch_sub(1, std::memory_order_acq_rel) != 1)
+                continue;
+            bool keep = next == kNone;
+            if (keep && run.affinity) {
+                const int w = run.graph->ran_on[*s];
+                if (w >= 0) {
+                    if (me == -2) me = run.exec->current_worker();
+                    keep = w == me;
+                }
+            }
+            if (keep)
+                next = *s;
+            else
+                submit_node(p, run, *s);
+        }
+        if (next == kNone) return;
+        i = next;
+    }
+}
+
+}  // namespace
+
+void RunState::fail(std::exception_ptr e) noexcept {
+    if (!failed.exchange(true)) error = std::move(e);
+    // relaxed: cancellation is a hint to skip work; the error itself reaches the waiter through
+    // the completion chain (finish_units, WaitCounter::done).
+    cancelled.store(true, std::memory_order_relaxed);
+}
+
+void dag_node_job(Job& job) noexcept {
+    if (releasing()) {
+        defer(job);
+        return;
+    }
+    DagNode& n = static_cast<DagNode&>(job);
+    DagPlan& p = *n.plan;
+    RunState& run = *p.run;
+    const auto i = static_cast<std::uint32_t>(&n - p.nodes.get());
+    std::uint32_t sinks = 0;
+    if (p.identity)
+        run_from<true>(p, i, false, sinks);
+    else
+        run_from<false>(p, i, false, sinks);
+    finish_units(run, sinks);
+    drain_deferred();
+}
+
+void dag_resume_job(Job& job) noexcept {
+    if (releasing()) {
+        defer(job);
+        return;
+    }
+    DagNode& n = static_cast<DagNode&>(job);
+    DagPlan& p = *n.plan;
+    RunState& run = *p.run;
+    n.fn = &dag_node_job;
+    std::uint32_t sinks = 0;
+    run_from<true>(p, static_cast<std::uint32_t>(&n - p.nodes.get()), true, sinks);
+    finish_units(run, sinks);
+    drain_deferred();
+}
+
+void root_chunk_job(Job& job) noexcept {
+    if (releasing()) {
+        defer(job);
+        return;
+    }
+    RootChunk& c = static_cast<RootChunk&>(job);
+    DagPlan& p = *c.plan;
+    RunState& run = *p.run;
+    const std::uint32_t self = static_cast<std::uint32_t>(&c - p.chunks.data());
+    // Split: hand the upper half of [self, split_end) to a fresh chunk job, repeatedly.
+    std::uint32_t end = c.split_end;
+    while (end - self > 1) {
+        const std::uint32_t mid = self + (end - self) / 2;
+        p.chunks[mid].split_end = end;
+        submit_released(*run.exec, p.chunks[mid]);
+        end = mid;
+    }
+    const std::uint32_t b = c.begin, e = c.end;
+    std::uint32_t sinks = 0;
+    for (std::uint32_t k = b; k < e; ++k) {
+        if (p.identity)
+            run_from<true>(p, p.root_seq[k], false, sinks);
+        else
+            run_from<false>(p, p.root_seq[k], false, sinks);
+    }
+    finish_units(run, sinks);
+    drain_deferred();
+}
+
+void list_runner_job(Job& job) noexcept {
+    if (releasing()) {
+        defer(job);
+        return;
+    }
+    ListRunner& r = static_cast<ListRunner&>(job);
+    ListPlan& p = *r.plan;
+    RunState& run = *p.run;
+    const std::uint32_t end = p.list_off[r.list + 1];
+    const std::uint32_t* const tasks = p.tasks.data();
+    for (std::uint32_t k = r.cursor; k < end; ++k) {
+        const std::uint32_t t = tasks[k];
+        const std::int32_t init = p.init[t];
+        if (init != 0) {
+            std::atomic_ref<std::int32_t> pending(p.pending[t]);
+            if (!r.arrived) {
+                r.arrived = true;
+                r.cursor = k;
+                // acq_rel: releases cursor/arrived to the predecessor that will resubmit us,
+                // acquires the writes of the predecessors that already finished.
+                if (pending.fetch_sub(1, std::memory_order_acq_rel) != 1) {
+                    drain_deferred();
+                    return;  // parked: the last cross-list predecessor resubmits this runner
+                }
+            }
+            r.arrived = false;
+            // relaxed: t is released; nobody else touches its counter again in this run.
+            pending.store(init, std::memory_order_relaxed);
+        }
+        execute_task(run, t);
+        for (std::uint32_t x = p.cross_off[t]; x < p.cross_off[t + 1]; ++x) {
+            const std::uint32_t s = p.cross[x];
+            // acq_rel: as in run_from; reaching zero means s's runner has arrived and parked.
+            if (std::atomic_ref<std::int32_t>(p.pending[s]).fetch_sub(1, std::memory_order_acq_rel) == 1) {
+                const std::uint32_t w = p.owner[s];
+                submit_released_to(*run.exec, p.runners[w], w % run.exec->concurrency());
+            }
+        }
+    }
+    finish_units(run, 1);
+    drain_deferred();
+}
+
+void start_dag(DagPlan& p, RunState& run, unsigned workers) noexcept {
+    const auto roots = static_cast<std::uint32_t>(p.roots.size());
+    if (roots == 0) return;
+    Executor& exec = *run.exec;
+    std::uint32_t chunk_count = 0;
+    auto add_chunks = [&](std::uint32_t b, std::uint32_t e, std::uint32_t grain) {
+        for (std::uint32_t k = b; k < e; k += grain) {
+            RootChunk& c = p.chunks[chunk_count++];
+            c.begin = k;
+            c.end = std::min(e, k + grain);
+        }
+    };
+    auto grain_for = [&](std::uint32_t count) {
+        if (workers <= 1) return std::max<std::uint32_t>(count, 1);
+        return std::clamp<std::uint32_t>(count / (8 * workers), 1, 256);
+    };
+
+    if (!run.affinity) {
+        add_chunks(0, roots, grain_for(roots));
+        p.chunks[0].split_end = chunk_count;
+        exec.submit(p.chunks[0]);
+        return;
+    }
+    // Affinity: order the roots by the worker that ran them last (bucket `workers` = unknown),
+    // then submit each worker's chunks to it.
+    std::vector<std::uint32_t>& count = p.bucket;  // sized workers + 1 by run()
+    std::fill(count.begin(), count.begin() + workers + 1, 0u);
+    auto bucket_of = [&](std::uint32_t r) {
+        const int w = run.graph->ran_on[r];
+        return w >= 0 && static_cast<unsigned>(w) < workers ? static_cast<unsigned>(w) : workers;
+    };
+    for (const std::uint32_t r : p.roots) ++count[bucket_of(r)];
+    std::uint32_t acc = 0;
+    for (unsigned w = 0; w <= workers; ++w) acc += std::exchange(count[w], acc);  // exclusive prefix
+    for (const std::uint32_t r : p.roots) p.root_seq[count[bucket_of(r)]++] = r;
+    // count[w] is now the end of bucket w.
+    std::uint32_t begin = 0;
+    for (unsigned w = 0; w <= workers; ++w) {
+        const std::uint32_t end = count[w];
+        if (end == begin) continue;
+        const std::uint32_t first = chunk_count;
+        add_chunks(begin, end, grain_for(end - begin));
+        p.chunks[first].split_end = chunk_count;
+        if (w < workers)
+            exec.submit_to(p.chunks[first], w);
+        else
+            exec.submit(p.chunks[first]);
+        begin = end;
+    }
+}
+
+void start_list(ListPlan& p, RunState& run) noexcept {
+    Executor& exec = *run.exec;
+    for (std::uint32_t w = 0; w < p.workers; ++w) {
+        ListRunner& r = p.runners[w];
+        r.cursor = p.list_off[w];
+        r.arrived = false;
+    }
+    for (std::uint32_t w = 0; w < p.workers; ++w)
+        if (p.list_off[w + 1] != p.list_off[w]) exec.submit_to(p.runners[w], w % exec.concurrency());
+}
+
+}  // namespace settee::runtime::detail

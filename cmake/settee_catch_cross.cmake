@@ -9,8 +9,9 @@
 #     build tree holding only the symlink  catch2 -> <host include>/catch2;
 #   * Catch2::Catch2WithMain is a static library built for the target from CATCH_CONFIG_MAIN;
 #   * catch_discover_tests(<target> ...) registers the whole executable as one ctest (the same
-#     signature as Catch's, so layer CMakeLists need no cross-compiling branch). TEST_SPEC becomes
-#     part of the test name; PROPERTIES apply, except that TIMEOUT is raised to
+#     signature as Catch's, so layer CMakeLists need no cross-compiling branch). The test is named
+#     <TEST_PREFIX><target><TEST_SUFFIX>, followed by the TEST_SPEC if there is one, and runs
+#     the executable with that spec; PROPERTIES apply, except that TIMEOUT is raised to
 #     SETTEE_CROSS_TEST_TIMEOUT: a timeout meant for one case does not fit a whole executable.
 
 include_guard(GLOBAL)
@@ -46,15 +47,14 @@ add_library(Catch2::Catch2WithMain ALIAS settee_catch2_with_main)
 ## Cross-build stand-in for Catch's function: one ctest per call, running the whole executable.
 ## The reporter/output options of Catch's version are accepted and ignored.
 function(catch_discover_tests target)
-    cmake_parse_arguments(arg ""
+    # PARSE_ARGV keeps a list value intact (PROPERTIES ... LABELS "a;b").
+    cmake_parse_arguments(PARSE_ARGV 1 arg ""
         "TEST_PREFIX;TEST_SUFFIX;WORKING_DIRECTORY;TEST_LIST;REPORTER;OUTPUT_DIR;OUTPUT_PREFIX;OUTPUT_SUFFIX"
-        "TEST_SPEC;EXTRA_ARGS;PROPERTIES" ${ARGN})
+        "TEST_SPEC;EXTRA_ARGS;PROPERTIES")
     set(name "${arg_TEST_PREFIX}${target}${arg_TEST_SUFFIX}")
     if(arg_TEST_SPEC)
-        string(JOIN "_" spec ${arg_TEST_SPEC})
-        string(REGEX REPLACE "[^A-Za-z0-9_.-]+" "_" spec "${spec}")
-        string(REGEX REPLACE "^[_.]+|[_.]+$" "" spec "${spec}")
-        string(APPEND name ".${spec}")
+        string(JOIN " " spec ${arg_TEST_SPEC})
+        string(APPEND name " ${spec}")  # e.g. "settee-runtime-tests [.stress]"
     endif()
     # Two calls with the same spec (different EXTRA_ARGS) still get distinct names.
     get_property(used GLOBAL PROPERTY SETTEE_CROSS_TEST_NAMES)

@@ -67,6 +67,7 @@
 #include <sanitizer/tsan_interface.h>
 #endif
 #if defined(SETTEE_FIBER_ASAN)
+#include <sanitizer/asan_interface.h>
 #include <sanitizer/common_interface_defs.h>
 #endif
 
@@ -109,13 +110,15 @@ BoostFiberContext* impl(FiberContext* c) noexcept {
 
 // Sanitizer bookkeeping, called right before the jump (leaving) and first thing on the target's
 // stack (arriving). Both compile to nothing in ordinary builds.
-void sanitizer_leave(BoostFiberContext* from, BoostFiberContext* to, bool for_good) noexcept {
+// Leaving keeps `from`'s ASan fake stack even on a final switch: the final hook may still read
+// objects on the finished fiber's frames, which live there (detect_stack_use_after_return=1).
+// destroy() frees it.
+void sanitizer_leave(BoostFiberContext* from, BoostFiberContext* to) noexcept {
 #if defined(SETTEE_FIBER_ASAN)
-    __sanitizer_start_switch_fiber(for_good ? nullptr : &from->asan_fake_stack_,
-                                   to->asan_stack_bottom_, to->asan_stack_size_);
+    __sanitizer_start_switch_fiber(&from->asan_fake_stack_, to->asan_stack_bottom_,
+                                   to->asan_stack_size_);
 #else
     (void)from;
-    (void)for_good;
 #endif
 #if defined(SETTEE_FIBER_TSAN)
     __tsan_switch_to_fiber(to->tsan_fiber_, 0);
@@ -131,6 +134,37 @@ void sanitizer_arrive(BoostFiberContext* from, BoostFiberContext* to) noexcept {
 #else
     (void)from;
     (void)to;
+#endif
+}
+
+// ASan frees a fake stack only when the context owning it leaves for good. destroy() runs on
+// some other context, so it briefly takes on the dead fiber's fake stack on its own stack and
+// leaves that for good, then takes its own back: two start/finish pairs that move no stack.
+// Runs on the real stack so that no frame of its own lives in a fake stack while they swap.
+#if defined(SETTEE_FIBER_ASAN)
+__attribute__((no_sanitize_address)) void sanitizer_free_fake_stack(void* dead) noexcept {
+    if (dead == nullptr) {
+        return;
+    }
+    void* own = nullptr;
+    const void* bottom = nullptr;
+    std::size_t size = 0;
+    __sanitizer_start_switch_fiber(&own, nullptr, 0);
+    __sanitizer_finish_switch_fiber(dead, &bottom, &size);
+    __sanitizer_start_switch_fiber(nullptr, bottom, size);
+    __sanitizer_finish_switch_fiber(own, nullptr, nullptr);
+}
+#endif
+
+// ASan leaves the redzones of frames that were switched away from poisoned (they are live
+// frames of a suspended stack). A finished fiber's stack is unmapped with its last frames still
+// poisoned, and ASan does not clear shadow on munmap, so the next mapping at that address would
+// inherit them: clear the shadow of a stack when it is mapped and before it is unmapped.
+void sanitizer_clear_stack(const bctx::stack_context& stack) noexcept {
+#if defined(SETTEE_FIBER_ASAN)
+    __asan_unpoison_memory_region(static_cast<char*>(stack.sp) - stack.size, stack.size);
+#else
+    (void)stack;
 #endif
 }
 
@@ -198,6 +232,7 @@ FiberContext* FiberContext::create(std::size_t stack_bytes, Entry entry, void* a
         allocator.deallocate(c->stack_);
         throw std::system_error(error, std::generic_category(), "fiber stack guard page");
     }
+    sanitizer_clear_stack(c->stack_);
 
 #if defined(SETTEE_FIBER_TSAN)
     // Boost enters the new stack once while constructing (and parks there): let TSan account that
@@ -231,6 +266,10 @@ void FiberContext::destroy(FiberContext* base) noexcept {
 #if defined(SETTEE_FIBER_TSAN)
         __tsan_destroy_fiber(c->tsan_fiber_);
 #endif
+#if defined(SETTEE_FIBER_ASAN)
+        sanitizer_free_fake_stack(c->asan_fake_stack_);
+#endif
+        sanitizer_clear_stack(c->stack_);
         StackAllocator{}.deallocate(c->stack_);
     }
     delete c;
@@ -243,7 +282,7 @@ void FiberContext::switch_to(FiberContext* from_base, FiberContext* to_base, Hoo
     assert(from != to);
     assert(to->suspended_ && "switch_to: `to` is not suspended");
     assert(!to->finished_ && "switch_to: `to` has finished");
-    sanitizer_leave(from, to, false);
+    sanitizer_leave(from, to);
     bctx::fiber back = std::move(to->suspended_).resume_with(Arrival{from, to, hook, hook_arg});
     // Whoever switched back to `from` ran an Arrival, which returns a null handle.
     assert(!back);
@@ -257,7 +296,7 @@ void FiberContext::final_switch(FiberContext* from_base, FiberContext* to_base, 
     assert(from->stack_.sp != nullptr && "final_switch: only a fiber can finish");
     assert(to->suspended_ && "final_switch: `to` is not suspended");
     from->finished_ = true;
-    sanitizer_leave(from, to, true);
+    sanitizer_leave(from, to);
     bctx::fiber back = std::move(to->suspended_).resume_with(Arrival{from, to, hook, hook_arg});
     (void)back;
     std::fputs("settee: a FiberContext was resumed after final_switch\n", stderr);

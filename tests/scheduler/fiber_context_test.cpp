@@ -21,7 +21,10 @@
 #include <thread>
 #include <vector>
 
-#if defined(__linux__)
+// TSan keeps per-fiber state in mappings of its own (reused, not leaked), so the mapping count
+// is only a leak check without it.
+#if defined(__linux__) && !defined(__SANITIZE_THREAD__)
+#define SETTEE_TEST_COUNT_MAPPINGS 1
 #include <fstream>
 #endif
 #if defined(__unix__)
@@ -402,7 +405,7 @@ void holder_entry(void* p) {
     FiberContext::final_switch(h.self, h.thread);
 }
 
-#if defined(__linux__)
+#if defined(SETTEE_TEST_COUNT_MAPPINGS)
 std::size_t mapping_count() {
     std::ifstream maps("/proc/self/maps");
     std::size_t lines = 0;
@@ -629,7 +632,7 @@ TEST_CASE("fiber_context: 1000 fibers created, finished and destroyed without le
     constexpr int kFibers = 1000;
     Tracked::made = 0;
     Tracked::unmade = 0;
-#if defined(__linux__)
+#if defined(SETTEE_TEST_COUNT_MAPPINGS)
     const std::size_t maps_before = mapping_count();
 #endif
     FiberContext* thread = FiberContext::adopt_current_thread();
@@ -659,7 +662,7 @@ TEST_CASE("fiber_context: 1000 fibers created, finished and destroyed without le
     }
     CHECK(Tracked::made == kFibers);
     FiberContext::destroy(thread);
-#if defined(__linux__)
+#if defined(SETTEE_TEST_COUNT_MAPPINGS)
     // Each fiber stack is a mapping; 1100 leaked stacks would show as at least 1100 more lines.
     CHECK(mapping_count() < maps_before + 64);
 #endif

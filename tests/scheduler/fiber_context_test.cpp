@@ -181,6 +181,7 @@ void ring_entry(void* p) {
 // --- migration between two threads ------------------------------------------------------------
 
 constexpr int kDone = 2;
+constexpr std::uint64_t kGolden = 0x9e3779b97f4a7c15;
 
 struct Migration {
     FiberContext* fiber = nullptr;
@@ -216,7 +217,7 @@ void migration_entry(void* p) {
     auto& m = *static_cast<Migration*>(p);
     std::array<std::uint64_t, 64> locals{};
     for (std::size_t i = 0; i < locals.size(); ++i) {
-        locals[i] = 0x9e3779b97f4a7c15ULL * (i + 1);
+        locals[i] = kGolden * (i + 1);
     }
     std::thread::id previous{};
     for (int hop = 0; hop < m.hops; ++hop) {
@@ -231,7 +232,7 @@ void migration_entry(void* p) {
             ++m.wrong_tls;
         }
         for (std::size_t i = 0; i < locals.size(); ++i) {
-            if (locals[i] != 0x9e3779b97f4a7c15ULL * (i + 1) + static_cast<std::uint64_t>(hop)) {
+            if (locals[i] != kGolden * (i + 1) + static_cast<std::uint64_t>(hop)) {
                 ++m.corrupted_locals;
             }
             ++locals[i];
@@ -575,8 +576,8 @@ TEST_CASE("fiber_context: a ring of fibers switching to one another") {
     for (int i = 0; i < kFibers; ++i) {
         members.push_back(RingMember{&r, i});
     }
-    for (int i = 0; i < kFibers; ++i) {
-        r.fibers.push_back(FiberContext::create(kStack, &ring_entry, &members[i]));
+    for (RingMember& member : members) {
+        r.fibers.push_back(FiberContext::create(kStack, &ring_entry, &member));
     }
     for (int round = 0; round < r.rounds; ++round) {
         FiberContext::switch_to(r.thread, r.fibers.front());
@@ -639,8 +640,9 @@ TEST_CASE("fiber_context: 1000 fibers created, finished and destroyed without le
     long sum = 0;
     std::vector<Holder> holders(kFibers);
     for (int i = 0; i < kFibers; ++i) {
-        holders[i] = Holder{thread, nullptr, i, &sum};
-        holders[i].self = FiberContext::create(64 * 1024, &holder_entry, &holders[i]);
+        Holder& h = holders[static_cast<std::size_t>(i)];
+        h = Holder{thread, nullptr, i, &sum};
+        h.self = FiberContext::create(64 * 1024, &holder_entry, &h);
     }
     // Start each: all suspend while holding their Tracked, so all 1000 stacks are live at once.
     for (Holder& h : holders) {

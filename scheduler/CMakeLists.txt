@@ -54,6 +54,9 @@ if(SETTEE_SCHEDULER_FIBERS)
     target_compile_definitions(settee_scheduler PRIVATE SETTEE_HAVE_FIBERS=1)
 endif()
 message(STATUS "settee scheduler: hwloc=${SETTEE_SCHEDULER_HWLOC} fibers=${SETTEE_SCHEDULER_FIBERS}")
+# Visible to the tests and benches (other directories) of this build.
+set(SETTEE_SCHEDULER_HWLOC ${SETTEE_SCHEDULER_HWLOC} CACHE INTERNAL "scheduler built with hwloc")
+set(SETTEE_SCHEDULER_FIBERS ${SETTEE_SCHEDULER_FIBERS} CACHE INTERNAL "scheduler built with fibers")
 
 if(WIN32)
     target_link_libraries(settee_scheduler PRIVATE synchronization)

@@ -36,7 +36,7 @@ CentralQueueExecutor::CentralQueueExecutor(const Options& options)
 
 CentralQueueExecutor::~CentralQueueExecutor() {
     stop_.store(true, std::memory_order_seq_cst);
-    idle_.notify(true);
+    idle_.notify_all();
     for (std::thread& t : threads_) t.join();
     while (Job* job = pop_front()) job->fn(*job);  // no background workers: run what is left
 }
@@ -55,7 +55,7 @@ void CentralQueueExecutor::submit(Job& job) noexcept {
         // relaxed: hint for idle scans; the mutex orders the ring itself.
         size_hint_.store(count_, std::memory_order_relaxed);
     }
-    idle_.notify(false);
+    idle_.notify_one();
 }
 
 bool CentralQueueExecutor::try_take_back(Job& job) noexcept {

@@ -32,7 +32,7 @@ public:
     void wait(const WaitCounter& counter) noexcept override;
     [[nodiscard]] unsigned concurrency() const noexcept override { return threads_count_; }
     [[nodiscard]] int current_worker() const noexcept override;
-    void notify_waiters() noexcept override { idle_.notify_after_fence(true); }
+    void notify_waiters() noexcept override { idle_.notify_all_after_fence(); }
     [[nodiscard]] std::vector<WorkerStats> worker_stats() const override;
     void reset_stats() noexcept override;
     [[nodiscard]] const char* name() const noexcept override { return "central"; }

@@ -30,6 +30,8 @@
 //
 // The notifier's fence is what costs (a locked instruction, ~6 ns). Paths that must never lose
 // a wake-up (submissions from outside the pool, WaitCounter reaching zero, shutdown) pay it.
+// notify_one() skips the system call when a wake-up is already in flight (`waking_` set and
+// not yet cleared by a thread leaving the wait); notify_all() never skips.
 // A worker pushing onto its own deque does not (notify_hint): if it misses a sleeper, the job is
 // not lost — its owner is awake and pops it before it can sleep itself — only parallelism is
 // delayed until the next push or the end of the pusher's current job. `waking_` keeps a burst
@@ -61,7 +63,7 @@ public:
     void cancel_wait() noexcept {
         // relaxed: a notifier that still counts us only makes a spurious wake-up.
         sleepers_.fetch_sub(1, std::memory_order_relaxed);
-        waking_.store(false, std::memory_order_relaxed);
+        clear_waking();
     }
 
     /// Sleeps until the epoch moves past `epoch` (or spuriously). Blocks.
@@ -69,23 +71,33 @@ public:
         // acquire: pairs with the seq_cst bump in notify(), so the notifier's event is visible.
         while (epoch_.load(std::memory_order_acquire) == epoch) futex_wait(epoch_, epoch);
         sleepers_.fetch_sub(1, std::memory_order_relaxed);  // relaxed: see cancel_wait
-        waking_.store(false, std::memory_order_relaxed);    // relaxed: only throttles hints
+        clear_waking();
     }
 
-    /// Full-strength notification (see the design note). `all`: wake every sleeper.
-    void notify(bool all) noexcept {
+    /// Full-strength wake-one (see the design note): after it, some sleeper is awake, or one
+    /// that was woken earlier has not yet scanned for work and will see this event.
+    void notify_one() noexcept {
         std::atomic_thread_fence(std::memory_order_seq_cst);
-        notify_after_fence(all);
+        if (sleepers_.load(std::memory_order_relaxed) == 0) return;
+        // A wake-up already in flight covers us: its thread clears waking_ and fences before it
+        // scans for work, so either our fence precedes that one in S and its scan sees our
+        // event, or our exchange reads the cleared flag and we wake someone ourselves.
+        if (waking_.exchange(true, std::memory_order_relaxed)) return;
+        epoch_.fetch_add(1, std::memory_order_seq_cst);
+        futex_wake_one(epoch_);
     }
 
-    /// For a caller whose publication was itself a seq_cst RMW (WaitCounter::done).
-    void notify_after_fence(bool all) noexcept {
+    /// Wakes every sleeper (waiters on a counter, shutdown). Never throttled.
+    void notify_all() noexcept {
+        std::atomic_thread_fence(std::memory_order_seq_cst);
+        notify_all_after_fence();
+    }
+
+    /// notify_all() for a caller whose publication was itself a seq_cst RMW (WaitCounter::done).
+    void notify_all_after_fence() noexcept {
         if (sleepers_.load(std::memory_order_seq_cst) == 0) return;
         epoch_.fetch_add(1, std::memory_order_seq_cst);
-        if (all)
-            futex_wake_all(epoch_);
-        else
-            futex_wake_one(epoch_);
+        futex_wake_all(epoch_);
     }
 
     /// Cheap hint for a worker that just pushed onto its own deque: no fence, at most one
@@ -105,6 +117,13 @@ public:
     }
 
 private:
+    // Every thread leaving prepare_wait() clears the in-flight flag, then fences before it
+    // scans for work again: the half of notify_one()'s throttle argument on this side.
+    void clear_waking() noexcept {
+        if (waking_.load(std::memory_order_relaxed)) waking_.store(false, std::memory_order_relaxed);
+        std::atomic_thread_fence(std::memory_order_seq_cst);
+    }
+
     alignas(64) std::atomic<std::uint32_t> epoch_{0};
     std::atomic<std::uint32_t> sleepers_{0};
     std::atomic<bool> waking_{false};

@@ -141,7 +141,7 @@ WorkStealingPool::WorkStealingPool(const Options& options, bool locality)
 
 WorkStealingPool::~WorkStealingPool() {
     stop_.store(true, std::memory_order_seq_cst);
-    idle_.notify(true);
+    idle_.notify_all();
     for (std::thread& t : threads_) t.join();
     // Run what is left (only possible without background workers), as the slot-0 thread.
     bool expected = false;
@@ -164,7 +164,7 @@ WorkStealingPool::~WorkStealingPool() {
 void WorkStealingPool::submit(Job& job) noexcept {
     if (job.fn == &resume_fiber) {
         injection_ready_.push(job);
-        idle_.notify(false);
+        idle_.notify_one();
         return;
     }
     Slot* s = current_slot();
@@ -174,7 +174,7 @@ void WorkStealingPool::submit(Job& job) noexcept {
         return;
     }
     injection_.push(job);
-    idle_.notify(false);
+    idle_.notify_one();
 }
 
 void WorkStealingPool::submit_to(Job& job, unsigned worker) noexcept {
@@ -184,7 +184,7 @@ void WorkStealingPool::submit_to(Job& job, unsigned worker) noexcept {
         return;
     }
     slots_[worker]->mailbox.push(job);
-    idle_.notify(false);
+    idle_.notify_one();
 }
 
 bool WorkStealingPool::try_take_back(Job& job) noexcept {
@@ -204,27 +204,36 @@ void WorkStealingPool::wait(const WaitCounter& counter) noexcept {
         run_until([&] { return counter.is_zero(); });
         return;
     }
-    // An outside thread (or a worker of another pool): take slot 0 if it is free.
-    bool expected = false;
-    if (caller_slot_busy_.compare_exchange_strong(expected, true, std::memory_order_acquire)) {
-        // acquire: pairs with the release store below by the previous holder of slot 0, which
-        // hands its deque (Owner role) and statistics over to us.
-        set_current_slot(slots_[0].get());
-        run_until([&] { return counter.is_zero(); });
-        const bool leftovers = slots_[0]->owner.size_hint() != 0;
-        set_current_slot(s);
-        caller_slot_busy_.store(false, std::memory_order_release);
-        if (leftovers) idle_.notify(false);  // jobs left in slot 0 were announced by hints only
-        return;
-    }
-    // Slot 0 is taken by another outside thread: sleep until the counter is zero.
-    while (!counter.is_zero()) {
-        const std::uint32_t epoch = idle_.prepare_wait();
-        if (counter.is_zero()) {
-            idle_.cancel_wait();
-            break;
+    // An outside thread (or a worker of another pool): take slot 0 when it is free, else sleep
+    // until the counter is zero or slot 0 is released (with one thread, slot 0 is the only
+    // place work runs, so a waiter must not sleep through its release).
+    for (;;) {
+        bool expected = false;
+        if (caller_slot_busy_.compare_exchange_strong(expected, true, std::memory_order_acquire)) {
+            // acquire: pairs with the release below by the previous holder of slot 0, which
+            // hands its deque (the Owner role) and statistics over to us.
+            set_current_slot(slots_[0].get());
+            run_until([&] { return counter.is_zero(); });
+            set_current_slot(s);
+            // Wake outside threads sleeping below (they retry the claim), and workers for jobs
+            // left in slot 0 that were announced by hints only.
+            const bool leftovers = slots_[0]->owner.size_hint() != 0;
+            caller_slot_busy_.store(false, std::memory_order_seq_cst);
+            // seq_cst: pairs with the increment below (store-load on both sides: either we
+            // see the sleeper, or it sees slot 0 free).
+            if (leftovers || outside_sleepers_.load(std::memory_order_seq_cst) != 0) idle_.notify_all();
+            return;
         }
-        idle_.commit_wait(epoch);
+        outside_sleepers_.fetch_add(1, std::memory_order_seq_cst);
+        const std::uint32_t epoch = idle_.prepare_wait();
+        const bool retry = counter.is_zero() || !caller_slot_busy_.load(std::memory_order_seq_cst);
+        if (retry)
+            idle_.cancel_wait();
+        else
+            idle_.commit_wait(epoch);
+        // relaxed: only the increment has to be ordered (against the release above).
+        outside_sleepers_.fetch_sub(1, std::memory_order_relaxed);
+        if (counter.is_zero()) return;
     }
 }
 
@@ -235,7 +244,7 @@ int WorkStealingPool::current_worker() const noexcept {
     return s != nullptr && s->pool == this ? static_cast<int>(s->index) : -1;
 }
 
-void WorkStealingPool::notify_waiters() noexcept { idle_.notify_after_fence(true); }
+void WorkStealingPool::notify_waiters() noexcept { idle_.notify_all_after_fence(); }
 
 std::vector<WorkerStats> WorkStealingPool::worker_stats() const {
     std::vector<WorkerStats> out;

@@ -114,6 +114,7 @@ private:
     EventCount idle_;
     std::atomic<bool> stop_{false};
     std::atomic<bool> caller_slot_busy_{false};
+    std::atomic<std::uint32_t> outside_sleepers_{0};  // outside threads waiting for slot 0
     bool fibers_ = false;
 
     std::mutex fibers_mutex_;                    // guards all_fibers_ (creation, shutdown)

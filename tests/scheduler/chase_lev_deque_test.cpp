@@ -1,0 +1,163 @@
+// Chase-Lev deque: LIFO for the owner, FIFO for thieves, every element consumed exactly once
+// under contention, growth while thieves steal, the one-element race, buffer reclamation.
+#include <catch2/catch.hpp>
+
+#include <atomic>
+#include <cstdint>
+#include <thread>
+#include <vector>
+
+#include "settee/scheduler/chase_lev_deque.hpp"
+#include "test_support.hpp"
+
+using settee::scheduler::ChaseLevDeque;
+using settee::scheduler::Steal;
+using namespace settee::scheduler::test;
+
+TEST_CASE("deque: owner pops in LIFO order and the buffer grows", "[deque]") {
+    ChaseLevDeque<std::uint64_t> dq(2);
+    auto owner = dq.owner();
+    constexpr std::uint64_t n = 10000;
+    for (std::uint64_t i = 1; i <= n; ++i) owner.push(i);
+    CHECK(owner.size_hint() == n);
+    CHECK(owner.capacity() >= n);
+    for (std::uint64_t i = n; i >= 1; --i) {
+        auto v = owner.pop();
+        REQUIRE(v.has_value());
+        REQUIRE(*v == i);
+    }
+    CHECK_FALSE(owner.pop().has_value());
+    // No thief ever ran: every retired buffer was freed at the growth that retired it.
+    CHECK(owner.retired_buffers() == 0);
+}
+
+TEST_CASE("deque: a thief takes the oldest element", "[deque]") {
+    ChaseLevDeque<std::uint64_t> dq;
+    auto owner = dq.owner();
+    auto thief = dq.stealer();
+    for (std::uint64_t i = 1; i <= 3; ++i) owner.push(i);
+    auto s = thief.steal();
+    REQUIRE(s.status == Steal<std::uint64_t>::Status::success);
+    CHECK(s.value == 1);
+    CHECK(*owner.pop() == 3);
+    CHECK(thief.steal().value == 2);
+    CHECK(thief.steal().status == Steal<std::uint64_t>::Status::empty);
+    CHECK_FALSE(owner.pop().has_value());
+}
+
+namespace {
+// One owner pushing `items` unique values (1..items) in bursts and popping some itself, and
+// `thieves` threads stealing, all recording what they took. Returns per-item take counts.
+std::vector<std::uint32_t> contend(std::size_t items, unsigned thieves, std::size_t initial_capacity,
+                                   bool owner_pops) {
+    ChaseLevDeque<std::uint64_t> dq(initial_capacity);
+    auto owner = dq.owner();
+    std::vector<std::atomic<std::uint32_t>> taken(items + 1);
+    std::atomic<bool> done{false};
+    std::atomic<std::size_t> consumed{0};
+    auto take = [&](std::uint64_t v) {
+        taken[v].fetch_add(1, std::memory_order_relaxed);
+        consumed.fetch_add(1, std::memory_order_relaxed);
+    };
+    std::vector<std::thread> pool;
+    for (unsigned t = 0; t < thieves; ++t)
+        pool.emplace_back([&, thief = dq.stealer()]() mutable {
+            while (!done.load(std::memory_order_acquire)) {
+                auto s = thief.steal();
+                if (s.status == Steal<std::uint64_t>::Status::success) take(s.value);
+                else if (s.status == Steal<std::uint64_t>::Status::empty) std::this_thread::yield();
+            }
+            // Drain what is left after the owner finished.
+            for (;;) {
+                auto s = thief.steal();
+                if (s.status == Steal<std::uint64_t>::Status::success) take(s.value);
+                else if (s.status == Steal<std::uint64_t>::Status::empty) break;
+            }
+        });
+    std::uint64_t next = 1;
+    std::size_t burst = 1;
+    while (next <= items) {
+        for (std::size_t i = 0; i < burst && next <= items; ++i) owner.push(next++);
+        if (owner_pops)
+            for (std::size_t i = 0; i < burst / 2; ++i)
+                if (auto v = owner.pop()) take(*v);
+        burst = burst * 2 > 4096 ? 1 : burst * 2;  // bursts force repeated growth
+    }
+    if (owner_pops)
+        while (auto v = owner.pop()) take(*v);
+    done.store(true, std::memory_order_release);
+    for (auto& t : pool) t.join();
+    while (auto v = owner.pop()) take(*v);
+    std::vector<std::uint32_t> out(items + 1);
+    for (std::size_t i = 0; i <= items; ++i) out[i] = taken[i].load();
+    REQUIRE(consumed.load() == items);
+    // With every thief gone, the next pop frees what growth retired.
+    owner.push(0);
+    (void)owner.pop();
+    CHECK(owner.retired_buffers() == 0);
+    return out;
+}
+}  // namespace
+
+TEST_CASE("deque: one owner and up to 32 thieves consume every item exactly once", "[deque][concurrency]") {
+    const std::size_t items = scaled(200000) * stress_scale();
+    for (unsigned thieves : {1u, 2u, 4u, 8u, 32u}) {
+        for (bool owner_pops : {false, true}) {
+            INFO("thieves=" << thieves << " owner_pops=" << owner_pops);
+            const auto taken = contend(items, thieves, 256, owner_pops);
+            CHECK(taken[0] == 0);
+            std::size_t bad = 0;
+            for (std::size_t i = 1; i <= items; ++i) bad += taken[i] != 1;
+            REQUIRE(bad == 0);
+        }
+    }
+}
+
+TEST_CASE("deque: growth under contention never loses or duplicates an element", "[deque][concurrency]") {
+    // Capacity 2: nearly every burst grows the buffer while thieves are inside steal().
+    const std::size_t items = scaled(100000) * stress_scale();
+    for (unsigned thieves : {2u, 8u, 32u}) {
+        INFO("thieves=" << thieves);
+        const auto taken = contend(items, thieves, 2, false);
+        std::size_t bad = 0;
+        for (std::size_t i = 1; i <= items; ++i) bad += taken[i] != 1;
+        REQUIRE(bad == 0);
+    }
+}
+
+TEST_CASE("deque: the one-element race between pop and steal has exactly one winner", "[deque][concurrency]") {
+    ChaseLevDeque<std::uint64_t> dq;
+    auto owner = dq.owner();
+    auto thief = dq.stealer();
+    const std::uint64_t rounds = scaled(20000) * stress_scale();
+    std::atomic<std::uint64_t> round{0};   // owner publishes round r after pushing item r
+    std::atomic<std::uint64_t> stolen_in{0};
+    std::uint64_t popped = 0, stolen = 0;
+    std::thread t([&] {
+        for (std::uint64_t r = 1; r <= rounds; ++r) {
+            while (round.load(std::memory_order_acquire) != r) {
+            }
+            auto s = thief.steal();
+            while (s.status == Steal<std::uint64_t>::Status::lost_race) s = thief.steal();
+            // Report this round's outcome: the value stolen, or 0.
+            stolen_in.store(s.status == Steal<std::uint64_t>::Status::success ? s.value : 0,
+                            std::memory_order_release);
+            round.store(r + rounds, std::memory_order_release);  // "thief done with round r"
+        }
+    });
+    for (std::uint64_t r = 1; r <= rounds; ++r) {
+        owner.push(r);
+        round.store(r, std::memory_order_release);
+        const auto mine = owner.pop();  // races the thief's steal of the same single element
+        while (round.load(std::memory_order_acquire) != r + rounds) {
+        }
+        const std::uint64_t theirs = stolen_in.load(std::memory_order_acquire);
+        // Exactly one side has item r.
+        REQUIRE((mine.has_value() ? 1 : 0) + (theirs == r ? 1 : 0) == 1);
+        if (mine) REQUIRE(*mine == r);
+        if (mine) ++popped; else ++stolen;
+    }
+    t.join();
+    INFO("popped=" << popped << " stolen=" << stolen);
+    CHECK(popped + stolen == rounds);
+}

@@ -1,0 +1,65 @@
+// tests/scheduler/test_support.hpp — configurations every concurrency test runs over.
+#pragma once
+
+#include <algorithm>
+#include <cstdlib>
+#include <string>
+#include <vector>
+
+#include "settee/scheduler/scheduler.hpp"
+
+namespace settee::scheduler::test {
+
+#if defined(__SANITIZE_THREAD__)
+inline constexpr bool kTsan = true;
+#else
+inline constexpr bool kTsan = false;
+#endif
+
+/// Sizes shrink under ThreadSanitizer (about 10x slower, and 32 threads on 2 cores).
+inline constexpr std::size_t scaled(std::size_t n) { return kTsan ? n / 8 + 1 : n; }
+
+/// Worker counts: 1, 2, 4, 8 and an oversubscribed 32 (the machine has 2 cores; races show there).
+inline const std::vector<unsigned>& thread_counts() {
+    static const std::vector<unsigned> counts{1, 2, 4, 8, 32};
+    return counts;
+}
+
+inline const std::vector<Strategy>& all_strategies() {
+    static const std::vector<Strategy> s{Strategy::work_stealing, Strategy::work_stealing_locality,
+                                         Strategy::central_queue, Strategy::serial};
+    return s;
+}
+
+/// Every (strategy, threads) pair; the serial executor only once.
+struct Config {
+    Strategy strategy;
+    unsigned threads;
+    [[nodiscard]] std::string label() const {
+        return std::string(to_string(strategy)) + " x" + std::to_string(threads);
+    }
+    [[nodiscard]] Options options() const {
+        Options o;
+        o.strategy = strategy;
+        o.threads = threads;
+        return o;
+    }
+};
+
+inline std::vector<Config> all_configs() {
+    std::vector<Config> out;
+    for (Strategy s : all_strategies())
+        for (unsigned t : thread_counts()) {
+            if (s == Strategy::serial && t != 1) continue;
+            out.push_back({s, t});
+        }
+    return out;
+}
+
+/// A size multiplier for long runs: SETTEE_STRESS_SCALE=100 runs the same test 100x longer.
+inline std::size_t stress_scale() {
+    const char* v = std::getenv("SETTEE_STRESS_SCALE");
+    return v != nullptr ? std::max<std::size_t>(1, std::strtoull(v, nullptr, 10)) : 1;
+}
+
+}  // namespace settee::scheduler::test

@@ -130,11 +130,6 @@ TaskBuilder Graph::task(TaskId id) {
 void Graph::precede(TaskId before, TaskId after) {
     const std::size_t n = d_->tasks.size();
     if (before.value >= n || after.value >= n) throw std::out_of_range("Graph::precede: no such task");
-    if (before == after) {
-        const detail::NameRef r = d_->tasks.name_refs[before.value];
-        const std::string nm = d_->tasks.names.substr(r.offset, r.length);
-        throw CycleError("task graph '" + d_->name + "' has a cycle: " + nm + " -> " + nm, {before}, {nm});
-    }
     d_->explicit_edges.emplace_back(before.value, after.value);
 }
 

@@ -1,0 +1,179 @@
+// Replay: every task runs exactly once per run and only after all its predecessors finished,
+// on every synthetic shape, strategy, executor and worker count; runs repeat on one compiled
+// graph; composition and nested runs.
+#include <catch2/catch.hpp>
+
+#include <atomic>
+#include <cstdlib>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "settee/runtime/graph.hpp"
+#include "settee/runtime/synthetic_graph.hpp"
+#include "test_executors.hpp"
+
+using namespace settee::runtime;
+using namespace settee::runtime::test;
+
+namespace {
+
+/// Per-task execution counts and start/end tickets from one global clock.
+struct Recorder {
+    explicit Recorder(std::size_t n) : runs(n), start(n), end(n) {}
+    void reset() {
+        for (auto& r : runs) r.store(0, std::memory_order_relaxed);
+        clock.store(0);
+    }
+    std::vector<std::atomic<std::uint32_t>> runs;
+    std::vector<std::uint64_t> start, end;
+    std::atomic<std::uint64_t> clock{0};
+};
+
+CompiledGraph build(const SyntheticGraph& sg, Recorder& rec, std::uint32_t cluster_size) {
+    Graph g(to_string(sg.shape));
+    const std::vector<std::uint32_t> clusters = contiguous_clusters(sg, cluster_size);
+    for (std::uint32_t t = 0; t < sg.size(); ++t)
+        g.emit("t", [&rec, t] {
+             rec.start[t] = rec.clock.fetch_add(1);
+             rec.runs[t].fetch_add(1, std::memory_order_relaxed);
+             rec.end[t] = rec.clock.fetch_add(1);
+         }).cluster(clusters[t]);
+    for (std::uint32_t t = 0; t < sg.size(); ++t)
+        for (const std::uint32_t s : sg.successors(t)) g.precede(TaskId{t}, TaskId{s});
+    return g.compile();
+}
+
+void check_run(const SyntheticGraph& sg, const Recorder& rec) {
+    for (std::uint32_t t = 0; t < sg.size(); ++t) {
+        INFO("task " << t);
+        REQUIRE(rec.runs[t].load() == 1);
+        for (const std::uint32_t s : sg.successors(t)) REQUIRE(rec.end[t] < rec.start[s]);
+    }
+}
+
+}  // namespace
+
+TEST_CASE("every task runs exactly once, after its predecessors, on every shape and strategy",
+          "[concurrency][replay]") {
+    for (const Shape shape : all_shapes) {
+        const SyntheticGraph sg = make_synthetic_graph(shape, 700, 7);
+        Recorder rec(sg.size());
+        CompiledGraph c = build(sg, rec, 16);
+        for (const ExecutorConfig& cfg : all_executor_configs()) {
+            auto exec = cfg.make();
+            for (const Strategy s : all_strategies)
+                for (int rep = 0; rep < 2; ++rep) {
+                    rec.reset();
+                    c.run(*exec, s);
+                    INFO(sg.describe() << " on " << cfg.describe() << " with " << to_string(s) << " rep " << rep);
+                    check_run(sg, rec);
+                }
+        }
+    }
+}
+
+TEST_CASE("a long ladder on the serial executor does not recurse", "[replay]") {
+    // t_i -> {a_i, t_{i+1}}: with inline submission every fan-out would nest a call.
+    constexpr std::uint32_t n = 200000;
+    Graph g("ladder");
+    std::vector<std::uint8_t> ran(2 * n, 0);
+    for (std::uint32_t i = 0; i < 2 * n; ++i) g.emit("x", [&ran, i] { ran[i] = 1; });
+    for (std::uint32_t i = 0; i + 1 < n; ++i) {
+        g.precede(TaskId{2 * i}, TaskId{2 * i + 1});
+        g.precede(TaskId{2 * i}, TaskId{2 * i + 2});
+    }
+    CompiledGraph c = g.compile();
+    auto exec = ExecutorConfig{settee::scheduler::Strategy::serial, 1}.make();
+    for (const Strategy s : all_strategies) {
+        std::fill(ran.begin(), ran.end(), 0);
+        c.run(*exec, s);
+        CHECK(std::count(ran.begin(), ran.end(), 1) == static_cast<std::ptrdiff_t>(2 * n));
+    }
+}
+
+TEST_CASE("an empty graph runs and returns", "[replay]") {
+    auto exec = ExecutorConfig{settee::scheduler::Strategy::work_stealing, 2}.make();
+    CompiledGraph empty;
+    for (const Strategy s : all_strategies) empty.run(*exec, s);
+    Graph g;
+    CompiledGraph c = g.compile();
+    CHECK(c.empty());
+    c.run(*exec);
+}
+
+TEST_CASE("a compiled graph is composed into another as one task", "[concurrency][replay]") {
+    for (const ExecutorConfig& cfg : few_executor_configs()) {
+        auto exec = cfg.make();
+        std::vector<int> a(64, 0), b(64, 0);
+        Graph inner("inner");
+        const DataHandle ia = inner.buffer("a", 64);
+        for (int k = 0; k < 8; ++k)
+            inner.emit("double", [&a, k] {
+                     for (int i = 8 * k; i < 8 * k + 8; ++i) a[static_cast<std::size_t>(i)] *= 2;
+                 }).read_write(ia.block(static_cast<std::uint64_t>(k), 8));
+        CompiledGraph sub = inner.compile();
+
+        Graph outer("outer");
+        const DataHandle oa = outer.buffer("a", 64), ob = outer.buffer("b", 64);
+        outer.emit("init", [&a] { std::fill(a.begin(), a.end(), 3); }).write(oa);
+        outer.emit("sub", sub).read_write(oa);
+        outer.emit("sub again", sub).read_write(oa);  // the same graph, ordered after the first
+        outer.emit("copy", [&] { b = a; }).read(oa).write(ob);
+        CompiledGraph c = outer.compile();
+        for (const Strategy s : all_strategies) {
+            std::fill(b.begin(), b.end(), 0);
+            c.run(*exec, s);
+            INFO(cfg.describe() << " " << to_string(s));
+            CHECK(b == std::vector<int>(64, 12));
+        }
+    }
+}
+
+TEST_CASE("composition takes ownership of a moved-in graph", "[replay]") {
+    auto exec = ExecutorConfig{settee::scheduler::Strategy::work_stealing, 2}.make();
+    int x = 0;
+    Graph inner("inner");
+    inner.emit("inc", [&x] { ++x; });
+    Graph outer("outer");
+    outer.emit("owned", inner.compile());
+    CompiledGraph c = outer.compile();
+    c.run(*exec);
+    c.run(*exec);
+    CHECK(x == 2);
+}
+
+TEST_CASE("a graph that runs itself is refused", "[replay]") {
+    auto exec = ExecutorConfig{settee::scheduler::Strategy::work_stealing, 2}.make();
+    CompiledGraph* self = nullptr;
+    Graph g("selfish");
+    g.emit("recurse", [&self](TaskContext& ctx) { ctx.run(*self); });
+    CompiledGraph c = g.compile();
+    self = &c;
+    CHECK_THROWS_AS(c.run(*exec), std::logic_error);
+    self = nullptr;
+}
+
+TEST_CASE("exactly-once under stress", "[.stress][concurrency]") {
+    // Sized by SETTEE_STRESS_ROUNDS (default 50).
+    const char* env = std::getenv("SETTEE_STRESS_ROUNDS");
+    const int rounds = env ? std::atoi(env) : 50;
+    for (int round = 0; round < rounds; ++round) {
+        const Shape shape = all_shapes[static_cast<std::size_t>(round) % all_shapes.size()];
+        const SyntheticGraph sg = make_synthetic_graph(shape, 2000 + 37 * static_cast<std::uint32_t>(round),
+                                                       static_cast<std::uint64_t>(round));
+        Recorder rec(sg.size());
+        CompiledGraph c = build(sg, rec, 1 + static_cast<std::uint32_t>(round % 50));
+        for (const ExecutorConfig& cfg : few_executor_configs()) {
+            auto exec = cfg.make();
+            for (const Strategy s : all_strategies)
+                for (int rep = 0; rep < 5; ++rep) {
+                    rec.reset();
+                    c.run(*exec, s);
+                    INFO(sg.describe() << " on " << cfg.describe() << " with " << to_string(s));
+                    check_run(sg, rec);
+                }
+        }
+    }
+}

@@ -232,6 +232,11 @@ void BenchContext::add_common_options(CLI::App& app) {
     app.add_option("-r,--reps", options_.reps, "Timed repetitions per configuration (after one warm-up)")
         ->check(CLI::Range(1u, 100000u))
         ->capture_default_str();
+    app.add_option("--budget", options_.budget_s,
+                   "Seconds one configuration's timed repetitions may take: when the warm-up shows that "
+                   "--reps would take longer, fewer run (at least one; the reps field says how many). 0: no cap")
+        ->check(CLI::NonNegativeNumber)
+        ->capture_default_str();
     app.add_option("-s,--strategy", options_.strategies,
                    "settee strategies, comma-separated: ws, ws-locality, central, serial")
         ->delimiter(',')

@@ -52,21 +52,38 @@ inline void keep(const T& value) noexcept {
     asm volatile("" : : "r,m"(value) : "memory");
 }
 
+/// How many timed repetitions to run: `count`, unless `budget_s` > 0 and the warm-up shows that
+/// `count` repetitions would take longer than that; then as many as fit, at least one. The
+/// `reps` field of the result line says how many ran. Converts from a plain count.
+struct Reps {
+    unsigned count = 7;
+    double budget_s = 0;
+    Reps(unsigned c, double budget = 0) : count(c), budget_s(budget) {}  // NOLINT: implicit on purpose
+    [[nodiscard]] unsigned after_warmup(double warmup_ns) const noexcept {
+        if (budget_s <= 0 || warmup_ns <= 0 || count <= 1) return count;
+        const double fit = budget_s * 1e9 / warmup_ns;
+        return fit >= count ? count : fit < 1 ? 1u : static_cast<unsigned>(fit);
+    }
+};
+
 /// Wall time of each timed repetition and the result each repetition produced.
 struct Timing {
     std::vector<double> rep_ns;
     std::vector<std::uint64_t> results;
 };
 
-/// Runs `run()` once untimed (warm-up: thread start, first-touch of memory, caches), then `reps`
-/// times timed. `run` returns the workload's result (a value or hash checked by the Reporter).
-/// The warm-up's result is checked too.
+/// Runs `run()` once as a warm-up (thread start, first-touch of memory, caches; not reported),
+/// then reps.after_warmup(its time) times timed. `run` returns the workload's result (a value
+/// or hash checked by the Reporter); the warm-up's result is checked too.
 template <class Run>
-Timing measure(unsigned reps, Run&& run) {
+Timing measure(Reps reps_wanted, Run&& run) {
     Timing t;
+    const auto w0 = std::chrono::steady_clock::now();
+    t.results.push_back(static_cast<std::uint64_t>(run()));
+    const auto w1 = std::chrono::steady_clock::now();
+    const unsigned reps = reps_wanted.after_warmup(std::chrono::duration<double, std::nano>(w1 - w0).count());
     t.rep_ns.reserve(reps);
     t.results.reserve(reps + 1);
-    t.results.push_back(static_cast<std::uint64_t>(run()));
     for (unsigned r = 0; r < reps; ++r) {
         const auto t0 = std::chrono::steady_clock::now();
         const auto result = static_cast<std::uint64_t>(run());
@@ -80,13 +97,16 @@ Timing measure(unsigned reps, Run&& run) {
 /// As above, but only `run()` is timed: `prepare()` runs before it (resetting buffers) and
 /// `finish()` after it, returning the result (checking side effects the workload left).
 template <class Prepare, class Run, class Finish>
-Timing measure(unsigned reps, Prepare&& prepare, Run&& run, Finish&& finish) {
+Timing measure(Reps reps_wanted, Prepare&& prepare, Run&& run, Finish&& finish) {
     Timing t;
+    prepare();
+    const auto w0 = std::chrono::steady_clock::now();
+    run();
+    const auto w1 = std::chrono::steady_clock::now();
+    t.results.push_back(static_cast<std::uint64_t>(finish()));
+    const unsigned reps = reps_wanted.after_warmup(std::chrono::duration<double, std::nano>(w1 - w0).count());
     t.rep_ns.reserve(reps);
     t.results.reserve(reps + 1);
-    prepare();
-    run();
-    t.results.push_back(static_cast<std::uint64_t>(finish()));
     for (unsigned r = 0; r < reps; ++r) {
         prepare();
         const auto t0 = std::chrono::steady_clock::now();
@@ -142,6 +162,7 @@ private:
 struct CommonOptions {
     std::vector<unsigned> threads;         ///< worker counts to run; default {1, all cores}
     unsigned reps = 7;                     ///< timed repetitions per configuration
+    double budget_s = 10;                  ///< cap on one configuration's timed repetitions; 0: none
     std::vector<std::string> strategies;   ///< settee strategies; default all four
     std::vector<std::string> runtimes;     ///< settee, tbb, omp, serial; default all
     std::string root = "task";             ///< how the settee root runs: "task" or "direct"
@@ -165,6 +186,9 @@ public:
     int run_selected();
 
     [[nodiscard]] const CommonOptions& options() const noexcept { return options_; }
+
+    /// --reps with the --budget cap: what to pass to measure().
+    [[nodiscard]] Reps reps() const noexcept { return {options_.reps, options_.budget_s}; }
     [[nodiscard]] Reporter& reporter() noexcept { return reporter_; }
 
     /// Whether --runtime selected `runtime` (settee, tbb, omp, serial).

@@ -173,7 +173,7 @@ private:
         auto owner = dq.owner();
         const std::uint64_t expected = static_cast<std::uint64_t>(n_) * (n_ - 1) / 2;
         ctx_.progress("deque push/pop alternate");
-        Timing alt = measure(ctx_.options().reps, [&] {
+        Timing alt = measure(ctx_.reps(), [&] {
             std::uint64_t sum = 0;
             for (std::size_t i = 0; i < n_; ++i) {
                 owner.push(i);
@@ -183,7 +183,7 @@ private:
         });
         ctx_.reporter().report(record("deque_push_pop", "alternate", 1, std::move(alt)), expected);
         ctx_.progress("deque push/pop fill_drain");
-        Timing fill = measure(ctx_.options().reps, [&] {
+        Timing fill = measure(ctx_.reps(), [&] {
             for (std::size_t i = 0; i < n_; ++i) owner.push(i);
             std::uint64_t sum = 0;
             while (auto v = owner.pop()) sum += *v;
@@ -200,7 +200,7 @@ private:
         Thieves thieves{dq, threads - 1, n_};
         auto self = dq.stealer();
         ctx_.progress("deque steal T=" + std::to_string(threads));
-        Timing t = measure(ctx_.options().reps, [&] { thieves.prepare(); }, [&] {
+        Timing t = measure(ctx_.reps(), [&] { thieves.prepare(); }, [&] {
             thieves.start();
             for (std::size_t i = 0; i < n_; ++i) owner.push(i);
             thieves.owner_done();
@@ -235,7 +235,7 @@ private:
         auto owner = dq.owner();
         Thieves thieves{dq, threads - 1, n_};
         ctx_.progress("deque mixed T=" + std::to_string(threads));
-        Timing t = measure(ctx_.options().reps, [&] { thieves.prepare(); }, [&] {
+        Timing t = measure(ctx_.reps(), [&] { thieves.prepare(); }, [&] {
             auto& log = thieves.owner_log();
             thieves.start();
             for (std::size_t i = 0; i < n_;) {

@@ -8,6 +8,7 @@
 // counts as a wrong result and aborts the run.
 #ifdef SETTEE_BENCH_HAS_FIBER
 
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <memory>
@@ -28,8 +29,11 @@ void run_fiber(BenchContext& ctx, const FiberOptions& o) {
     ctx.progress("fiber switch");
     const auto once = [&] { return settee_bench_fiber_switch_ns(o.switches); };
     Timing t;
+    const auto w0 = std::chrono::steady_clock::now();
     once();  // warm-up: first stack allocation and page faults
-    for (unsigned r = 0; r < ctx.options().reps; ++r) {
+    const auto w1 = std::chrono::steady_clock::now();
+    const unsigned reps = ctx.reps().after_warmup(std::chrono::duration<double, std::nano>(w1 - w0).count());
+    for (unsigned r = 0; r < reps; ++r) {
         const double ns = once();
         t.rep_ns.push_back(ns * static_cast<double>(o.switches));
         // A switch that took no time did not happen: count it as a wrong result.

@@ -324,13 +324,13 @@ private:
             ctx_.progress(bench + " settee " + scheduler::to_string(s) + " T=" + std::to_string(threads));
             const auto exec = ctx_.make_executor(s, threads);
             exec->reset_stats();
-            Timing t = measure(ctx_.options().reps, [&] { return run_root(ctx_, *exec, [&] { return body(*exec); }); });
+            Timing t = measure(ctx_.reps(), [&] { return run_root(ctx_, *exec, [&] { return body(*exec); }); });
             std::uint64_t steals = 0;
             for (const auto& ws : exec->worker_stats()) steals += ws.steals;
             Record r = record(bench, "settee", scheduler::to_string(s),
                               s == scheduler::Strategy::serial ? 1 : threads, tasks, std::move(t));
             r.extra["root"] = ctx_.options().root;
-            r.extra["steals_per_rep"] = steals / (ctx_.options().reps + 1);
+            r.extra["steals_per_rep"] = steals / (r.timing.rep_ns.size() + 1);
             ctx_.reporter().report(std::move(r), expected);
         }
     }
@@ -344,7 +344,7 @@ private:
         ctx_.progress(bench + " tbb T=" + std::to_string(threads));
         tbb::global_control cap{tbb::global_control::max_allowed_parallelism, threads};
         tbb::task_arena arena{static_cast<int>(threads)};
-        Timing t = measure(ctx_.options().reps, [&] {
+        Timing t = measure(ctx_.reps(), [&] {
             std::uint64_t r = 0;
             arena.execute([&] { r = body(); });
             return r;
@@ -363,7 +363,7 @@ private:
         if (!ctx_.wants("omp")) return;
         ctx_.progress(bench + " omp T=" + std::to_string(threads));
         omp_set_dynamic(0);  // num_threads(T) means T threads
-        Timing t = measure(ctx_.options().reps, [&] { return omp_root(threads, body); });
+        Timing t = measure(ctx_.reps(), [&] { return omp_root(threads, body); });
         Record r = record(bench, "omp", "task", threads, tasks, std::move(t));
         r.extra["omp_impl"] = kOmpImpl;
         ctx_.reporter().report(std::move(r), expected);
@@ -377,7 +377,7 @@ private:
         const auto& ts = ctx_.options().threads;
         if (threads != *std::min_element(ts.begin(), ts.end())) return;  // one thread whatever T is
         ctx_.progress(bench + " serial");
-        Timing t = measure(ctx_.options().reps, body);
+        Timing t = measure(ctx_.reps(), body);
         ctx_.reporter().report(record(bench, "serial", "recursive", 1, tasks, std::move(t)), expected);
     }
 
@@ -442,7 +442,7 @@ private:
             if (ctx_.wants("serial") && threads == *std::min_element(ctx_.options().threads.begin(),
                                                                      ctx_.options().threads.end())) {
                 ctx_.progress("flat serial");
-                Timing t = measure(ctx_.options().reps, prepare, [&] {
+                Timing t = measure(ctx_.reps(), prepare, [&] {
                     for (std::size_t i = 0; i < n; ++i) FlatTask{f, i}();
                     keep(f[0]);
                 }, count);
@@ -458,7 +458,7 @@ private:
                     // after the warm-up a repetition allocates nothing (the group's design).
                     TaskGroup<FlatTask> group{*exec};
                     exec->reset_stats();
-                    Timing t = measure(ctx_.options().reps, prepare, [&] {
+                    Timing t = measure(ctx_.reps(), prepare, [&] {
                         run_root(ctx_, *exec, [&] {
                             for (std::size_t i = 0; i < n; ++i) group.run(FlatTask{f, i});
                             group.wait();
@@ -470,7 +470,7 @@ private:
                     Record r = record("flat", "settee", scheduler::to_string(s),
                                       s == scheduler::Strategy::serial ? 1 : threads, n, std::move(t));
                     r.extra["root"] = ctx_.options().root;
-                    r.extra["steals_per_rep"] = steals / (ctx_.options().reps + 1);
+                    r.extra["steals_per_rep"] = steals / (r.timing.rep_ns.size() + 1);
                     ctx_.reporter().report(std::move(r), n);
                 }
             }
@@ -479,7 +479,7 @@ private:
                 ctx_.progress("flat tbb T=" + std::to_string(threads));
                 tbb::global_control cap{tbb::global_control::max_allowed_parallelism, threads};
                 tbb::task_arena arena{static_cast<int>(threads)};
-                Timing t = measure(ctx_.options().reps, prepare, [&] {
+                Timing t = measure(ctx_.reps(), prepare, [&] {
                     arena.execute([&] {
                         tbb::task_group g;
                         for (std::size_t i = 0; i < n; ++i) g.run(FlatTask{f, i});
@@ -495,7 +495,7 @@ private:
             if (ctx_.wants("omp")) {
                 ctx_.progress("flat omp T=" + std::to_string(threads));
                 omp_set_dynamic(0);
-                Timing t = measure(ctx_.options().reps, prepare, [&] {
+                Timing t = measure(ctx_.reps(), prepare, [&] {
                     omp_root(threads, [&] {
                         flat_omp(f, n);
                         return std::uint64_t{0};

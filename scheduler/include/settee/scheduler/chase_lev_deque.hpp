@@ -47,6 +47,14 @@
 #include <optional>
 #include <type_traits>
 
+#if defined(__GNUC__)
+#define SETTEE_DEQUE_INLINE [[gnu::always_inline]] inline
+#define SETTEE_DEQUE_COLD [[gnu::noinline, gnu::cold]]
+#else
+#define SETTEE_DEQUE_INLINE inline
+#define SETTEE_DEQUE_COLD
+#endif
+
 namespace settee::scheduler {
 
 /// Result of one steal attempt.
@@ -93,9 +101,9 @@ public:
     class Owner {
     public:
         /// Pushes at the bottom; grows the buffer when full (allocates only then).
-        void push(T value) noexcept { d_->push(value); }
+        SETTEE_DEQUE_INLINE void push(T value) noexcept { d_->push(value); }
         /// Pops the most recently pushed element, or nullopt when empty.
-        std::optional<T> pop() noexcept { return d_->pop(); }
+        SETTEE_DEQUE_INLINE std::optional<T> pop() noexcept { return d_->pop(); }
         /// Racy element count, exact when no thief is active.
         [[nodiscard]] std::size_t size_hint() const noexcept { return d_->size_hint(); }
         [[nodiscard]] std::size_t capacity() const noexcept { return d_->capacity(); }
@@ -152,7 +160,7 @@ private:
         }
     };
 
-    void push(T value) noexcept {
+    SETTEE_DEQUE_INLINE void push(T value) noexcept {
         const std::int64_t b = bottom_.load(std::memory_order_relaxed);
         Buffer* buf = buffer_.load(std::memory_order_relaxed);  // owner is the only writer
         if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) {
@@ -167,7 +175,7 @@ private:
         bottom_.store(b + 1, std::memory_order_relaxed);
     }
 
-    std::optional<T> pop() noexcept {
+    SETTEE_DEQUE_INLINE std::optional<T> pop() noexcept {
         const std::int64_t b = bottom_.load(std::memory_order_relaxed) - 1;
         Buffer* buf = buffer_.load(std::memory_order_relaxed);
         bottom_.store(b, std::memory_order_relaxed);
@@ -225,7 +233,7 @@ private:
         return result;
     }
 
-    Buffer* grow(Buffer* old, std::int64_t t, std::int64_t b) noexcept {
+    SETTEE_DEQUE_COLD Buffer* grow(Buffer* old, std::int64_t t, std::int64_t b) noexcept {
         Buffer* bigger = Buffer::make((old->mask + 1) * 2);
         for (std::int64_t i = t; i < b; ++i) bigger->store(i, old->load(i));
         // seq_cst: publishes the copied slots (release) and is the owner's half of the
@@ -237,7 +245,7 @@ private:
         return bigger;
     }
 
-    void try_reclaim() noexcept {
+    SETTEE_DEQUE_COLD void try_reclaim() noexcept {
         // seq_cst: after the buffer_ store in S; acquire half pairs with the thieves' release
         // decrement.
         if (thieves_.load(std::memory_order_seq_cst) != 0) return;
@@ -281,3 +289,6 @@ private:
 };
 
 }  // namespace settee::scheduler
+
+#undef SETTEE_DEQUE_INLINE
+#undef SETTEE_DEQUE_COLD

@@ -46,13 +46,17 @@
 // and should be short (it runs with the target not yet continued).
 //
 // Backends.
-// - POSIX (fiber_context_boost.cpp): Boost.Context `fiber::resume_with(fn)`. Boost runs fn on
-//   top of the target's stack and hands it the handle of the context just left; that handle only
-//   exists once the caller is completely saved. fn stores it into `from`, then calls the hook.
-//   On first start fn runs before the entry. Stacks come from protected_fixedsize_stack.
-// - Windows (fiber_context_win32.cpp): SwitchToFiber saves the caller before the target runs.
-//   The switcher leaves the hook in the target's context; the target runs it right after its own
-//   SwitchToFiber returns, or first thing in the fiber start routine.
+// Both backends use the same scheme: the switcher leaves (from, hook, hook_arg) in the target's
+// context, which it owns at that moment, and jumps; the target's first act when it continues
+// (right after its own earlier switch returns, or at the top of the fiber's start routine) is
+// to finish the bookkeeping for `from` and run the hook.
+// - POSIX (fiber_context_boost.cpp): Boost.Context `fiber::resume()`. Boost hands the target
+//   the handle of the context just left, which exists only once that context is completely
+//   saved; the target stores it into `from`, then runs the hook. Stacks come from
+//   protected_fixedsize_stack. (resume_with would run the same code on the target's stack but
+//   costs twice as much per switch; the backend's header comment has the numbers.)
+// - Windows (fiber_context_win32.cpp): SwitchToFiber has saved the caller by the time the
+//   target runs; the target runs the hook.
 //
 // Ending a fiber. An entry never returns: it ends with final_switch, after which someone else
 // calls destroy(). destroy() releases the stack without unwinding it, so objects still alive on

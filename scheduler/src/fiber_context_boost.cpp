@@ -3,14 +3,17 @@
 // How the contract maps onto boost::context::fiber (see the design note in fiber_context.hpp):
 //
 // - A suspended context owns the Boost handle of its saved state (`suspended_`); a running one
-//   holds a null handle. switch_to(from, to) takes to's handle and calls resume_with(Arrival).
-//   Boost runs Arrival on top of to's stack with the handle of the context just left, which it
-//   creates only after `from` is completely saved. Arrival stores it into `from` and then runs
-//   the hook. So by the time the hook can publish `from`, from->suspended_ is valid. Arrival
-//   returns a null handle, which is what every resume_with in this file then returns.
-// - First start: Boost's fiber_entry trampoline is parked right after creation; Arrival runs on
-//   top of it, then Boost calls FiberStart, which calls entry(arg).
-// - Ending: final_switch does the same as switch_to; the handle Arrival stores is never resumed.
+//   holds a null handle. switch_to(from, to) leaves (from, hook, hook_arg) in `to`, which it owns
+//   at that point, and calls to->suspended_.resume(). Boost returns the handle of the context
+//   just left on the target's side (from the target's own earlier resume(), or as the argument
+//   of FiberStart on first start), and it creates that handle only after `from` is completely
+//   saved. The target's first act, arrive(), stores the handle into `from`, then runs the hook.
+//   So by the time the hook can publish `from`, from->suspended_ is valid.
+// - Why resume() and not resume_with(fn), Boost's own way to run fn on the target's side:
+//   resume_with goes through ontop_fcontext, whose return into the target defeats the CPU's
+//   return prediction; it measured 36 ns per switch against 17.5 ns for resume() on the
+//   development machine (Boost 1.74, x86-64), and the pending fields give the same ordering.
+// - Ending: final_switch does the same as switch_to; the handle stored for it is never resumed.
 //   destroy() does NOT let ~fiber run on a live handle: that would resume the fiber to throw
 //   boost::context::detail::forced_unwind from its suspension point, i.e. through the noexcept
 //   switch_to, which terminates. Instead the handle is kept in a union that is never destroyed
@@ -89,6 +92,11 @@ struct BoostFiberContext final : FiberContext {
     bctx::stack_context stack_{};
     Entry entry_ = nullptr;
     void* arg_ = nullptr;
+    // Left by the context that switches here, read by this one when it continues: whose handle
+    // Boost returns (it stores it there) and the hook to run.
+    BoostFiberContext* arriving_from_ = nullptr;
+    Hook pending_hook_ = nullptr;
+    void* pending_hook_arg_ = nullptr;
     // Written by the fiber itself, read by destroy() after the final hook handed it over.
     bool started_ = false;
     bool finished_ = false;
@@ -168,23 +176,32 @@ void sanitizer_clear_stack(const bctx::stack_context& stack) noexcept {
 #endif
 }
 
-// Runs on top of the target's stack, with `from` completely saved into `left`.
-struct Arrival {
-    BoostFiberContext* from;
-    BoostFiberContext* to;
-    FiberContext::Hook hook;
-    void* hook_arg;
-
-    bctx::fiber operator()(bctx::fiber&& left) const noexcept {
-        sanitizer_arrive(from, to);
-        assert(!from->suspended_ && "switch_to: `from` was not the running context");
-        from->suspended_ = std::move(left);
-        if (hook != nullptr) {
-            hook(hook_arg);
-        }
-        return bctx::fiber{};
+// The first thing a context does when it continues: `left` is the handle of the context that
+// switched to it, which is completely saved by now.
+void arrive(BoostFiberContext* self, bctx::fiber&& left) noexcept {
+    BoostFiberContext* from = self->arriving_from_;
+    sanitizer_arrive(from, self);
+    assert(!from->suspended_ && "switch_to: `from` was not the running context");
+    from->suspended_ = std::move(left);
+    const FiberContext::Hook hook = self->pending_hook_;
+    if (hook != nullptr) {
+        hook(self->pending_hook_arg_);
     }
-};
+}
+
+// Leaves what the target's arrive() needs in the target, then jumps. Returns once something
+// switches back to `from`, with that context's handle.
+bctx::fiber leave(BoostFiberContext* from, BoostFiberContext* to, FiberContext::Hook hook,
+                  void* hook_arg) noexcept {
+    assert(from != to);
+    assert(to->suspended_ && "switch_to: `to` is not suspended");
+    assert(!to->finished_ && "switch_to: `to` has finished");
+    to->arriving_from_ = from;
+    to->pending_hook_ = hook;
+    to->pending_hook_arg_ = hook_arg;
+    sanitizer_leave(from, to);
+    return std::move(to->suspended_).resume();
+}
 
 [[noreturn]] void run_entry(BoostFiberContext* self) noexcept {
     self->started_ = true;
@@ -193,11 +210,14 @@ struct Arrival {
     std::abort();
 }
 
-// Boost's context function. Its argument is the null handle Arrival returned.
+// Boost's context function, called on the first switch to the fiber with the switcher's handle.
 struct FiberStart {
     BoostFiberContext* self;
 
-    bctx::fiber operator()(bctx::fiber&& /*null*/) const { run_entry(self); }
+    bctx::fiber operator()(bctx::fiber&& left) const {
+        arrive(self, std::move(left));
+        run_entry(self);
+    }
 };
 
 using StackAllocator = bctx::protected_fixedsize_stack;
@@ -278,27 +298,18 @@ void FiberContext::destroy(FiberContext* base) noexcept {
 void FiberContext::switch_to(FiberContext* from_base, FiberContext* to_base, Hook hook,
                              void* hook_arg) noexcept {
     BoostFiberContext* from = impl(from_base);
-    BoostFiberContext* to = impl(to_base);
-    assert(from != to);
-    assert(to->suspended_ && "switch_to: `to` is not suspended");
-    assert(!to->finished_ && "switch_to: `to` has finished");
-    sanitizer_leave(from, to);
-    bctx::fiber back = std::move(to->suspended_).resume_with(Arrival{from, to, hook, hook_arg});
-    // Whoever switched back to `from` ran an Arrival, which returns a null handle.
-    assert(!back);
+    bctx::fiber left = leave(from, impl(to_base), hook, hook_arg);
+    // Back on `from`, possibly on another thread.
+    arrive(from, std::move(left));
 }
 
 void FiberContext::final_switch(FiberContext* from_base, FiberContext* to_base, Hook hook,
                                 void* hook_arg) noexcept {
     BoostFiberContext* from = impl(from_base);
-    BoostFiberContext* to = impl(to_base);
-    assert(from != to);
     assert(from->stack_.sp != nullptr && "final_switch: only a fiber can finish");
-    assert(to->suspended_ && "final_switch: `to` is not suspended");
     from->finished_ = true;
-    sanitizer_leave(from, to);
-    bctx::fiber back = std::move(to->suspended_).resume_with(Arrival{from, to, hook, hook_arg});
-    (void)back;
+    bctx::fiber left = leave(from, impl(to_base), hook, hook_arg);
+    (void)left;
     std::fputs("settee: a FiberContext was resumed after final_switch\n", stderr);
     std::abort();
 }

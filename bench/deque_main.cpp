@@ -177,7 +177,7 @@ private:
             std::uint64_t sum = 0;
             for (std::size_t i = 0; i < n_; ++i) {
                 owner.push(i);
-                sum += *owner.pop();
+                if (const auto v = owner.pop()) sum += *v;  // a failed pop shows as a wrong sum
             }
             return sum;
         });

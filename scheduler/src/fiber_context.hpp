@@ -53,8 +53,8 @@
 // - POSIX (fiber_context_boost.cpp): Boost.Context `fiber::resume()`. Boost hands the target
 //   the handle of the context just left, which exists only once that context is completely
 //   saved; the target stores it into `from`, then runs the hook. Stacks come from
-//   protected_fixedsize_stack. (resume_with would run the same code on the target's stack but
-//   costs twice as much per switch; the backend's header comment has the numbers.)
+//   protected_fixedsize_stack. (resume_with could run the same code on the target's stack but
+//   costs more per switch; the backend's file comment has the numbers.)
 // - Windows (fiber_context_win32.cpp): SwitchToFiber has saved the caller by the time the
 //   target runs; the target runs the hook.
 //

@@ -9,10 +9,13 @@
 //   of FiberStart on first start), and it creates that handle only after `from` is completely
 //   saved. The target's first act, arrive(), stores the handle into `from`, then runs the hook.
 //   So by the time the hook can publish `from`, from->suspended_ is valid.
-// - Why resume() and not resume_with(fn), Boost's own way to run fn on the target's side:
-//   resume_with goes through ontop_fcontext, whose return into the target defeats the CPU's
-//   return prediction; it measured 36 ns per switch against 17.5 ns for resume() on the
-//   development machine (Boost 1.74, x86-64), and the pending fields give the same ordering.
+// - Why resume() and not resume_with(fn), Boost's own way to run fn on the target's side: the
+//   pending fields give the same ordering, and resume_with adds ontop_fcontext's extra call and
+//   mispredicted return. Measured in one process on the development machine (Boost 1.74,
+//   x86-64, ns per one-way switch, medians): this switch_to 26, the same built on resume_with
+//   28 to 33; bare loops of resume() 11 and of resume_with() 25. Most of the gap between 26 and
+//   11 is the return out of switch_to after the stack changed, which the CPU predicts from the
+//   other stack's calls; any switch that is not inlined into its caller's loop pays it.
 // - Ending: final_switch does the same as switch_to; the handle stored for it is never resumed.
 //   destroy() does NOT let ~fiber run on a live handle: that would resume the fiber to throw
 //   boost::context::detail::forced_unwind from its suspension point, i.e. through the noexcept

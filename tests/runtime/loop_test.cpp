@@ -1,0 +1,202 @@
+// Data-dependent loops: a conjugate-gradient solve whose iteration count depends on the data
+// runs as a loop task replaying its iteration graph (waiting with Executor::suspend), and must
+// match a serial loop bitwise, iteration count included.
+#include <catch2/catch.hpp>
+
+#include <atomic>
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "settee/runtime/graph.hpp"
+#include "test_executors.hpp"
+
+using namespace settee::runtime;
+using namespace settee::runtime::test;
+
+namespace {
+
+constexpr std::size_t kN = 512;
+constexpr std::size_t kBlocks = 8;
+constexpr std::size_t kB = kN / kBlocks;
+
+/// CG on the 1D Laplacian (2 on the diagonal, -1 beside it) with blockwise partial sums
+/// reduced in block order: the serial and the graph version do the same operations.
+struct Cg {
+    std::vector<double> x, r, p, q, b;
+    double pq[kBlocks] = {}, rr_part[kBlocks] = {};
+    double rr = 0, alpha = 0, beta = 0;
+    int iterations = 0;
+
+    explicit Cg(double scale) : x(kN), r(kN), p(kN), q(kN), b(kN) {
+        for (std::size_t i = 0; i < kN; ++i) b[i] = scale * std::sin(0.01 * static_cast<double>(i * i % 97));
+    }
+    void init() {
+        std::fill(x.begin(), x.end(), 0.0);
+        r = b;
+        p = b;
+        rr = 0;
+        for (const double v : b) rr += v * v;
+        iterations = 0;
+    }
+    void matvec(std::size_t blk) {
+        for (std::size_t i = blk * kB; i < (blk + 1) * kB; ++i)
+            q[i] = 2 * p[i] - (i > 0 ? p[i - 1] : 0.0) - (i + 1 < kN ? p[i + 1] : 0.0);
+    }
+    void dot_pq(std::size_t blk) {
+        double s = 0;
+        for (std::size_t i = blk * kB; i < (blk + 1) * kB; ++i) s += p[i] * q[i];
+        pq[blk] = s;
+    }
+    void compute_alpha() {
+        double s = 0;
+        for (const double v : pq) s += v;
+        alpha = rr / s;
+    }
+    void update(std::size_t blk) {
+        double s = 0;
+        for (std::size_t i = blk * kB; i < (blk + 1) * kB; ++i) {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * q[i];
+            s += r[i] * r[i];
+        }
+        rr_part[blk] = s;
+    }
+    void compute_beta() {
+        double s = 0;
+        for (const double v : rr_part) s += v;
+        beta = s / rr;
+        rr = s;
+        ++iterations;
+    }
+    void direction(std::size_t blk) {
+        for (std::size_t i = blk * kB; i < (blk + 1) * kB; ++i) p[i] = r[i] + beta * p[i];
+    }
+    [[nodiscard]] bool keep_going() const { return std::sqrt(rr) > 1e-10 && iterations < 5000; }
+
+    void solve_serial() {
+        init();
+        while (keep_going()) {
+            for (std::size_t k = 0; k < kBlocks; ++k) matvec(k);
+            for (std::size_t k = 0; k < kBlocks; ++k) dot_pq(k);
+            compute_alpha();
+            for (std::size_t k = 0; k < kBlocks; ++k) update(k);
+            compute_beta();
+            for (std::size_t k = 0; k < kBlocks; ++k) direction(k);
+        }
+    }
+};
+
+CompiledGraph iteration_graph(Cg& cg) {
+    Graph g("cg iteration");
+    const DataHandle x = g.buffer("x", kN), r = g.buffer("r", kN), p = g.buffer("p", kN), q = g.buffer("q", kN);
+    const DataHandle pq = g.buffer("pq", kBlocks), rrp = g.buffer("rr_part", kBlocks), scal = g.buffer("scalars", 3);
+    const DataHandle alpha = scal.sub(0, 1), beta = scal.sub(1, 2), rr = scal.sub(2, 3);
+    for (std::uint64_t k = 0; k < kBlocks; ++k)
+        g.emit("matvec", [&cg, k] { cg.matvec(k); }).read(p).write(q.block(k, kBlocks));
+    for (std::uint64_t k = 0; k < kBlocks; ++k)
+        g.emit("dot", [&cg, k] { cg.dot_pq(k); }).read(p.block(k, kBlocks)).read(q.block(k, kBlocks)).write(pq.sub(k, k + 1));
+    g.emit("alpha", [&cg] { cg.compute_alpha(); }).read(pq).read(rr).write(alpha);
+    for (std::uint64_t k = 0; k < kBlocks; ++k)
+        g.emit("update", [&cg, k] { cg.update(k); })
+            .read(alpha)
+            .read(p.block(k, kBlocks))
+            .read(q.block(k, kBlocks))
+            .read_write(x.block(k, kBlocks))
+            .read_write(r.block(k, kBlocks))
+            .write(rrp.sub(k, k + 1));
+    g.emit("beta", [&cg] { cg.compute_beta(); }).read(rrp).read_write(rr).write(beta).cluster(1);
+    for (std::uint64_t k = 0; k < kBlocks; ++k)
+        g.emit("direction", [&cg, k] { cg.direction(k); }).read(beta).read(r.block(k, kBlocks)).read_write(p.block(k, kBlocks)).cluster(k % 2);
+    return g.compile();
+}
+
+}  // namespace
+
+TEST_CASE("a data-dependent loop matches the serial loop bitwise", "[concurrency][loop]") {
+    for (const double scale : {1.0, 1e-6}) {
+        Cg reference(scale);
+        reference.solve_serial();
+        REQUIRE(reference.iterations > 5);
+
+        Cg cg(scale);
+        CompiledGraph body = iteration_graph(cg);
+        std::atomic<int> side_runs{0};
+        Graph outer("solve");
+        const DataHandle state = outer.buffer("cg state");
+        const DataHandle other = outer.buffer("other");
+        outer.emit("init", [&cg] { cg.init(); }).write(state);
+        outer.emit_loop("cg", body, [&cg] { return cg.keep_going(); }).read_write(state);
+        for (int i = 0; i < 50; ++i) outer.emit("side work", [&side_runs] { side_runs.fetch_add(1); }).read_write(other);
+        CompiledGraph c = outer.compile();
+
+        for (const ExecutorConfig& cfg : all_executor_configs()) {
+            auto exec = cfg.make();
+            for (const Strategy s : all_strategies) {
+                side_runs.store(0);
+                c.run(*exec, s);
+                INFO("scale " << scale << " " << cfg.describe() << " " << to_string(s));
+                REQUIRE(cg.iterations == reference.iterations);
+                REQUIRE(std::memcmp(cg.x.data(), reference.x.data(), kN * sizeof(double)) == 0);
+                REQUIRE(side_runs.load() == 50);
+            }
+        }
+    }
+}
+
+TEST_CASE("the trip count follows the data", "[loop]") {
+    // Halve until below one: 100 needs 7 halvings, 1000 needs 10.
+    auto exec = ExecutorConfig{settee::scheduler::Strategy::work_stealing, 2}.make();
+    double v = 0;
+    int trips = 0;
+    Graph body;
+    body.emit("halve", [&] {
+        v *= 0.5;
+        ++trips;
+    });
+    Graph outer;
+    outer.emit_loop("loop", body.compile(), [&] { return v >= 1.0; });
+    CompiledGraph c = outer.compile();
+    v = 100;
+    trips = 0;
+    c.run(*exec);
+    CHECK(trips == 7);
+    v = 1000;
+    trips = 0;
+    c.run(*exec);
+    CHECK(trips == 10);
+    v = 0.5;
+    trips = 0;
+    c.run(*exec);
+    CHECK(trips == 0);
+}
+
+TEST_CASE("many loop tasks wait at once without blocking their workers", "[concurrency][loop]") {
+    // 16 independent loops, each replaying its own two-task body 50 times, on 2 workers: with
+    // blocking waits (and no help) this would deadlock.
+    constexpr int loops = 16;
+    std::vector<int> counts(loops, 0), trips(loops, 0);
+    std::vector<CompiledGraph> bodies;
+    for (int l = 0; l < loops; ++l) {
+        Graph b;
+        const DataHandle h = b.buffer("c");
+        b.emit("a", [&counts, l] { counts[static_cast<std::size_t>(l)] += 1; }).read_write(h);
+        b.emit("b", [&counts, l] { counts[static_cast<std::size_t>(l)] *= 1; }).read_write(h);
+        bodies.push_back(b.compile());
+    }
+    Graph outer;
+    for (int l = 0; l < loops; ++l)
+        outer.emit_loop("loop", bodies[static_cast<std::size_t>(l)],
+                        [&trips, l] { return trips[static_cast<std::size_t>(l)]++ < 50; });
+    CompiledGraph c = outer.compile();
+    for (const ExecutorConfig& cfg : few_executor_configs()) {
+        auto exec = cfg.make();
+        for (const Strategy s : all_strategies) {
+            std::fill(counts.begin(), counts.end(), 0);
+            std::fill(trips.begin(), trips.end(), 0);
+            c.run(*exec, s);
+            INFO(cfg.describe() << " " << to_string(s));
+            for (int l = 0; l < loops; ++l) CHECK(counts[static_cast<std::size_t>(l)] == 50);
+        }
+    }
+}

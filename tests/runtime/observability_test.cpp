@@ -1,0 +1,184 @@
+// Observability: Chrome Trace Event JSON parses and describes the run, DOT lists every task
+// with its accesses, graph and run statistics are right.
+#include <catch2/catch.hpp>
+
+#include <map>
+#include <string>
+#include <vector>
+
+#include "settee/runtime/graph.hpp"
+#include "test_executors.hpp"
+
+#if defined(SETTEE_TESTS_HAVE_JSON)
+#include <nlohmann/json.hpp>
+#endif
+
+using namespace settee::runtime;
+using namespace settee::runtime::test;
+
+namespace {
+
+void spin(int n) {
+    volatile int x = 0;
+    for (int i = 0; i < n; ++i) x = x + i;
+}
+
+}  // namespace
+
+#if defined(SETTEE_TESTS_HAVE_JSON)
+TEST_CASE("the Chrome trace is JSON with one complete event per task on worker tracks", "[concurrency][trace]") {
+    Graph g("traced \"graph\"");
+    const DataHandle x = g.buffer("x", 8);
+    const TaskId first = g.emit("first", [] { spin(20000); }).write(x).category("setup");
+    std::vector<TaskId> mids;
+    for (std::uint64_t b = 0; b < 8; ++b)
+        mids.push_back(g.emit("mid \\ " + std::to_string(b), [] { spin(20000); }).read_write(x.block(b, 8)));
+    const TaskId last = g.emit("last", [] { spin(20000); }).read(x);
+    CompiledGraph c = g.compile();
+    c.set_tracing(true);
+    for (const ExecutorConfig& cfg : few_executor_configs()) {
+        auto exec = cfg.make();
+        for (const Strategy s : all_strategies) {
+            RunOptions o;
+            o.strategy = s;
+            o.trace = true;
+            c.run(*exec, o);
+            INFO(cfg.describe() << " " << to_string(s));
+            const nlohmann::json j = nlohmann::json::parse(c.chrome_trace());
+            REQUIRE(j.contains("traceEvents"));
+            std::map<std::string, nlohmann::json> by_name;
+            int complete = 0;
+            for (const auto& e : j["traceEvents"]) {
+                REQUIRE(e.contains("ph"));
+                REQUIRE(e.contains("pid"));
+                REQUIRE(e.contains("tid"));
+                if (e["ph"] != "X") continue;
+                ++complete;
+                for (const char* key : {"name", "cat", "ts", "dur"}) REQUIRE(e.contains(key));
+                CHECK(e["dur"].get<double>() >= 0);
+                CHECK(e["tid"].get<int>() >= 0);
+                CHECK(e["tid"].get<int>() <= static_cast<int>(exec->concurrency()));
+                by_name[e["name"].get<std::string>()] = e;
+            }
+            CHECK(complete == 10);
+            REQUIRE(by_name.count("first") == 1);
+            CHECK(by_name["first"]["cat"] == "setup");
+            CHECK(by_name["last"]["cat"] == "task");
+            REQUIRE(by_name.count("mid \\ 3") == 1);
+            // Dependencies show in the times: a successor starts after its predecessor ended.
+            const double first_end = by_name["first"]["ts"].get<double>() + by_name["first"]["dur"].get<double>();
+            for (std::uint64_t b = 0; b < 8; ++b) {
+                const auto& m = by_name["mid \\ " + std::to_string(b)];
+                CHECK(m["ts"].get<double>() >= first_end - 0.0015);
+                CHECK(by_name["last"]["ts"].get<double>() >= m["ts"].get<double>() + m["dur"].get<double>() - 0.0015);
+            }
+            (void)first;
+            (void)last;
+            (void)mids;
+        }
+    }
+}
+#endif
+
+TEST_CASE("the trace is empty until a traced run completes", "[trace]") {
+    Graph g;
+    g.emit("only", [] {});
+    CompiledGraph c = g.compile();
+    CHECK(c.chrome_trace().find("\"ph\":\"X\"") == std::string::npos);
+    auto exec = ExecutorConfig{settee::scheduler::Strategy::serial, 1}.make();
+    c.run(*exec);  // not traced
+    CHECK(c.chrome_trace().find("\"ph\":\"X\"") == std::string::npos);
+    RunOptions o;
+    o.trace = true;
+    c.run(*exec, o);
+    CHECK(c.chrome_trace().find("\"name\":\"only\"") != std::string::npos);
+    CHECK(c.costs_from_trace());
+}
+
+TEST_CASE("DOT lists every task with its reads and writes and every edge", "[dot]") {
+    Graph g("pipeline");
+    const DataHandle pos = g.buffer("pos", 100), force = g.buffer("force", 100);
+    g.emit("compute forces", [] {}).read(pos).write(force.sub(0, 50));
+    g.emit("add gravity", [] {}).accumulate(force, AccumulateOrder::relaxed);
+    g.emit("integrate \"x\"", [] {}).read(force).read_write(pos);
+    const CompiledGraph c = g.compile();
+    const std::string dot = c.dot();
+    CHECK(dot.rfind("digraph \"pipeline\" {", 0) == 0);
+    CHECK(dot.find("t0 [label=\"compute forces\\nread pos\\nwrite force[0,50)\"]") != std::string::npos);
+    CHECK(dot.find("accumulate (relaxed) force") != std::string::npos);
+    CHECK(dot.find("integrate \\\"x\\\"\\nread force\\nread_write pos") != std::string::npos);
+    CHECK(dot.find("t0 -> t1;") != std::string::npos);
+    CHECK(dot.find("t1 -> t2;") != std::string::npos);
+    CHECK(dot.find("t0 -> t2;") == std::string::npos);  // implied through t1, reduced
+    CHECK(dot.back() == '\n');
+}
+
+TEST_CASE("graph statistics: work, span, parallelism, levels, critical path", "[stats]") {
+    SECTION("chain") {
+        Graph g;
+        const DataHandle x = g.buffer("x");
+        for (int i = 0; i < 100; ++i) g.emit("c", [] {}).read_write(x);
+        const CompiledGraph c = g.compile();
+        CHECK(c.stats().tasks == 100);
+        CHECK(c.stats().edges == 99);
+        CHECK(c.stats().levels == 100);
+        CHECK(c.stats().work == 100);
+        CHECK(c.stats().span == 100);
+        CHECK(c.stats().parallelism == 1);
+        CHECK(c.critical_path().size() == 100);
+    }
+    SECTION("independent") {
+        Graph g;
+        for (int i = 0; i < 100; ++i) g.emit("p", [] {});
+        const CompiledGraph c = g.compile();
+        CHECK(c.stats().levels == 1);
+        CHECK(c.stats().parallelism == 100);
+        CHECK(c.stats().roots == 100);
+        CHECK(c.stats().sinks == 100);
+    }
+    SECTION("diamond with costs") {
+        Graph g;
+        const TaskId a = g.emit("a", [] {}).cost(1);
+        const TaskId b = g.emit("b", [] {}).cost(5);
+        const TaskId c2 = g.emit("c", [] {}).cost(2);
+        const TaskId d = g.emit("d", [] {}).cost(1);
+        g.precede(a, b);
+        g.precede(a, c2);
+        g.precede(b, d);
+        g.precede(c2, d);
+        CompiledGraph c = g.compile();
+        CHECK(c.stats().work == 9);
+        CHECK(c.stats().span == 7);
+        CHECK(std::vector<std::uint32_t>(c.critical_path().begin(), c.critical_path().end()) ==
+              std::vector<std::uint32_t>{a.value, b.value, d.value});
+        c.set_cost(c2, 10);
+        CHECK(c.stats().span == 12);
+        CHECK(std::vector<std::uint32_t>(c.critical_path().begin(), c.critical_path().end()) ==
+              std::vector<std::uint32_t>{a.value, c2.value, d.value});
+    }
+}
+
+TEST_CASE("run statistics count every task once across workers", "[concurrency][stats]") {
+    Graph g;
+    for (int i = 0; i < 500; ++i) g.emit("p", [] { spin(500); });
+    CompiledGraph c = g.compile();
+    for (const ExecutorConfig& cfg : few_executor_configs()) {
+        auto exec = cfg.make();
+        for (const Strategy s : all_strategies) {
+            RunOptions o;
+            o.strategy = s;
+            o.stats = true;
+            c.run(*exec, o);
+            const RunStats& r = c.last_run_stats();
+            INFO(cfg.describe() << " " << to_string(s));
+            CHECK(r.strategy == s);
+            CHECK(r.workers == exec->concurrency());
+            CHECK(r.tasks == 500);
+            CHECK(r.parallelism == 500);
+            std::uint64_t tasks = r.tasks_outside;
+            for (const WorkerRunStats& w : r.per_worker) tasks += w.tasks;
+            if (!r.per_worker.empty()) CHECK(tasks == 500);
+            CHECK(r.wall_ns > 0);
+        }
+    }
+}

@@ -167,7 +167,7 @@ TEST_CASE("executor: suspended waits complete with every strategy", "[executor][
     for (const Config& c : all_configs()) {
         INFO(c.label());
         auto exec = make_executor(c.options());
-        std::atomic<int> finished{0};
+        std::atomic<int> finished{0}, broken{0};
         std::atomic<int> children_run{0};
         auto body = [&] {
             WaitCounter sub(*exec, 3);
@@ -187,14 +187,15 @@ TEST_CASE("executor: suspended waits complete with every strategy", "[executor][
             }
             const int witness = 12345;  // a local that must survive a move to another thread
             exec->suspend(sub);
-            REQUIRE(sub.is_zero());
-            REQUIRE(witness == 12345);
+            // Catch2 assertions are not thread-safe: count, check on the test thread.
+            if (!sub.is_zero() || witness != 12345) broken.fetch_add(1, std::memory_order_relaxed);
             finished.fetch_add(1, std::memory_order_relaxed);
         };
         TaskGroup<decltype(body)> group(*exec);
         for (int i = 0; i < jobs; ++i) group.run(body);
         group.wait();
         CHECK(finished.load() == jobs);
+        CHECK(broken.load() == 0);
         CHECK(children_run.load() == 3 * jobs);
     }
 }

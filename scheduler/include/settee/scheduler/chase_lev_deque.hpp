@@ -169,10 +169,11 @@ private:
             if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) buf = grow(buf, top_cache_, b);
         }
         buf->store(b, value);
-        // release: the slot write above becomes visible to a thief whose acquire load of
-        // bottom_ in steal() reads this value.
-        std::atomic_thread_fence(std::memory_order_release);
-        bottom_.store(b + 1, std::memory_order_relaxed);
+        // release: the slot write above (and the job it points to) becomes visible to a thief
+        // whose acquire load of bottom_ in steal() reads this value. The paper's release fence
+        // + relaxed store is equivalent; a release store is the same instruction on x86 and is
+        // understood by ThreadSanitizer, which does not model fences.
+        bottom_.store(b + 1, std::memory_order_release);
     }
 
     SETTEE_DEQUE_INLINE std::optional<T> pop() noexcept {
@@ -212,7 +213,7 @@ private:
         std::int64_t t = top_.load(std::memory_order_acquire);
         // seq_cst: pairs with the fence in pop(); see the one-element race.
         std::atomic_thread_fence(std::memory_order_seq_cst);
-        // acquire: pairs with the release fence in push(), so slot b-1 is written.
+        // acquire: pairs with the release store in push(), so slot b-1 is written.
         const std::int64_t b = bottom_.load(std::memory_order_acquire);
         Steal<T> result{Steal<T>::Status::empty};
         if (t < b) {

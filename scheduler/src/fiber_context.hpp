@@ -70,10 +70,12 @@
 // Hazards.
 // - Thread-local state across a switch. switch_to may return on another OS thread. The compiler
 //   assumes a function stays on one thread, so it may compute the address of a thread_local
-//   once and reuse it after the call (GCC does this for general- and initial-exec TLS and for
-//   MinGW's emulated TLS), and it may reuse the result of functions declared const, such as
-//   glibc's pthread_self() behind std::this_thread::get_id(). Code that can suspend must
-//   therefore: never keep a pointer or reference to a thread_local across switch_to; read
+//   once and reuse it after the call, and reuse the result of functions declared const. Seen
+//   with GCC 12 -O2: under -fPIC, `a = tls; switch(); b = tls;` calls __tls_get_addr once and
+//   reads b through the old thread's address (MinGW's __emutls_get_address likewise); and
+//   `get_id() == (switch(), get_id())` compiles to `true`, because glibc declares pthread_self
+//   const. Code that can suspend must therefore: never keep a pointer or reference to a
+//   thread_local across switch_to; read
 //   thread-local state only through an accessor marked SETTEE_FIBER_OPAQUE (below), which the
 //   optimizer can neither inline nor treat as pure, and call it again after every switch.
 //   This layer itself keeps no thread-local state (Boost's fcontext and the Win32 fiber calls

@@ -3,6 +3,10 @@
 // Catch2 assertions are made on the test's own thread only: code running on a fiber (or on a
 // helper thread) records what it saw into plain fields that the test checks afterwards, since a
 // REQUIRE that throws out of a fiber entry would terminate the process.
+//
+// Built unless the build says it has no fiber backend (SETTEE_HAVE_FIBERS=0); a standalone
+// build that compiles a backend next to it needs no definition.
+#if !defined(SETTEE_HAVE_FIBERS) || SETTEE_HAVE_FIBERS
 #include "fiber_context.hpp"
 
 #include <catch2/catch.hpp>
@@ -734,3 +738,5 @@ TEST_CASE("fiber_context: overflowing a fiber stack faults on the guard page") {
     CHECK(faulted);
 }
 #endif
+
+#endif  // !defined(SETTEE_HAVE_FIBERS) || SETTEE_HAVE_FIBERS

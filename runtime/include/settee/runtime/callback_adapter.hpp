@@ -66,13 +66,14 @@ public:
     /// Worker indices fn may see: concurrency() workers plus one slot for an outside thread.
     [[nodiscard]] unsigned worker_count() const noexcept { return exec_.concurrency() + 1; }
 
-    /// Starts fn over [0, item_count) in chunks of at least min_range items; returns the handle
-    /// for finish(), or nullptr when it ran the range inline (nothing to do, or no free record).
+    /// Starts fn over [0, item_count) in chunks of at least min_range items (at most max_chunks
+    /// of them); returns the handle for finish(), or nullptr when it ran the range inline
+    /// (nothing to do, a single chunk, or no free record).
     void* enqueue(TaskFn fn, int item_count, int min_range, void* task_context) noexcept {
         if (item_count <= 0) return nullptr;
         if (min_range < 1) min_range = 1;
         Record* r = free_;
-        const int chunks = static_cast<int>(std::min<long long>(max_chunks_, (item_count + min_range - 1) / min_range));
+        const int chunks = static_cast<int>(std::min<long long>(max_chunks_, item_count / min_range));
         if (r == nullptr || chunks <= 1) {
             fn(0, item_count, worker_index(), task_context);
             return nullptr;

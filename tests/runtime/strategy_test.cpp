@@ -1,0 +1,155 @@
+// Strategy-specific behaviour: static partition mappings (computed once per worker count,
+// stable across runs, recomputed on change), coarse clusters (quotient fallback when clusters
+// form a cycle), affinity records, names.
+#include <catch2/catch.hpp>
+
+#include <atomic>
+#include <set>
+#include <stdexcept>
+#include <vector>
+
+#include "settee/runtime/graph.hpp"
+#include "settee/runtime/synthetic_graph.hpp"
+#include "test_executors.hpp"
+
+using namespace settee::runtime;
+using namespace settee::runtime::test;
+
+TEST_CASE("strategy names round-trip", "[strategy]") {
+    for (const Strategy s : all_strategies) CHECK(parse_strategy(to_string(s)) == s);
+    CHECK(parse_strategy("static_partition") == Strategy::static_partition);
+    CHECK_THROWS_AS(parse_strategy("greedy"), std::invalid_argument);
+}
+
+TEST_CASE("static partition: a chain stays on one worker, independent tasks are balanced", "[strategy]") {
+    Graph chain;
+    const DataHandle x = chain.buffer("x");
+    for (int i = 0; i < 100; ++i) chain.emit("c", [] {}).read_write(x);
+    CompiledGraph c = chain.compile();
+    const auto m = c.static_mapping(4);
+    CHECK(std::set<std::uint32_t>(m.begin(), m.end()).size() == 1);
+
+    Graph flat;
+    for (int i = 0; i < 100; ++i) flat.emit("p", [] {});
+    CompiledGraph f = flat.compile();
+    const auto fm = f.static_mapping(4);
+    std::vector<int> per(4, 0);
+    for (const std::uint32_t w : fm) ++per[w];
+    CHECK(per == std::vector<int>{25, 25, 25, 25});
+}
+
+TEST_CASE("static partition: the critical path goes first", "[strategy]") {
+    // One long task and many short ones on 2 workers: list scheduling puts the long one alone.
+    Graph g;
+    g.emit("long", [] {}).cost(100);
+    for (int i = 0; i < 10; ++i) g.emit("short", [] {}).cost(10);
+    CompiledGraph c = g.compile();
+    const auto m = c.static_mapping(2);
+    for (std::uint32_t t = 1; t <= 10; ++t) CHECK(m[t] != m[0]);
+}
+
+TEST_CASE("static partition: the mapping is kept per worker count and recomputed on change",
+          "[concurrency][strategy]") {
+    const SyntheticGraph sg = make_synthetic_graph(Shape::layered, 400, 11);
+    Graph g;
+    for (std::uint32_t t = 0; t < sg.size(); ++t) g.emit("t", [] {});
+    for (std::uint32_t t = 0; t < sg.size(); ++t)
+        for (const std::uint32_t s : sg.successors(t)) g.precede(TaskId{t}, TaskId{s});
+    CompiledGraph c = g.compile();
+    const std::vector<std::uint32_t> m2(c.static_mapping(2).begin(), c.static_mapping(2).end());
+    auto exec = ExecutorConfig{settee::scheduler::Strategy::work_stealing, 2}.make();
+    for (int i = 0; i < 5; ++i) c.run(*exec, Strategy::static_partition);
+    CHECK(std::vector<std::uint32_t>(c.static_mapping(2).begin(), c.static_mapping(2).end()) == m2);
+    const auto m8 = c.static_mapping(8);
+    for (const std::uint32_t w : m8) CHECK(w < 8);
+    CHECK(std::set<std::uint32_t>(m8.begin(), m8.end()).size() > 2);
+    // New costs: the plans are recomputed.
+    for (std::uint32_t t = 0; t < sg.size(); t += 3) c.set_cost(TaskId{t}, 50);
+    const std::vector<std::uint32_t> m2b(c.static_mapping(2).begin(), c.static_mapping(2).end());
+    CHECK(m2b != m2);
+}
+
+TEST_CASE("coarse: clusters run as one job each, a cyclic quotient is split", "[concurrency][strategy]") {
+    SECTION("acyclic quotient") {
+        Graph g;
+        const DataHandle x = g.buffer("x"), y = g.buffer("y");
+        for (int i = 0; i < 10; ++i) g.emit("a", [] {}).read_write(x).cluster(1);
+        for (int i = 0; i < 10; ++i) g.emit("b", [] {}).read_write(y).cluster(2);
+        g.emit("join", [] {}).read(x).read(y).cluster(1);  // cluster 1 after... itself and 2: acyclic
+        CompiledGraph c = g.compile();
+        auto exec = ExecutorConfig{settee::scheduler::Strategy::work_stealing, 2}.make();
+        c.run(*exec, Strategy::coarse);
+        CHECK(c.stats().clusters == 2);
+    }
+    SECTION("cyclic quotient: a1 -> b -> a2 with a1, a2 in one cluster") {
+        std::vector<int> order;
+        Graph g;
+        const DataHandle x = g.buffer("x");
+        g.emit("a1", [&] { order.push_back(1); }).read_write(x).cluster(7);
+        g.emit("b", [&] { order.push_back(2); }).read_write(x).cluster(8);
+        g.emit("a2", [&] { order.push_back(3); }).read_write(x).cluster(7);
+        CompiledGraph c = g.compile();
+        for (const ExecutorConfig& cfg : few_executor_configs()) {
+            auto exec = cfg.make();
+            order.clear();
+            c.run(*exec, Strategy::coarse);
+            CHECK(order == std::vector<int>{1, 2, 3});
+        }
+        CHECK(c.stats().clusters == 3);
+    }
+}
+
+TEST_CASE("affinity records the worker of every task", "[concurrency][strategy]") {
+    Graph g;
+    for (int i = 0; i < 300; ++i) g.emit("p", [] {
+        volatile int x = 0;
+        for (int k = 0; k < 200; ++k) x = x + k;
+    });
+    CompiledGraph c = g.compile();
+    for (const ExecutorConfig& cfg : few_executor_configs()) {
+        auto exec = cfg.make();
+        for (int rep = 0; rep < 3; ++rep) c.run(*exec, Strategy::affinity);
+        for (std::uint32_t t = 0; t < 300; ++t) {
+            const int w = c.last_worker(TaskId{t});
+            CHECK(w >= -1);
+            CHECK(w < static_cast<int>(exec->concurrency()));
+        }
+    }
+}
+
+TEST_CASE("TaskContext reports the run's executor, strategy and worker", "[strategy]") {
+    auto exec = ExecutorConfig{settee::scheduler::Strategy::work_stealing, 4}.make();
+    std::atomic<int> bad{0};
+    Strategy expected = Strategy::fine;
+    Graph g;
+    for (int i = 0; i < 64; ++i)
+        g.emit("ctx", [&, i](TaskContext& ctx) {
+            if (&ctx.executor() != exec.get()) bad.fetch_add(1);
+            if (ctx.strategy() != expected) bad.fetch_add(1);
+            if (ctx.task().value != static_cast<std::uint32_t>(i)) bad.fetch_add(1);
+            if (ctx.worker() >= static_cast<int>(exec->concurrency())) bad.fetch_add(1);
+        });
+    CompiledGraph c = g.compile();
+    for (const Strategy s : all_strategies) {
+        expected = s;
+        c.run(*exec, s);
+    }
+    CHECK(bad.load() == 0);
+}
+
+TEST_CASE("a graph runs on several executors in turn", "[concurrency][strategy]") {
+    std::atomic<int> n{0};
+    Graph g;
+    const DataHandle x = g.buffer("x", 64);
+    for (std::uint64_t b = 0; b < 64; ++b) g.emit("t", [&] { n.fetch_add(1); }).read_write(x.sub(b, b + 1));
+    g.emit("all", [&] { n.fetch_add(1); }).read(x);
+    CompiledGraph c = g.compile();
+    for (const ExecutorConfig& cfg : all_executor_configs()) {
+        auto exec = cfg.make();
+        for (const Strategy s : all_strategies) {
+            n.store(0);
+            c.run(*exec, s);
+            CHECK(n.load() == 65);
+        }
+    }
+}

@@ -6,10 +6,14 @@
 // the cluster graph acyclic). The time from the first emit to the end of compile() (of a second
 // build: the first warms the allocator up) is the build_ns_per_task field. The compiled graph then replays on each selected executor: every
 // graph strategy on the first executor strategy (work stealing by default), the strategies of
-// --other-executor-graph-strategy (fine by default) on the others.
+// --other-executor-graph-strategy (fine by default) on the others. With --trace, one traced replay
+// per configuration is written as Chrome Trace Event JSON (scripts/plot_trace.py draws it), and
+// tasks carry their role (root, fork, join, inner, sink) as category.
 #ifdef SETTEE_BENCH_HAS_RUNTIME
 
 #include <chrono>
+#include <cstdlib>
+#include <fstream>
 #include <iostream>
 #include <stdexcept>
 
@@ -30,7 +34,42 @@ void add_settee_options(CLI::App& sub, SetteeOptions& options) {
     sub.add_option("--cluster-tasks", options.cluster_tasks, "Tasks per cluster of the coarse strategy")
         ->check(CLI::Range(1u, 1u << 30))
         ->capture_default_str();
+    sub.add_option("--trace", options.trace_dir,
+                   "Folder (must exist) for one Chrome trace per settee configuration, written after its "
+                   "timed repetitions: graph_<shape>_<tasks>_<strategy>_<executor>_t<threads>.json")
+        ->check(CLI::ExistingDirectory);
 }
+
+namespace {
+
+/// A task's role in the graph, as a trace category.
+const char* role(const runtime::SyntheticGraph& g, std::uint32_t t) {
+    if (g.predecessors(t).empty()) return "root";
+    if (g.successors(t).empty()) return "sink";
+    if (g.predecessors(t).size() > 1) return "join";
+    return g.successors(t).size() > 1 ? "fork" : "inner";
+}
+
+/// One traced replay of `compiled`, written as Chrome Trace Event JSON to the --trace folder.
+void write_trace(const RunSpec& spec, runtime::CompiledGraph& compiled, scheduler::Executor& exec,
+                 runtime::Strategy gs, scheduler::Strategy es) {
+    const runtime::SyntheticGraph& g = spec.gc->graph;
+    runtime::RunOptions options;
+    options.strategy = gs;
+    options.trace = true;
+    compiled.set_tracing(true);
+    compiled.run(exec, options);
+    if (spec.checker->finish_rep(1, "settee traced run") != g.size()) std::abort();  // details printed
+    const std::string path = spec.settee->trace_dir + "/graph_" + runtime::to_string(g.shape) + "_" +
+                             std::to_string(g.size()) + "_" + runtime::to_string(gs) + "_" + scheduler::to_string(es) +
+                             "_t" + std::to_string(spec.threads) + ".json";
+    std::ofstream out(path);
+    compiled.write_chrome_trace(out);
+    if (!out) std::cerr << "settee-bench graph: could not write " << path << '\n';
+    compiled.set_tracing(false);
+}
+
+}  // namespace
 
 void run_settee(const RunSpec& spec) {
     const runtime::SyntheticGraph& g = spec.gc->graph;
@@ -48,12 +87,17 @@ void run_settee(const RunSpec& spec) {
         std::exit(2);
     }
 
+    // With --trace, tasks carry their role in the graph as trace category (part of the build).
+    const bool categories = !spec.settee->trace_dir.empty();
     double build_ns = 0;
     const auto build = [&] {
         const auto t0 = std::chrono::steady_clock::now();
         runtime::Graph builder("synthetic");
         builder.reserve(g.size(), 0, g.edge_count());
-        for (std::uint32_t t = 0; t < g.size(); ++t) builder.emit("task", [b, t] { (*b)(t); }).cluster(cluster[t]);
+        for (std::uint32_t t = 0; t < g.size(); ++t) {
+            runtime::TaskBuilder task = builder.emit("task", [b, t] { (*b)(t); }).cluster(cluster[t]);
+            if (categories) task.category(role(g, t));
+        }
         for (std::uint32_t t = 0; t < g.size(); ++t)
             for (const std::uint32_t s : g.successors(t)) builder.precede(runtime::TaskId{t}, runtime::TaskId{s});
         runtime::CompiledGraph result = builder.compile();
@@ -90,6 +134,7 @@ void run_settee(const RunSpec& spec) {
                         {"root", ctx.root_direct() ? "direct" : "task"},
                         {"compiled_edges", compiled.edge_count()},
                         {"levels", compiled.stats().levels}});
+            if (!spec.settee->trace_dir.empty()) write_trace(one, compiled, *exec, gs, es);
         }
     }
 }

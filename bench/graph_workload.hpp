@@ -92,6 +92,9 @@ struct SetteeOptions {
     std::vector<std::string> other_executor_strategies{"fine"};
     /// Tasks per cluster for the coarse strategy (consecutive runs of a topological order).
     std::uint32_t cluster_tasks = 64;
+    /// If not empty: a folder where one traced replay of each settee configuration is written
+    /// as Chrome Trace Event JSON (after the timed repetitions; not timed).
+    std::string trace_dir;
 };
 
 /// Adds the settee runner's options to the graph subcommand.

@@ -162,18 +162,19 @@ WorkStealingPool::~WorkStealingPool() {
 // The seam
 
 void WorkStealingPool::submit(Job& job) noexcept {
-    if (job.fn == &resume_fiber) {
-        injection_ready_.push(job);
-        idle_.notify_one();
-        return;
-    }
-    Slot* s = current_slot();
-    if (s != nullptr && s->pool == this) {
+    // Direct TLS read (not current_slot()): no fiber switch can happen inside this function.
+    Slot* s = tls_slot;
+    if (s != nullptr && s->pool == this && job.fn != &resume_fiber) [[likely]] {
         s->owner.push(&job);
         idle_.notify_hint();
         return;
     }
-    injection_.push(job);
+    submit_shared(job);
+}
+
+void WorkStealingPool::submit_shared(Job& job) noexcept {
+    // Resume jobs go where only fiber-running workers look; other outside work is injected.
+    (job.fn == &resume_fiber ? injection_ready_ : injection_).push(job);
     idle_.notify_one();
 }
 
@@ -188,14 +189,17 @@ void WorkStealingPool::submit_to(Job& job, unsigned worker) noexcept {
 }
 
 bool WorkStealingPool::try_take_back(Job& job) noexcept {
-    Slot* s = current_slot();
+    Slot* s = tls_slot;  // no fiber switch inside: a direct TLS read is safe
     if (s == nullptr || s->pool != this) return false;
-    std::optional<Job*> top = s->owner.pop();
-    if (!top) return false;
-    if (*top == &job) return true;
-    s->owner.push(*top);  // not ours (non-nested use): put it back where it was
+    Job* top = nullptr;
+    if (!s->owner.pop(top)) return false;
+    if (top == &job) [[likely]]
+        return true;
+    put_back(*s, top);  // not ours (non-nested use): put it back where it was
     return false;
 }
+
+void WorkStealingPool::put_back(Slot& s, Job* job) noexcept { s.owner.push(job); }
 
 void WorkStealingPool::wait(const WaitCounter& counter) noexcept {
     if (counter.is_zero()) return;
@@ -267,8 +271,8 @@ const char* WorkStealingPool::name() const noexcept { return locality_ ? "ws-loc
 // Finding and running work
 
 Job* WorkStealingPool::find_work(Slot& s) noexcept {
-    if (s.owner.size_hint() != 0)
-        if (std::optional<Job*> j = s.owner.pop()) return *j;
+    Job* mine = nullptr;
+    if (s.owner.size_hint() != 0 && s.owner.pop(mine)) return mine;
     if (Job* j = s.mailbox.pop()) return j;
     if (s.current != nullptr)  // only fiber-running workers can resume fibers
         if (Job* j = injection_ready_.pop()) return j;

@@ -95,6 +95,8 @@ public:
 private:
     template <class Done>
     void run_until(Done done) noexcept;
+    [[gnu::noinline]] void submit_shared(Job& job) noexcept;
+    [[gnu::noinline]] static void put_back(Slot& s, Job* job) noexcept;
     Job* find_work(Slot& s) noexcept;
     Job* steal(Slot& s) noexcept;
     bool work_visible(const Slot& s) const noexcept;

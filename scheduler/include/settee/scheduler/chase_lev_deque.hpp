@@ -103,7 +103,13 @@ public:
         /// Pushes at the bottom; grows the buffer when full (allocates only then).
         SETTEE_DEQUE_INLINE void push(T value) noexcept { d_->push(value); }
         /// Pops the most recently pushed element, or nullopt when empty.
-        SETTEE_DEQUE_INLINE std::optional<T> pop() noexcept { return d_->pop(); }
+        SETTEE_DEQUE_INLINE std::optional<T> pop() noexcept {
+            T v;
+            if (d_->pop(v)) return v;
+            return std::nullopt;
+        }
+        /// Same as pop() without std::optional: true, and `out` set, when an element was taken.
+        SETTEE_DEQUE_INLINE bool pop(T& out) noexcept { return d_->pop(out); }
         /// Racy element count, exact when no thief is active.
         [[nodiscard]] std::size_t size_hint() const noexcept { return d_->size_hint(); }
         [[nodiscard]] std::size_t capacity() const noexcept { return d_->capacity(); }
@@ -163,10 +169,9 @@ private:
     SETTEE_DEQUE_INLINE void push(T value) noexcept {
         const std::int64_t b = bottom_.load(std::memory_order_relaxed);
         Buffer* buf = buffer_.load(std::memory_order_relaxed);  // owner is the only writer
-        if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) {
-            // acquire: pairs with the thieves' CAS on top_, so slots they consumed may be reused.
-            top_cache_ = top_.load(std::memory_order_acquire);
-            if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) buf = grow(buf, top_cache_, b);
+        if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) [[unlikely]] {
+            push_full(value);
+            return;
         }
         buf->store(b, value);
         // release: the slot write above (and the job it points to) becomes visible to a thief
@@ -176,7 +181,19 @@ private:
         bottom_.store(b + 1, std::memory_order_release);
     }
 
-    SETTEE_DEQUE_INLINE std::optional<T> pop() noexcept {
+    // The buffer looked full by our cached top_: refresh it, grow if it really is full.
+    SETTEE_DEQUE_COLD void push_full(T value) noexcept {
+        const std::int64_t b = bottom_.load(std::memory_order_relaxed);
+        Buffer* buf = buffer_.load(std::memory_order_relaxed);
+        // acquire: pairs with the thieves' CAS on top_, so slots they consumed may be reused.
+        top_cache_ = top_.load(std::memory_order_acquire);
+        if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) buf = grow(buf, top_cache_, b);
+        buf->store(b, value);
+        // release: as in push().
+        bottom_.store(b + 1, std::memory_order_release);
+    }
+
+    SETTEE_DEQUE_INLINE bool pop(T& out) noexcept {
         const std::int64_t b = bottom_.load(std::memory_order_relaxed) - 1;
         Buffer* buf = buffer_.load(std::memory_order_relaxed);
         bottom_.store(b, std::memory_order_relaxed);
@@ -184,22 +201,22 @@ private:
         // fence between its top_ and bottom_ loads (the store-load pair of the algorithm).
         std::atomic_thread_fence(std::memory_order_seq_cst);
         std::int64_t t = top_.load(std::memory_order_relaxed);
-        std::optional<T> result;
-        if (t <= b) {
-            result = buf->load(b);
-            if (t == b) {
-                // Last element: race the thieves for it.
-                if (!top_.compare_exchange_strong(t, t + 1, std::memory_order_seq_cst,
-                                                  std::memory_order_relaxed))
-                    result.reset();
-                bottom_.store(b + 1, std::memory_order_relaxed);
-            }
-        } else {
+        bool got = false;
+        if (t < b) [[likely]] {
+            out = buf->load(b);
+            got = true;
+        } else if (t == b) {
+            // Last element: race the thieves for it.
+            out = buf->load(b);
+            got = top_.compare_exchange_strong(t, t + 1, std::memory_order_seq_cst,
+                                               std::memory_order_relaxed);
             bottom_.store(b + 1, std::memory_order_relaxed);
+        } else {
+            bottom_.store(b + 1, std::memory_order_relaxed);  // was empty
         }
         if (retired_ != nullptr) [[unlikely]]
             try_reclaim();
-        return result;
+        return got;
     }
 
     Steal<T> steal() noexcept {

@@ -4,6 +4,9 @@
 // helper thread) records what it saw into plain fields that the test checks afterwards, since a
 // REQUIRE that throws out of a fiber entry would terminate the process.
 //
+// Longer than the usual file: one unit, but every scenario (a protocol step or a hazard) needs
+// its own small state machine of entries and handoffs, and they read best side by side.
+//
 // Built unless the build says it has no fiber backend (SETTEE_HAVE_FIBERS=0); a standalone
 // build that compiles a backend next to it needs no definition.
 #if !defined(SETTEE_HAVE_FIBERS) || SETTEE_HAVE_FIBERS

@@ -101,13 +101,21 @@ namespace {
 thread_local WorkStealingPool::Slot* tls_slot = nullptr;
 
 // Opaque on purpose: after a fiber switch the same code may run on another thread, and the
-// compiler must not reuse a thread-local address computed before the switch.
-[[gnu::noinline]] WorkStealingPool::Slot* current_slot() noexcept {
+// compiler must neither reuse a thread-local address computed before the switch nor treat the
+// accessor as pure (noipa: no inlining and no interprocedural deductions; see the hazards in
+// fiber_context.hpp). Paths that cannot switch (submit, try_take_back) read tls_slot directly.
+#if defined(__GNUC__) && !defined(__clang__)
+#define SETTEE_OPAQUE [[gnu::noipa]]
+#else
+#define SETTEE_OPAQUE [[gnu::noinline]]
+#endif
+SETTEE_OPAQUE WorkStealingPool::Slot* current_slot() noexcept {
     WorkStealingPool::Slot* s = tls_slot;
     asm volatile("" ::: "memory");
     return s;
 }
-[[gnu::noinline]] void set_current_slot(WorkStealingPool::Slot* s) noexcept { tls_slot = s; }
+SETTEE_OPAQUE void set_current_slot(WorkStealingPool::Slot* s) noexcept { tls_slot = s; }
+#undef SETTEE_OPAQUE
 
 void run_job(WorkStealingPool::Slot& s, Job* job) noexcept {
     bump(s.jobs);

@@ -77,9 +77,11 @@ public:
     WorkStealingPool(const Options& options, bool locality);
     ~WorkStealingPool() override;
 
-    void submit(Job& job) noexcept override;
+    // noinline: these read the thread-local slot directly, which is only safe in a function
+    // that never switches fibers; never let them be inlined into one that does.
+    [[gnu::noinline]] void submit(Job& job) noexcept override;
     void submit_to(Job& job, unsigned worker) noexcept override;
-    bool try_take_back(Job& job) noexcept override;
+    [[gnu::noinline]] bool try_take_back(Job& job) noexcept override;
     void wait(const WaitCounter& counter) noexcept override;
     void suspend(WaitCounter& counter) noexcept override;
     [[nodiscard]] unsigned concurrency() const noexcept override;

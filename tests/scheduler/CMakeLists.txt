@@ -8,6 +8,8 @@ target_link_libraries(settee-scheduler-tests PRIVATE settee::scheduler Catch2::C
 target_include_directories(settee-scheduler-tests PRIVATE ${PROJECT_SOURCE_DIR}/scheduler/src)
 if(SETTEE_SCHEDULER_FIBERS)
     target_compile_definitions(settee-scheduler-tests PRIVATE SETTEE_HAVE_FIBERS=1)
+else()
+    target_compile_definitions(settee-scheduler-tests PRIVATE SETTEE_HAVE_FIBERS=0)
 endif()
 catch_discover_tests(settee-scheduler-tests
     PROPERTIES TIMEOUT 300 LABELS "scheduler;concurrency")

@@ -200,7 +200,7 @@ TEST_CASE("executor: suspended waits complete with every strategy", "[executor][
     }
 }
 
-#if defined(SETTEE_HAVE_FIBERS)
+#if SETTEE_HAVE_FIBERS
 TEST_CASE("executor: suspend switches stacks instead of nesting the waiter's helpers", "[executor][fiber][concurrency]") {
     // The outside thread never waits on the executor here, so only the background worker runs
     // jobs. Job A suspends on a counter that only job B (submitted afterwards) completes. A

@@ -40,7 +40,7 @@ if(SETTEE_WITH_FIBERS)
         target_sources(settee_scheduler PRIVATE src/fiber_context_win32.cpp)
         set(SETTEE_SCHEDULER_FIBERS ON)
     else()
-        find_package(Boost 1.65 QUIET COMPONENTS context)
+        find_package(Boost 1.69 QUIET COMPONENTS context)  # boost::context::fiber
         if(Boost_FOUND)
             target_sources(settee_scheduler PRIVATE src/fiber_context_boost.cpp)
             target_link_libraries(settee_scheduler PRIVATE Boost::context)

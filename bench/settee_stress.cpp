@@ -8,8 +8,9 @@
 // Each iteration draws, from its own seed, a synthetic graph (runtime/synthetic_graph.hpp: a
 // random shape, 10..20000 tasks, mostly empty tasks, sometimes busy ones), a way to build it
 // (explicit precede edges, succeed edges, or data annotations from which the runtime has to infer
-// the same edges), an emission order, cluster keys for the coarse strategy, and sometimes a few
-// tasks that throw. It compiles the graph once and runs it on every executor (work stealing,
+// the same edges), an emission order, cluster keys for the coarse strategy (runs of a topological
+// order, or scattered at random so that clusters depend on each other in cycles), and sometimes a
+// few tasks that throw. It compiles the graph once and runs it on every executor (work stealing,
 // locality-aware work stealing, central queue at 1, 2, 4, T and 32 workers; serial) with every
 // graph strategy (fine, coarse, static partition, affinity), two or three runs each.
 //
@@ -105,6 +106,9 @@ struct Plan {
     BuildMode mode = BuildMode::precede;
     std::vector<std::uint32_t> emission;  ///< synthetic ids in emission order
     std::uint32_t cluster_tasks = 0;      ///< 0: no cluster keys
+    /// Cluster keys scattered at random (clusters whose quotient graph may have cycles, which the
+    /// coarse strategy must split) instead of consecutive runs of a topological order.
+    bool scattered_clusters = false;
     std::vector<std::uint32_t> throwers;  ///< empty: no throwing runs
     std::vector<std::uint32_t> accumulators;  ///< annotations mode: tasks adding into one range, emission order
     runtime::AccumulateOrder accumulate_order = runtime::AccumulateOrder::deterministic;
@@ -113,7 +117,8 @@ struct Plan {
         std::ostringstream o;
         o << "seed=" << hex(seed) << " shape=" << runtime::to_string(graph.shape)
           << " tasks=" << graph.size() << " edges=" << graph.edge_count() << " cost=" << graph.cost.to_string()
-          << " build=" << to_string(mode) << " clusters=" << cluster_tasks << " throwers=" << throwers.size();
+          << " build=" << to_string(mode) << " clusters=" << cluster_tasks << (scattered_clusters ? "(scattered)" : "")
+          << " throwers=" << throwers.size();
         if (!accumulators.empty())
             o << " accumulators=" << accumulators.size()
               << (accumulate_order == runtime::AccumulateOrder::relaxed ? "(relaxed)" : "(deterministic)");
@@ -160,7 +165,10 @@ Plan draw_plan(std::uint64_t seed) {
         if (d.chance(0.5))  // explicit edges may point backwards in emission order
             for (std::uint32_t i = size; i > 1; --i) std::swap(p.emission[i - 1], p.emission[d.below(i)]);
     }
-    if (!d.chance(0.25)) p.cluster_tasks = 1 + d.below(d.chance(0.5) ? 16 : 512);
+    if (!d.chance(0.25)) {
+        p.cluster_tasks = 1 + d.below(d.chance(0.5) ? 16 : 512);
+        p.scattered_clusters = d.chance(0.3);
+    }
     if (d.chance(0.3)) {
         const std::uint32_t k = 1 + d.below(3);
         for (std::uint32_t i = 0; i < k; ++i) p.throwers.push_back(d.below(size));
@@ -322,8 +330,16 @@ runtime::CompiledGraph build(const Plan& p, Monitor& m) {
     runtime::Graph builder("stress");
     builder.reserve(g.size(), p.mode == BuildMode::annotations ? g.size() + g.edge_count() : 0, g.edge_count());
     std::vector<runtime::TaskId> id(g.size());
-    const std::vector<std::uint32_t> cluster =
-        p.cluster_tasks != 0 ? runtime::contiguous_clusters(g, p.cluster_tasks) : std::vector<std::uint32_t>{};
+    std::vector<std::uint32_t> cluster;
+    if (p.cluster_tasks != 0) {
+        cluster = runtime::contiguous_clusters(g, p.cluster_tasks);
+        if (p.scattered_clusters) {
+            // Same number of clusters, members drawn at random.
+            const std::uint32_t clusters = (g.size() + p.cluster_tasks - 1) / p.cluster_tasks;
+            Draw d(next_seed(p.seed ^ 0x636c7573ULL));
+            for (auto& key : cluster) key = d.below(clusters);
+        }
+    }
     runtime::DataHandle x, acc;
     if (p.mode == BuildMode::annotations) {
         x = builder.buffer("x", g.size());

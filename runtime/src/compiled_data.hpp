@@ -71,11 +71,10 @@ struct RunState {
     void fail(std::exception_ptr e) noexcept;
 };
 
-/// A node of a DagPlan: a job with its predecessor counter, 32 bytes.
-struct alignas(32) DagNode : scheduler::Job {
+/// A node of a DagPlan: the job the executor queues. Its counters live in the plan's dense
+/// arrays, so releasing a successor touches 8 bytes, not a node's cache line.
+struct DagNode : scheduler::Job {
     DagPlan* plan = nullptr;
-    std::int32_t pending = 0;  ///< predecessors still running this run (accessed with atomic_ref)
-    std::int32_t init = 0;     ///< predecessors in the plan
 };
 
 /// A job over the roots root_seq[begin, end) that, when it starts, also spawns the chunks
@@ -93,6 +92,10 @@ struct DagPlan {
     bool identity = true;  ///< node i is task i
     std::uint32_t size = 0;
     std::unique_ptr<DagNode[]> nodes;
+    /// Predecessors still unfinished this run, per node (accessed with atomic_ref), and their
+    /// initial values.
+    std::unique_ptr<std::int32_t[]> pending;
+    std::unique_ptr<std::int32_t[]> init;
     /// Successors in CSR; for the identity plan these point at the graph's arrays.
     std::vector<std::uint32_t> own_succ_off, own_succ;
     const std::uint32_t* succ_off = nullptr;
@@ -135,14 +138,16 @@ struct CompiledData {
     std::string name;
     CallableArena arena;
     TaskTable tasks;
-    std::vector<double> cost;  ///< dense
+    std::vector<double> cost;  ///< per task; empty: every cost is 1
     std::vector<BufferInfo> buffers;
     std::vector<std::uint32_t> access_off;
     std::vector<AccessRecord> accesses;
 
     std::vector<std::uint32_t> succ_off, succ, pred_off, pred;
-    std::vector<std::uint32_t> topo, topo_pos, level;
-    std::vector<std::uint32_t> critical;
+    std::vector<std::uint32_t> topo, level;
+    std::vector<std::uint32_t> critical;  ///< computed on first query (critical_valid)
+    std::uint32_t critical_end = kNone;   ///< last task of the critical path
+    bool critical_valid = false;
     GraphStats stats;
 
     /// Relaxed accumulates: exclusion class per task (kNone: none), and the same classes as
@@ -157,15 +162,21 @@ struct CompiledData {
 
     RunState run;
     std::atomic<bool> running{false};
-    std::vector<std::int16_t> ran_on;  ///< worker of each task's last recorded run (-1: unknown)
+    /// Worker of each task's last recorded run (-1: unknown); allocated by the first run that
+    /// records workers (affinity, trace, stats).
+    std::vector<std::int16_t> ran_on;
     std::vector<TraceSlot> trace;
     bool trace_complete = false;       ///< the last traced run finished
     RunStats last_stats;
 
     [[nodiscard]] std::uint32_t size() const noexcept { return static_cast<std::uint32_t>(tasks.size()); }
+    [[nodiscard]] double cost_of(std::uint32_t t) const noexcept { return cost.empty() ? 1.0 : cost[t]; }
+    /// Sets one task's cost (materialising the cost column) and invalidates what depends on it.
+    void set_cost(std::uint32_t t, double c);
 
     // Derived data (plans.cpp).
-    void compute_paths();                            ///< levels, span, work, critical path
+    void compute_paths();          ///< levels, span, work, the critical path's last task
+    void compute_critical_path();  ///< fills `critical`
     void build_fine_plan();
     DagPlan& coarse_plan();
     ListPlan& static_plan(unsigned workers);

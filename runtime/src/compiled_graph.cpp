@@ -45,6 +45,7 @@ void CompiledGraph::prepare(Strategy strategy, unsigned workers) {
         case Strategy::fine: break;
         case Strategy::affinity:
             if (d.fine->bucket.size() < workers + 1) d.fine->bucket.assign(workers + 1, 0);
+            if (d.ran_on.size() != d.size()) d.ran_on.assign(d.size(), -1);
             break;
         case Strategy::coarse: d.coarse_plan(); break;
         case Strategy::static_partition: d.static_plan(workers); break;
@@ -75,6 +76,8 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
         case Strategy::static_partition: list = &d.static_plan(workers); break;
     }
     if (options.trace && d.trace.size() != d.size()) d.trace.assign(d.size(), {});
+    const bool record_worker = options.strategy == Strategy::affinity || options.trace || options.stats;
+    if (record_worker && d.ran_on.size() != d.size()) d.ran_on.assign(d.size(), -1);
 
     detail::RunState& run = d.run;
     run.graph = &d;
@@ -82,7 +85,7 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
     run.strategy = options.strategy;
     run.trace = options.trace;
     run.affinity = options.strategy == Strategy::affinity;
-    run.record_worker = run.affinity || options.trace || options.stats;
+    run.record_worker = record_worker;
     run.cancelled.store(false, std::memory_order_relaxed);  // relaxed: published by the submits below
     run.failed.store(false, std::memory_order_relaxed);     // relaxed: as above
     run.error = nullptr;
@@ -165,7 +168,7 @@ std::optional<std::uint64_t> CompiledGraph::task_cluster(TaskId t) const {
 
 double CompiledGraph::task_cost(TaskId t) const {
     check_task(*d_, t);
-    return d_->cost[t.value];
+    return d_->cost_of(t.value);
 }
 
 std::span<const std::uint32_t> CompiledGraph::successors(TaskId t) const {
@@ -180,6 +183,7 @@ std::span<const std::uint32_t> CompiledGraph::predecessors(TaskId t) const {
 
 std::span<const AccessRecord> CompiledGraph::accesses(TaskId t) const {
     check_task(*d_, t);
+    if (d_->access_off.empty()) return {};
     return {d_->accesses.data() + d_->access_off[t.value], d_->accesses.data() + d_->access_off[t.value + 1]};
 }
 
@@ -195,13 +199,16 @@ std::uint32_t CompiledGraph::level(TaskId t) const {
     return d_->level[t.value];
 }
 
-std::span<const std::uint32_t> CompiledGraph::critical_path() const noexcept { return d_->critical; }
+std::span<const std::uint32_t> CompiledGraph::critical_path() const {
+    if (!d_->critical_valid) d_->compute_critical_path();
+    return d_->critical;
+}
 const GraphStats& CompiledGraph::stats() const noexcept { return d_->stats; }
 
 void CompiledGraph::set_cost(TaskId t, double estimate) {
     check_task(*d_, t);
     if (!(estimate >= 0)) throw std::invalid_argument("CompiledGraph::set_cost: negative or NaN cost");
-    d_->cost[t.value] = estimate;
+    d_->set_cost(t.value, estimate);
     d_->compute_paths();
     d_->statics.clear();
 }
@@ -210,7 +217,7 @@ bool CompiledGraph::costs_from_trace() {
     CompiledData& d = *d_;
     if (!d.trace_complete || d.trace.size() != d.size()) return false;
     for (std::uint32_t t = 0; t < d.size(); ++t)
-        if (d.trace[t].start_ns >= 0) d.cost[t] = static_cast<double>(d.trace[t].end_ns - d.trace[t].start_ns);
+        if (d.trace[t].start_ns >= 0) d.set_cost(t, static_cast<double>(d.trace[t].end_ns - d.trace[t].start_ns));
     d.compute_paths();
     d.statics.clear();
     return true;
@@ -222,7 +229,7 @@ std::span<const std::uint32_t> CompiledGraph::static_mapping(unsigned workers) {
 
 int CompiledGraph::last_worker(TaskId t) const {
     check_task(*d_, t);
-    return d_->ran_on[t.value];
+    return d_->ran_on.empty() ? -1 : d_->ran_on[t.value];
 }
 
 void CompiledGraph::set_tracing(bool on) {

@@ -2,14 +2,17 @@
 // reduction, paths and the fine plan.
 //
 // Compile pipeline (all passes linear in tasks + annotations + edges, except the reduction,
-// which is bounded by 64 predecessors looked through per predecessor):
-//   1. order the accesses by task (a stable counting sort, only if they were annotated out of
-//      order), run DependencyInference over them -> inferred edges grouped by successor
-//   2. append explicit edges; counting sort by successor -> predecessor CSR, deduplicated
+// which looks through at most 64 predecessors per predecessor):
+//   1. order the accesses by task (a stable sort, only if they were annotated out of order),
+//      run DependencyInference over them -> inferred edges grouped by successor
+//   2. counting sort of inferred + explicit edges by successor -> predecessor CSR; explicit
+//      edges may repeat, so they are deduplicated with a stamp per predecessor
 //   3. topological order: emission order when every edge points forward (inferred edges
 //      always do), else Kahn; a leftover cycle is walked backwards and reported by name
 //   4. one hop of transitive reduction (CompileOptions::reduce_edges)
-//   5. successor CSR, levels, costs, critical path, exclusion classes, the fine plan
+//   5. successor CSR, levels and span, exclusion classes, the fine plan
+// Cost: the passes are cheap; on the development VMs about half of a large build is the kernel
+// faulting in fresh pages for the arrays, so the arrays are few and temporaries are reused.
 #include "settee/runtime/graph.hpp"
 
 #include <algorithm>
@@ -52,7 +55,7 @@ TaskBuilder& TaskBuilder::succeed(TaskId earlier) {
 }
 
 TaskBuilder& TaskBuilder::cluster(std::uint64_t key) {
-    detail::TaskTable& t = graph_->d_->tasks;
+    detail::TaskTable& t = graph_->tasks_;
     if (t.cluster.empty()) {
         t.cluster.assign(t.size(), 0);
         t.has_cluster.assign(t.size(), 0);
@@ -63,7 +66,7 @@ TaskBuilder& TaskBuilder::cluster(std::uint64_t key) {
 }
 
 TaskBuilder& TaskBuilder::category(std::string_view category) {
-    detail::TaskTable& t = graph_->d_->tasks;
+    detail::TaskTable& t = graph_->tasks_;
     std::size_t index = 0;
     while (index < t.categories.size() && t.categories[index] != category) ++index;
     if (index == t.categories.size()) {
@@ -81,7 +84,7 @@ TaskBuilder& TaskBuilder::category(std::string_view category) {
 
 TaskBuilder& TaskBuilder::cost(double estimate) {
     if (!(estimate >= 0)) throw std::invalid_argument("TaskBuilder::cost: negative or NaN cost");
-    detail::TaskTable& t = graph_->d_->tasks;
+    detail::TaskTable& t = graph_->tasks_;
     if (t.cost.empty()) t.cost.assign(t.size(), 1.0);
     t.cost[id_.value] = estimate;
     return *this;
@@ -103,41 +106,22 @@ DataHandle Graph::buffer(std::string_view name, std::uint64_t size) {
     return DataHandle(id, 0, size);
 }
 
-detail::CallableArena& Graph::arena() noexcept { return d_->arena; }
-
-TaskId Graph::add_task(std::string_view name, detail::InvokeFn invoke, void* payload) {
-    detail::TaskTable& t = d_->tasks;
-    if (t.size() >= std::numeric_limits<std::int32_t>::max())
-        throw std::length_error("Graph::emit: too many tasks");
-    const auto id = static_cast<std::uint32_t>(t.size());
-    t.fns.push_back({invoke, payload});
-    t.name_refs.push_back({static_cast<std::uint32_t>(t.names.size()), static_cast<std::uint32_t>(name.size())});
-    t.names.append(name);
-    if (!t.category.empty()) t.category.push_back(0);
-    if (!t.cluster.empty()) {
-        t.cluster.push_back(0);
-        t.has_cluster.push_back(0);
-    }
-    if (!t.cost.empty()) t.cost.push_back(1.0);
-    return TaskId{id};
-}
-
 TaskBuilder Graph::task(TaskId id) {
-    if (id.value >= d_->tasks.size()) throw std::out_of_range("Graph::task: no such task");
+    if (id.value >= tasks_.size()) throw std::out_of_range("Graph::task: no such task");
     return TaskBuilder(*this, id);
 }
 
 void Graph::precede(TaskId before, TaskId after) {
-    const std::size_t n = d_->tasks.size();
+    const std::size_t n = tasks_.size();
     if (before.value >= n || after.value >= n) throw std::out_of_range("Graph::precede: no such task");
     d_->explicit_edges.emplace_back(before.value, after.value);
 }
 
-std::size_t Graph::task_count() const noexcept { return d_->tasks.size(); }
+std::size_t Graph::task_count() const noexcept { return tasks_.size(); }
 std::string_view Graph::name() const noexcept { return d_->name; }
 
 void Graph::reserve(std::size_t tasks, std::size_t accesses, std::size_t edges) {
-    detail::TaskTable& t = d_->tasks;
+    detail::TaskTable& t = tasks_;
     t.fns.reserve(tasks);
     t.name_refs.reserve(tasks);
     t.names.reserve(tasks * 8);
@@ -147,27 +131,38 @@ void Graph::reserve(std::size_t tasks, std::size_t accesses, std::size_t edges) 
 
 namespace {
 
-std::string task_name_of(const detail::TaskTable& t, std::uint32_t i) {
-    const detail::NameRef r = t.name_refs[i];
-    return t.names.substr(r.offset, r.length);
+using EdgeList = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
+
+/// Turns counts in off[k + 1] into CSR starts (off[k] = first slot of k).
+void prefix_sum(std::vector<std::uint32_t>& off) {
+    for (std::size_t i = 1; i < off.size(); ++i) off[i] += off[i - 1];
 }
 
-/// Builds CSR `off`/`out` (grouped by key) from pairs, keeping the pairs' order within a group.
-template <class KeyOf, class ValueOf>
-void counting_sort(std::size_t n, const std::vector<std::pair<std::uint32_t, std::uint32_t>>& pairs, KeyOf key,
-                   ValueOf value, std::vector<std::uint32_t>& off, std::vector<std::uint32_t>& out) {
-    off.assign(n + 1, 0);
-    for (const auto& p : pairs) ++off[key(p) + 1];
-    for (std::size_t i = 0; i < n; ++i) off[i + 1] += off[i];
-    out.resize(pairs.size());
-    std::vector<std::uint32_t> fill(off.begin(), off.end() - 1);
-    for (const auto& p : pairs) out[fill[key(p)]++] = value(p);
+/// After a scatter that advanced off[k] to the end of k, shifts the starts back into place.
+void unshift(std::vector<std::uint32_t>& off) {
+    for (std::size_t i = off.size() - 1; i > 0; --i) off[i] = off[i - 1];
+    off[0] = 0;
+}
+
+/// Sorts one short list in place (insertion sort; lists are a few entries long).
+void sort_small(std::uint32_t* b, std::uint32_t* e) {
+    if (e - b > 32) {
+        std::sort(b, e);
+        return;
+    }
+    for (std::uint32_t* i = b + 1; i < e; ++i) {
+        const std::uint32_t v = *i;
+        std::uint32_t* j = i;
+        for (; j > b && *(j - 1) > v; --j) *j = *(j - 1);
+        *j = v;
+    }
 }
 
 /// Finds a cycle among the tasks Kahn's algorithm could not order and throws CycleError.
-[[noreturn]] void throw_cycle(const detail::GraphData& g, const std::vector<std::uint32_t>& pred_off,
+[[noreturn]] void throw_cycle(const detail::GraphData& g, const detail::TaskTable& tasks,
+                              const std::vector<std::uint32_t>& pred_off,
                               const std::vector<std::uint32_t>& pred, const std::vector<std::uint32_t>& indeg) {
-    const auto n = static_cast<std::uint32_t>(g.tasks.size());
+    const auto n = static_cast<std::uint32_t>(tasks.size());
     std::uint32_t v = 0;
     while (indeg[v] == 0) ++v;  // some task is left: it has an unordered predecessor
     // Walk to an unordered predecessor until a task repeats: the walk then went round a cycle.
@@ -191,7 +186,7 @@ void counting_sort(std::size_t n, const std::vector<std::pair<std::uint32_t, std
     std::string msg = "task graph '" + g.name + "' has a cycle: ";
     for (const std::uint32_t t : cycle) {
         ids.push_back(TaskId{t});
-        names.push_back(task_name_of(g.tasks, t));
+        names.emplace_back(tasks.name(t));
         msg += names.back() + " -> ";
     }
     msg += names.front();
@@ -202,16 +197,15 @@ void counting_sort(std::size_t n, const std::vector<std::pair<std::uint32_t, std
 
 CompiledGraph Graph::compile(const CompileOptions& options) {
     detail::GraphData& g = *d_;
-    const auto n = static_cast<std::uint32_t>(g.tasks.size());
+    const auto n = static_cast<std::uint32_t>(tasks_.size());
     auto out = std::make_unique<detail::CompiledData>();
     detail::CompiledData& c = *out;
 
-    // 1. Accesses by task, then inference.
+    // 1. Accesses by task, then inference: edges grouped by successor, unique per successor.
     if (!g.accesses_sorted)
         std::stable_sort(g.accesses.begin(), g.accesses.end(),
                          [](const detail::BuildAccess& a, const detail::BuildAccess& b) { return a.task < b.task; });
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;
-    bool has_exclusion = false;
+    EdgeList inferred;
     std::vector<std::uint32_t> exclusion_rep;
     if (!g.accesses.empty()) {
         detail::DependencyInference inference(n, static_cast<std::uint32_t>(g.buffers.size()));
@@ -223,56 +217,71 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
             }
             inference.access(a.buffer, a.begin, a.end, a.access, a.order);
         }
-        edges = std::move(inference.edges());
+        inferred = std::move(inference.edges());
         if (inference.has_exclusion()) {
-            has_exclusion = true;
             exclusion_rep.resize(n);
             for (std::uint32_t t = 0; t < n; ++t) exclusion_rep[t] = inference.find(t);
         }
     }
-    c.stats.inferred_edges = edges.size();
-    c.stats.explicit_edges = g.explicit_edges.size();
-    edges.insert(edges.end(), g.explicit_edges.begin(), g.explicit_edges.end());
+    const EdgeList& expl = g.explicit_edges;
+    c.stats.inferred_edges = inferred.size();
+    c.stats.explicit_edges = expl.size();
 
-    // 2. Predecessor CSR, deduplicated (inferred edges are unique per successor already; an
-    // explicit edge may repeat one).
-    std::vector<std::uint32_t> pred_off, pred;
-    counting_sort(n, edges, [](const auto& e) { return e.second; }, [](const auto& e) { return e.first; }, pred_off,
-                  pred);
+    // 2. Predecessor CSR. Inferred edges are already grouped by successor; explicit ones are
+    // counting-sorted in, then duplicates dropped. Track whether every edge points forward in
+    // emission order (then emission order is topological) and whether lists are sorted.
+    std::vector<std::uint32_t> pred_off(n + 1, 0), pred(inferred.size() + expl.size());
+    for (const auto& e : inferred) ++pred_off[e.second + 1];
+    for (const auto& e : expl) ++pred_off[e.second + 1];
+    prefix_sum(pred_off);
+    for (const auto& e : inferred) pred[pred_off[e.second]++] = e.first;
+    for (const auto& e : expl) pred[pred_off[e.second]++] = e.first;
+    unshift(pred_off);
+    EdgeList().swap(inferred);
+    std::vector<std::uint32_t> mark;  // per-successor stamps, reused by the reduction
     bool forward = true;
-    if (!g.explicit_edges.empty()) {
-        std::vector<std::uint32_t> stamp(n, kNone);
+    std::uint32_t max_indeg = 0;
+    if (!expl.empty()) {
+        mark.assign(n, kNone);
         std::uint32_t w = 0;
         for (std::uint32_t t = 0; t < n; ++t) {
             const std::uint32_t b = pred_off[t], e = pred_off[t + 1];
             pred_off[t] = w;
+            bool sorted = true;
             for (std::uint32_t k = b; k < e; ++k) {
                 const std::uint32_t p = pred[k];
-                if (stamp[p] == t) continue;
-                stamp[p] = t;
+                if (mark[p] == t) continue;
+                mark[p] = t;
                 forward = forward && p < t;
+                sorted = sorted && (w == pred_off[t] || pred[w - 1] < p);
                 pred[w++] = p;
             }
+            if (!sorted) sort_small(pred.data() + pred_off[t], pred.data() + w);
+            max_indeg = std::max(max_indeg, w - pred_off[t]);
         }
         pred_off[n] = w;
         pred.resize(w);
+    } else {
+        // Inferred edges only: unique per successor and pointing forward already.
+        for (std::uint32_t t = 0; t < n; ++t) {
+            std::uint32_t* const b = pred.data() + pred_off[t];
+            std::uint32_t* const e = pred.data() + pred_off[t + 1];
+            if (!std::is_sorted(b, e)) sort_small(b, e);
+            max_indeg = std::max(max_indeg, static_cast<std::uint32_t>(e - b));
+        }
     }
-    std::vector<std::pair<std::uint32_t, std::uint32_t>>().swap(edges);
 
     // 3. Topological order.
     c.topo.resize(n);
     if (forward) {
         std::iota(c.topo.begin(), c.topo.end(), 0u);
     } else {
-        std::vector<std::uint32_t> succ_off, succ;
-        {
-            std::vector<std::pair<std::uint32_t, std::uint32_t>> pairs;
-            pairs.reserve(pred.size());
-            for (std::uint32_t t = 0; t < n; ++t)
-                for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) pairs.emplace_back(pred[k], t);
-            counting_sort(n, pairs, [](const auto& e) { return e.first; }, [](const auto& e) { return e.second; },
-                          succ_off, succ);
-        }
+        std::vector<std::uint32_t> succ_off(n + 1, 0), succ(pred.size());
+        for (const std::uint32_t p : pred) ++succ_off[p + 1];
+        prefix_sum(succ_off);
+        for (std::uint32_t t = 0; t < n; ++t)
+            for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) succ[succ_off[pred[k]]++] = t;
+        unshift(succ_off);
         std::vector<std::uint32_t> indeg(n);
         for (std::uint32_t t = 0; t < n; ++t) indeg[t] = pred_off[t + 1] - pred_off[t];
         std::uint32_t head = 0, tail = 0;
@@ -283,16 +292,16 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
             for (std::uint32_t k = succ_off[t]; k < succ_off[t + 1]; ++k)
                 if (--indeg[succ[k]] == 0) c.topo[tail++] = succ[k];
         }
-        if (tail != n) throw_cycle(g, pred_off, pred, indeg);
+        if (tail != n) throw_cycle(g, tasks_, pred_off, pred, indeg);
     }
-    c.topo_pos.resize(n);
-    for (std::uint32_t i = 0; i < n; ++i) c.topo_pos[c.topo[i]] = i;
 
     // 4. One hop of transitive reduction: drop p -> t when p -> q -> t for another predecessor q.
+    // mark[p] == t: p is a predecessor of t still kept; kDropped | t: dropped.
     std::size_t removed = 0;
-    if (options.reduce_edges && !pred.empty()) {
+    if (options.reduce_edges && max_indeg >= 2) {
         constexpr std::uint32_t kLookThrough = 64;
-        std::vector<std::uint32_t> mark(n, kNone), drop(n, kNone);
+        constexpr std::uint32_t kDropped = 0x80000000u;
+        if (mark.empty()) mark.assign(n, kNone);
         std::uint32_t w = 0;
         for (std::uint32_t t = 0; t < n; ++t) {
             const std::uint32_t b = pred_off[t], e = pred_off[t + 1];
@@ -307,47 +316,38 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
                     const std::uint32_t qb = pred_off[q], qe = pred_off[q + 1];
                     if (qe - qb > kLookThrough) continue;
                     for (std::uint32_t m = qb; m < qe; ++m)
-                        if (mark[pred[m]] == t) drop[pred[m]] = t;
+                        if (mark[pred[m]] == t) mark[pred[m]] = kDropped | t;
                 }
-            }
-            for (std::uint32_t k = b; k < e; ++k) {
-                if (drop[pred[k]] == t) {
-                    ++removed;
-                    continue;
+                for (std::uint32_t k = b; k < e; ++k) {
+                    if (mark[pred[k]] != t) {
+                        ++removed;
+                        continue;
+                    }
+                    pred[w++] = pred[k];
                 }
-                pred[w++] = pred[k];
+            } else {
+                for (std::uint32_t k = b; k < e; ++k) pred[w++] = pred[k];
             }
         }
         pred_off[n] = w;
         pred.resize(w);
     }
     c.stats.removed_edges = removed;
+    std::vector<std::uint32_t>().swap(mark);
 
-    // 5. Successor CSR (successors ascending: predecessors are visited by ascending successor).
+    // 5. Successor CSR (ascending: predecessors are visited by ascending successor).
     c.succ_off.assign(n + 1, 0);
     for (const std::uint32_t p : pred) ++c.succ_off[p + 1];
-    for (std::uint32_t i = 0; i < n; ++i) c.succ_off[i + 1] += c.succ_off[i];
+    prefix_sum(c.succ_off);
     c.succ.resize(pred.size());
-    {
-        std::vector<std::uint32_t> fill(c.succ_off.begin(), c.succ_off.end() - 1);
-        for (std::uint32_t t = 0; t < n; ++t)
-            for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) c.succ[fill[pred[k]]++] = t;
-    }
-    // Predecessor CSR again, from the successors, so that each list is ascending too.
-    c.pred_off.assign(n + 1, 0);
-    for (const std::uint32_t t : c.succ) ++c.pred_off[t + 1];
-    for (std::uint32_t i = 0; i < n; ++i) c.pred_off[i + 1] += c.pred_off[i];
-    c.pred.resize(c.succ.size());
-    {
-        std::vector<std::uint32_t> fill(c.pred_off.begin(), c.pred_off.end() - 1);
-        for (std::uint32_t p = 0; p < n; ++p)
-            for (std::uint32_t k = c.succ_off[p]; k < c.succ_off[p + 1]; ++k) c.pred[fill[c.succ[k]]++] = p;
-    }
-    std::vector<std::uint32_t>().swap(pred_off);
-    std::vector<std::uint32_t>().swap(pred);
+    for (std::uint32_t t = 0; t < n; ++t)
+        for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) c.succ[c.succ_off[pred[k]]++] = t;
+    unshift(c.succ_off);
+    c.pred_off = std::move(pred_off);
+    c.pred = std::move(pred);
 
     // Exclusion classes: dense ids, and each class as a chain in topological order.
-    if (has_exclusion) {
+    if (!exclusion_rep.empty()) {
         std::vector<std::uint32_t> members_of(n, 0);
         for (std::uint32_t t = 0; t < n; ++t) ++members_of[exclusion_rep[t]];
         std::vector<std::uint32_t> class_id(n, kNone);
@@ -367,17 +367,17 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     // Move the tables over.
     c.name = g.name;
     c.buffers = std::move(g.buffers);
-    c.access_off.assign(n + 1, 0);
-    for (const detail::BuildAccess& a : g.accesses) ++c.access_off[a.task + 1];
-    for (std::uint32_t i = 0; i < n; ++i) c.access_off[i + 1] += c.access_off[i];
-    c.accesses.reserve(g.accesses.size());
-    for (const detail::BuildAccess& a : g.accesses)
-        c.accesses.push_back({DataHandle(BufferId{a.buffer}, a.begin, a.end), a.access, a.order});
-    c.cost = g.tasks.cost.empty() ? std::vector<double>(n, 1.0) : std::move(g.tasks.cost);
-    c.tasks = std::move(g.tasks);
-    c.tasks.cost.clear();
-    c.arena = std::move(g.arena);
-    c.ran_on.assign(n, -1);
+    if (!g.accesses.empty()) {
+        c.access_off.assign(n + 1, 0);
+        for (const detail::BuildAccess& a : g.accesses) ++c.access_off[a.task + 1];
+        prefix_sum(c.access_off);
+        c.accesses.reserve(g.accesses.size());
+        for (const detail::BuildAccess& a : g.accesses)
+            c.accesses.push_back({DataHandle(BufferId{a.buffer}, a.begin, a.end), a.access, a.order});
+    }
+    c.cost = std::move(tasks_.cost);  // empty: every cost is 1
+    c.tasks = std::move(tasks_);
+    c.arena = std::move(arena_);
 
     c.stats.tasks = n;
     c.stats.edges = c.succ.size();
@@ -388,6 +388,8 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     const std::string name = g.name;
     *d_ = detail::GraphData{};
     d_->name = name;
+    tasks_ = detail::TaskTable{};
+    arena_.clear();
     return CompiledGraph(std::move(out));
 }
 

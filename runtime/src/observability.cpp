@@ -123,7 +123,9 @@ void CompiledGraph::write_dot(std::ostream& out) const {
     for (std::uint32_t t = 0; t < d.size(); ++t) {
         const detail::NameRef r = d.tasks.name_refs[t];
         std::string label(std::string_view(d.tasks.names).substr(r.offset, r.length));
-        for (std::uint32_t k = d.access_off[t]; k < d.access_off[t + 1]; ++k) {
+        const std::uint32_t first = d.access_off.empty() ? 0 : d.access_off[t];
+        const std::uint32_t last = d.access_off.empty() ? 0 : d.access_off[t + 1];
+        for (std::uint32_t k = first; k < last; ++k) {
             const AccessRecord& a = d.accesses[k];
             const detail::BufferInfo& b = d.buffers[a.handle.buffer().value];
             label += '\n';

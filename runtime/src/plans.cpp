@@ -33,44 +33,98 @@ namespace settee::runtime::detail {
 void CompiledData::compute_paths() {
     const std::uint32_t n = size();
     level.assign(n, 0);
-    std::vector<double> finish(n, 0.0);
-    std::vector<std::uint32_t> via(n, kNone);
-    double work = 0, span = 0;
-    std::uint32_t last = kNone, max_level = 0;
+    std::uint32_t max_level = 0;
     std::size_t roots = 0, sinks = 0;
-    for (const std::uint32_t t : topo) {
-        std::uint32_t lv = 0;
-        double start = 0;
-        std::uint32_t best = kNone;
-        for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) {
-            const std::uint32_t p = pred[k];
-            lv = std::max(lv, level[p] + 1);
-            if (best == kNone || finish[p] > start) {
-                start = finish[p];
-                best = p;
+    if (cost.empty()) {
+        // Every cost is 1: finish time = level + 1, span = number of levels.
+        std::uint32_t last = kNone;
+        for (const std::uint32_t t : topo) {
+            std::uint32_t lv = 0;
+            for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) lv = std::max(lv, level[pred[k]] + 1);
+            level[t] = lv;
+            if (last == kNone || lv > max_level) {
+                max_level = lv;
+                last = t;
             }
+            roots += pred_off[t] == pred_off[t + 1];
+            sinks += succ_off[t] == succ_off[t + 1];
         }
-        level[t] = lv;
-        max_level = std::max(max_level, lv);
-        finish[t] = start + cost[t];
-        via[t] = best;
-        work += cost[t];
-        if (last == kNone || finish[t] > span) {
-            span = finish[t];
-            last = t;
+        critical_end = last;
+        stats.work = n;
+        stats.span = n == 0 ? 0 : max_level + 1;
+    } else {
+        std::vector<double> finish(n, 0.0);
+        double span = 0, work = 0;
+        std::uint32_t last = kNone;
+        for (const std::uint32_t t : topo) {
+            std::uint32_t lv = 0;
+            double start = 0;
+            for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) {
+                lv = std::max(lv, level[pred[k]] + 1);
+                start = std::max(start, finish[pred[k]]);
+            }
+            level[t] = lv;
+            max_level = std::max(max_level, lv);
+            finish[t] = start + cost[t];
+            work += cost[t];
+            if (last == kNone || finish[t] > span) {
+                span = finish[t];
+                last = t;
+            }
+            roots += pred_off[t] == pred_off[t + 1];
+            sinks += succ_off[t] == succ_off[t + 1];
         }
-        roots += pred_off[t] == pred_off[t + 1];
-        sinks += succ_off[t] == succ_off[t + 1];
+        critical_end = last;
+        stats.work = work;
+        stats.span = span;
     }
-    critical.clear();
-    for (std::uint32_t t = last; t != kNone; t = via[t]) critical.push_back(t);
-    std::reverse(critical.begin(), critical.end());
-    stats.work = work;
-    stats.span = span;
-    stats.parallelism = span > 0 ? work / span : 0;
+    critical_valid = false;
+    stats.parallelism = stats.span > 0 ? stats.work / stats.span : 0;
     stats.levels = n == 0 ? 0 : max_level + 1;
     stats.roots = roots;
     stats.sinks = sinks;
+}
+
+void CompiledData::compute_critical_path() {
+    critical.clear();
+    const std::uint32_t n = size();
+    if (n == 0) return;
+    if (cost.empty()) {
+        // Backwards from the deepest task, each step to a predecessor one level lower.
+        for (std::uint32_t t = critical_end; t != kNone;) {
+            critical.push_back(t);
+            std::uint32_t prev = kNone;
+            for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1] && prev == kNone; ++k)
+                if (level[pred[k]] + 1 == level[t]) prev = pred[k];
+            t = prev;
+        }
+    } else {
+        std::vector<double> finish(n, 0.0);
+        for (const std::uint32_t t : topo) {
+            double start = 0;
+            for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) start = std::max(start, finish[pred[k]]);
+            finish[t] = start + cost[t];
+        }
+        // Backwards from the latest finish, each step to the predecessor that finishes last.
+        for (std::uint32_t t = critical_end; t != kNone;) {
+            critical.push_back(t);
+            std::uint32_t prev = kNone;
+            double best = -1;
+            for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k)
+                if (finish[pred[k]] > best) {
+                    best = finish[pred[k]];
+                    prev = pred[k];
+                }
+            t = prev;
+        }
+    }
+    std::reverse(critical.begin(), critical.end());
+    critical_valid = true;
+}
+
+void CompiledData::set_cost(std::uint32_t t, double c) {
+    if (cost.empty()) cost.assign(size(), 1.0);
+    cost[t] = c;
 }
 
 void CompiledData::build_fine_plan() {
@@ -82,17 +136,19 @@ void CompiledData::build_fine_plan() {
     p.identity = true;
     p.size = n;
     p.nodes = std::make_unique<DagNode[]>(n);
+    p.pending = std::make_unique_for_overwrite<std::int32_t[]>(n);
+    p.init = std::make_unique_for_overwrite<std::int32_t[]>(n);
     p.succ_off = succ_off.data();
     p.succ = succ.data();
     for (std::uint32_t t = 0; t < n; ++t) {
         DagNode& node = p.nodes[t];
         node.fn = &dag_node_job;
         node.plan = &p;
-        node.init = static_cast<std::int32_t>(pred_off[t + 1] - pred_off[t]);
-        node.pending = node.init;
-        if (node.init == 0) p.roots.push_back(t);
-        p.sinks += succ_off[t] == succ_off[t + 1];
+        const auto preds = static_cast<std::int32_t>(pred_off[t + 1] - pred_off[t]);
+        p.init[t] = p.pending[t] = preds;
+        if (preds == 0) p.roots.push_back(t);
     }
+    p.sinks = static_cast<std::uint32_t>(stats.sinks);
     p.root_seq = p.roots;
     p.chunks.resize(p.roots.size());
     for (RootChunk& c : p.chunks) {
@@ -234,13 +290,14 @@ DagPlan& CompiledData::coarse_plan() {
     p.succ_off = p.own_succ_off.data();
     p.succ = p.own_succ.data();
     p.nodes = std::make_unique<DagNode[]>(clusters);
+    p.pending = std::make_unique_for_overwrite<std::int32_t[]>(clusters);
+    p.init = std::make_unique_for_overwrite<std::int32_t[]>(clusters);
     for (std::uint32_t c = 0; c < clusters; ++c) {
         DagNode& node = p.nodes[c];
         node.fn = &dag_node_job;
         node.plan = &p;
-        node.init = q_indeg[c];
-        node.pending = node.init;
-        if (node.init == 0) p.roots.push_back(c);
+        p.init[c] = p.pending[c] = q_indeg[c];
+        if (q_indeg[c] == 0) p.roots.push_back(c);
         p.sinks += p.succ_off[c] == p.succ_off[c + 1];
     }
     p.root_seq = p.roots;
@@ -269,10 +326,12 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         const std::uint32_t t = topo[i];
         double best = 0;
         for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) best = std::max(best, bottom[out[k]]);
-        bottom[t] = best + cost[t];
+        bottom[t] = best + cost_of(t);
     }
 
     // List scheduling.
+    std::vector<std::uint32_t> topo_pos(n);
+    for (std::uint32_t i = 0; i < n; ++i) topo_pos[topo[i]] = i;
     auto lower_priority = [&](std::uint32_t a, std::uint32_t b) {
         if (bottom[a] != bottom[b]) return bottom[a] < bottom[b];
         return topo_pos[a] > topo_pos[b];
@@ -295,7 +354,7 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
                 best_start = start;
             }
         }
-        const double finish = best_start + cost[t];
+        const double finish = best_start + cost_of(t);
         free_at[best] = finish;
         owner[t] = best;
         lists[best].push_back(t);

@@ -171,11 +171,13 @@ template <bool kIdentity>
 void run_from(DagPlan& p, std::uint32_t i, bool holding, std::uint32_t& sinks) noexcept {
     RunState& run = *p.run;
     DagNode* const nodes = p.nodes.get();
+    std::int32_t* const pending = p.pending.get();
+    const std::int32_t* const init = p.init.get();
     for (;;) {
         DagNode& n = nodes[i];
         // relaxed: no other thread touches a released node's counter in this run; the next run
         // reaches it only through the completion of this one.
-        std::atomic_ref<std::int32_t>(n.pending).store(n.init, std::memory_order_relaxed);
+        std::atomic_ref<std::int32_t>(pending[i]).store(init[i], std::memory_order_relaxed);
         if constexpr (kIdentity) {
             std::uint32_t cls = kNone;
             if (p.exclusion != nullptr && (cls = p.exclusion[i]) != kNone && !holding) {
@@ -202,9 +204,8 @@ void run_from(DagPlan& p, std::uint32_t i, bool holding, std::uint32_t& sinks) n
         int me = -2;  // affinity: this thread's worker, looked up once per node
         std::uint32_t next = kNone;
         for (; s != s_end; ++s) {
-            DagNode& sn = nodes[*s];
             // acq_rel: see the design note (release our writes; acquire the other predecessors').
-            if (sn.init != 1 && std::atomic_ref<std::int32_t>(sn.pending).fetch_sub(1, std::memory_order_acq_rel) != 1)
+            if (init[*s] != 1 && std::atomic_ref<std::int32_t>(pending[*s]).fetch_sub(1, std::memory_order_acq_rel) != 1)
                 continue;
             bool keep = next == kNone;
             if (keep && run.affinity) {

@@ -132,8 +132,9 @@ public:
     [[nodiscard]] std::span<const std::uint32_t> topological_order() const noexcept;
     /// Level of t: 0 for roots, else 1 + the largest level of its predecessors.
     [[nodiscard]] std::uint32_t level(TaskId t) const;
-    /// The costliest path, root first.
-    [[nodiscard]] std::span<const std::uint32_t> critical_path() const noexcept;
+    /// The costliest path, root first (computed on the first call after compile or a cost
+    /// change).
+    [[nodiscard]] std::span<const std::uint32_t> critical_path() const;
     [[nodiscard]] const GraphStats& stats() const noexcept;
 
     /// Replaces a cost estimate (for instance by a measured duration); span, critical path and

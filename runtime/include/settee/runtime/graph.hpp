@@ -25,6 +25,7 @@
 #include "settee/runtime/compiled_graph.hpp"
 #include "settee/runtime/data_handle.hpp"
 #include "settee/runtime/detail/callable_arena.hpp"
+#include "settee/runtime/detail/task_table.hpp"
 #include "settee/runtime/task_context.hpp"
 #include "settee/runtime/task_id.hpp"
 
@@ -104,8 +105,8 @@ public:
         using D = std::decay_t<F>;
         static_assert(std::is_invocable_v<D&, TaskContext&> || std::is_invocable_v<D&>,
                       "a task closure is callable as f(TaskContext&) or f()");
-        void* payload = arena().emplace(std::forward<F>(fn));
-        return TaskBuilder(*this, add_task(name, &detail::invoke_closure<D>, payload));
+        void* payload = arena_.emplace(std::forward<F>(fn));
+        return TaskBuilder(*this, TaskId{tasks_.add(name, &detail::invoke_closure<D>, payload)});
     }
 
     /// Composition: one task that runs `sub` (to completion, as TaskContext::run does). `sub`
@@ -165,9 +166,8 @@ private:
             return static_cast<bool>(c());
     }
 
-    detail::CallableArena& arena() noexcept;
-    TaskId add_task(std::string_view name, detail::InvokeFn invoke, void* payload);
-
+    detail::CallableArena arena_;
+    detail::TaskTable tasks_;
     std::unique_ptr<detail::GraphData> d_;
 };
 

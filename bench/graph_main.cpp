@@ -8,7 +8,8 @@
 // OpenMP tasks with `depend` clauses, and a serial loop over a topological order (the floor).
 // One JSON line per configuration: the standard fields of bench_common.hpp plus `shape`, `edges`,
 // `cost`, `seed`, `replays_per_rep`, `replays_per_s` and, where a graph is built ahead of the
-// replays, `build_ns_per_task`. Every repetition is validated (graph_workload.hpp).
+// replays, `build_ns_per_task` (median of three builds after a warm-up one; `build_min_ns_per_task`
+// is their minimum). Every repetition is validated (graph_workload.hpp).
 //
 // Default sizes are 1e3, 1e4, 1e5 and 1e6 tasks, but the 1e6 size only runs for the shapes whose
 // replays are cheap on every peer (chain, fanout, wavefront): on the others OpenMP with two
@@ -72,8 +73,13 @@ std::uint64_t Checker::finish_rep(unsigned replays, const char* who) {
     return (1ULL << 63) | (wrong << 32) | (violations & 0xffffffffULL);
 }
 
-void report(const RunSpec& spec, const std::string& runtime_name, const std::string& strategy, Timing timing,
-            double build_ns, Json extra) {
+void check_or_abort(const RunSpec& spec, unsigned replays, const char* who) {
+    if (spec.checker->finish_rep(replays, who) != spec.gc->graph.size()) std::abort();
+}
+
+void report(const RunSpec& spec, const std::string& runtime_name, const std::string& strategy, ReplayTiming replayed,
+            BuildTiming build, Json extra) {
+    Timing& timing = replayed.timing;
     const runtime::SyntheticGraph& g = spec.gc->graph;
     Record r;
     r.bench = "graph";
@@ -91,10 +97,13 @@ void report(const RunSpec& spec, const std::string& runtime_name, const std::str
     r.extra["edges"] = g.edge_count();
     r.extra["cost"] = g.cost.to_string();
     r.extra["seed"] = g.seed;
-    r.extra["replays_per_rep"] = spec.gc->replays_per_rep;
+    r.extra["replays_per_rep"] = replayed.replays_per_rep;
     r.extra["replays_per_s"] = median > 0 ? std::round(1e9 / median * 10.0) / 10.0 : 0.0;
-    if (build_ns >= 0)
-        r.extra["build_ns_per_task"] = std::round(build_ns / std::max<double>(1, g.size()) * 1000.0) / 1000.0;
+    const auto per_task = [&](double ns) { return std::round(ns / std::max<double>(1, g.size()) * 1000.0) / 1000.0; };
+    if (build.median_ns >= 0) {
+        r.extra["build_ns_per_task"] = per_task(build.median_ns);
+        r.extra["build_min_ns_per_task"] = per_task(build.min_ns);
+    }
     for (const auto& [key, value] : extra.items()) r.extra[key] = value;
     spec.ctx->reporter().report(std::move(r), g.size());
 }
@@ -102,10 +111,10 @@ void report(const RunSpec& spec, const std::string& runtime_name, const std::str
 void run_serial(const RunSpec& spec) {
     const TaskBody body = spec.checker->body();
     const std::vector<std::uint32_t>& order = spec.gc->order;
-    Timing t = time_replays(spec, "serial", [&] {
+    ReplayTiming t = time_replays(spec, "serial", [&] {
         for (const std::uint32_t task : order) body(task);
     });
-    report(spec, "serial", "topo-loop", std::move(t), -1.0);
+    report(spec, "serial", "topo-loop", std::move(t), {});
 }
 
 namespace {
@@ -116,6 +125,7 @@ struct GraphOptions {
     std::string cost = "empty";
     std::uint64_t seed = 1;
     unsigned min_tasks_per_rep = 100000;
+    double rep_budget_ms = 20;
     SetteeOptions settee;
 };
 
@@ -142,7 +152,8 @@ void run_graph(BenchContext& ctx, const GraphOptions& opt, bool tasks_given) {
             GraphCase gc;
             gc.graph = runtime::make_synthetic_graph(shape, n, opt.seed, cost);
             gc.order = runtime::topological_order(gc.graph);
-            gc.replays_per_rep = std::max<unsigned>(1, opt.min_tasks_per_rep / gc.graph.size());
+            gc.max_replays_per_rep = std::max<unsigned>(1, opt.min_tasks_per_rep / gc.graph.size());
+            gc.rep_budget_ns = opt.rep_budget_ms * 1e6;
             gc.work = &work;
             Checker checker(gc.graph, work);
 
@@ -204,6 +215,10 @@ void register_graph(CLI::App& app, BenchContext& ctx) {
     sub->add_option("--min-tasks-per-rep", opt->min_tasks_per_rep,
                     "Small graphs are replayed until a timed repetition covers this many tasks")
         ->check(CLI::Range(1u, 1u << 30))
+        ->capture_default_str();
+    sub->add_option("--rep-budget-ms", opt->rep_budget_ms,
+                    "...but a repetition replays a graph fewer times if that many replays would take longer")
+        ->check(CLI::PositiveNumber)
         ->capture_default_str();
     graph::add_settee_options(*sub, opt->settee);
 

@@ -26,7 +26,7 @@ void run_omp(const RunSpec& spec) {
     char* const dep = dep_storage.get();
 
     omp_set_dynamic(0);
-    Timing timing = time_replays(spec, "omp depend", [&] {
+    ReplayTiming timing = time_replays(spec, "omp depend", [&] {
 #pragma omp parallel num_threads(threads)
 #pragma omp single
         for (const std::uint32_t t : order) {
@@ -36,7 +36,7 @@ void run_omp(const RunSpec& spec) {
             body(t);
         }
     });
-    report(spec, "omp", "task-depend", std::move(timing), -1.0, Json{{"omp_impl", kOmpImpl}});
+    report(spec, "omp", "task-depend", std::move(timing), {}, Json{{"omp_impl", kOmpImpl}});
 }
 
 }  // namespace settee::bench::graph

@@ -3,8 +3,8 @@
 // The synthetic graph is turned into a runtime::Graph the way a hand-built graph is: one task per
 // graph task, emitted in id order, with an explicit edge (precede) per dependency and, for the
 // coarse strategy, a cluster key per task (consecutive runs of a topological order, which keeps
-// the cluster graph acyclic). The time from the first emit to the end of compile() (of a second
-// build: the first warms the allocator up) is the build_ns_per_task field. The compiled graph then replays on each selected executor: every
+// the cluster graph acyclic). The time from the first emit to the end of compile() is the
+// build_ns_per_task field (graph_workload.hpp: time_builds). The compiled graph then replays on each selected executor: every
 // graph strategy on the first executor strategy (work stealing by default), the strategies of
 // --other-executor-graph-strategy (fine by default) on the others. With --trace, one traced replay
 // per configuration is written as Chrome Trace Event JSON (scripts/plot_trace.py draws it), and
@@ -59,7 +59,7 @@ void write_trace(const RunSpec& spec, runtime::CompiledGraph& compiled, schedule
     options.trace = true;
     compiled.set_tracing(true);
     compiled.run(exec, options);
-    if (spec.checker->finish_rep(1, "settee traced run") != g.size()) std::abort();  // details printed
+    check_or_abort(spec, 1, "settee traced run");
     const std::string path = spec.settee->trace_dir + "/graph_" + runtime::to_string(g.shape) + "_" +
                              std::to_string(g.size()) + "_" + runtime::to_string(gs) + "_" + scheduler::to_string(es) +
                              "_t" + std::to_string(spec.threads) + ".json";
@@ -89,7 +89,7 @@ void run_settee(const RunSpec& spec) {
 
     // With --trace, tasks carry their role in the graph as trace category (part of the build).
     const bool categories = !spec.settee->trace_dir.empty();
-    double build_ns = 0;
+    runtime::CompiledGraph compiled;
     const auto build = [&] {
         const auto t0 = std::chrono::steady_clock::now();
         runtime::Graph builder("synthetic");
@@ -100,14 +100,10 @@ void run_settee(const RunSpec& spec) {
         }
         for (std::uint32_t t = 0; t < g.size(); ++t)
             for (const std::uint32_t s : g.successors(t)) builder.precede(runtime::TaskId{t}, runtime::TaskId{s});
-        runtime::CompiledGraph result = builder.compile();
-        build_ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
-        return result;
+        compiled = builder.compile();
+        return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
     };
-    // Built twice, the second build timed (as for oneTBB): the first one pays for first-touch
-    // page faults and the allocator's warm-up.
-    (void)build();
-    runtime::CompiledGraph compiled = build();
+    const BuildTiming build_time = time_builds(build, [&] { compiled = runtime::CompiledGraph(); });
 
     bool first_executor = true;
     for (const scheduler::Strategy es : ctx.strategies()) {
@@ -122,13 +118,13 @@ void run_settee(const RunSpec& spec) {
         for (const runtime::Strategy gs : graph_strategies) {
             compiled.prepare(gs, exec->concurrency());
             const std::string label = std::string(runtime::to_string(gs)) + "/" + scheduler::to_string(es);
-            Timing timing = time_replays(one, label.c_str(), [&] {
+            ReplayTiming timing = time_replays(one, label.c_str(), [&] {
                 run_root(ctx, *exec, [&] {
                     compiled.run(*exec, gs);
                     return 0;
                 });
             });
-            report(one, "settee", label, std::move(timing), build_ns,
+            report(one, "settee", label, std::move(timing), build_time,
                    Json{{"graph_strategy", runtime::to_string(gs)},
                         {"executor", scheduler::to_string(es)},
                         {"root", ctx.root_direct() ? "direct" : "task"},

@@ -26,7 +26,6 @@ void run_tbb(const RunSpec& spec) {
     std::optional<tbb::flow::graph> flow;
     std::deque<Node> nodes;
     std::vector<std::uint32_t> sources;
-    double build_ns = 0;
     const auto build = [&] {
         // The graph attaches to the arena it is constructed in; its tasks run there.
         const auto t0 = std::chrono::steady_clock::now();
@@ -38,29 +37,24 @@ void run_tbb(const RunSpec& spec) {
             });
         for (std::uint32_t t = 0; t < g.size(); ++t)
             for (const std::uint32_t s : g.successors(t)) tbb::flow::make_edge(nodes[t], nodes[s]);
-        build_ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
+        return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
     };
     const auto destroy = [&] {
         nodes.clear();
         flow.reset();
     };
-    // Built twice, the second build timed (as for settee): the first one pays for first-touch
-    // page faults and the allocator's warm-up.
-    arena.execute([&] {
-        build();
-        destroy();
-        build();
-    });
+    BuildTiming build_time;
+    arena.execute([&] { build_time = time_builds(build, destroy); });
     for (std::uint32_t t = 0; t < g.size(); ++t)
         if (g.predecessors(t).empty()) sources.push_back(t);
 
-    Timing timing = time_replays(spec, "tbb flow_graph", [&] {
+    ReplayTiming timing = time_replays(spec, "tbb flow_graph", [&] {
         arena.execute([&] {
             for (const std::uint32_t s : sources) nodes[s].try_put(tbb::flow::continue_msg{});
             flow->wait_for_all();
         });
     });
-    report(spec, "tbb", "flow_graph", std::move(timing), build_ns);
+    report(spec, "tbb", "flow_graph", std::move(timing), build_time);
 
     arena.execute(destroy);
 }

@@ -18,7 +18,9 @@
 // own synchronisation provides the happens-before that makes the values meaningful.
 #pragma once
 
+#include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -80,9 +82,40 @@ private:
 struct GraphCase {
     runtime::SyntheticGraph graph;
     std::vector<std::uint32_t> order;
-    unsigned replays_per_rep = 1;
+    /// Replays per timed repetition: enough to cover --min-tasks-per-rep tasks...
+    unsigned max_replays_per_rep = 1;
+    /// ...but fewer when that many replays would take longer than this (slow peers).
+    double rep_budget_ns = 20e6;
     const runtime::BusyWork* work = nullptr;
 };
+
+/// Per-replay wall times (each repetition's time divided by its replays) and their results.
+struct ReplayTiming {
+    Timing timing;
+    unsigned replays_per_rep = 1;
+};
+
+/// Build time of a graph: the median and the minimum of several builds after a warm-up build.
+struct BuildTiming {
+    double median_ns = -1;  ///< < 0: nothing was built
+    double min_ns = -1;
+};
+
+/// Times `build()` (returns the time of one build in ns) a few times after an untimed warm-up
+/// (the first build pays for first-touch page faults and the allocator's growth): three timed
+/// builds, fewer when one takes longer than half a second. `destroy()` runs between builds.
+template <class Build, class Destroy>
+BuildTiming time_builds(Build&& build, Destroy&& destroy) {
+    (void)build();
+    std::vector<double> ns;
+    for (int i = 0; i < 3; ++i) {
+        destroy();
+        ns.push_back(build());
+        if (ns.back() > 5e8) break;
+    }
+    std::sort(ns.begin(), ns.end());
+    return {ns[ns.size() / 2], ns.front()};
+}
 
 /// Options of the settee runner (graph_settee.cpp).
 struct SetteeOptions {
@@ -111,24 +144,36 @@ struct RunSpec {
 };
 
 /// Fills the standard parts of a record (bench, shape, sizes, per-replay timing) and reports it.
-/// `build_ns` < 0: nothing is built ahead of the replays (no build_ns_per_task field).
-void report(const RunSpec& spec, const std::string& runtime, const std::string& strategy, Timing timing,
-            double build_ns, Json extra = Json::object());
+/// `build.median_ns` < 0: nothing is built ahead of the replays (no build_ns_per_task field).
+void report(const RunSpec& spec, const std::string& runtime, const std::string& strategy, ReplayTiming timing,
+            BuildTiming build, Json extra = Json::object());
 
-/// Times `replay()` (one replay of the graph) spec.reps times, after one warm-up, with the
-/// Checker's validation after each repetition.
+/// Calls the Checker after `replays` replays done outside measure(); aborts on a failure (the
+/// Checker has printed what went wrong).
+void check_or_abort(const RunSpec& spec, unsigned replays, const char* who);
+
+/// Times `replay()` (one replay of the graph): one replay to size the repetitions, then
+/// measure()'s warm-up and spec.reps timed repetitions of k replays each, validated by the
+/// Checker after each.
 template <class Replay>
-Timing time_replays(const RunSpec& spec, const char* who, Replay&& replay) {
+ReplayTiming time_replays(const RunSpec& spec, const char* who, Replay&& replay) {
     spec.checker->reset();
-    const unsigned k = spec.gc->replays_per_rep;
-    Timing t = measure(
+    const auto t0 = std::chrono::steady_clock::now();
+    replay();
+    const double first_ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
+    check_or_abort(spec, 1, who);
+    const double fit = spec.gc->rep_budget_ns / std::max(first_ns, 1.0);
+    const unsigned k = std::max(1u, std::min(spec.gc->max_replays_per_rep, static_cast<unsigned>(std::min(fit, 1e9))));
+    ReplayTiming out;
+    out.replays_per_rep = k;
+    out.timing = measure(
         spec.reps, [] {},
         [&] {
             for (unsigned i = 0; i < k; ++i) replay();
         },
         [&] { return spec.checker->finish_rep(k, who); });
-    for (double& ns : t.rep_ns) ns /= k;
-    return t;
+    for (double& ns : out.timing.rep_ns) ns /= k;
+    return out;
 }
 
 // ---- the runtimes (one file each) ----

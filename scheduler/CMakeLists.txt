@@ -6,6 +6,7 @@ add_library(settee_scheduler STATIC
     src/central_queue_executor.cpp
     src/parking.cpp
     src/topology.cpp
+    src/process_barrier.cpp
 )
 add_library(settee::scheduler ALIAS settee_scheduler)
 set_target_properties(settee_scheduler PROPERTIES EXPORT_NAME scheduler)

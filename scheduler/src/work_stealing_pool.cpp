@@ -4,6 +4,7 @@
 #include <cassert>
 #include <chrono>
 
+#include "process_barrier.hpp"
 #include "settee/scheduler/wait_counter.hpp"
 
 #if defined(SETTEE_HAVE_FIBERS)
@@ -74,13 +75,15 @@ struct WorkStealingPool::Fiber {
 };
 
 struct alignas(64) WorkStealingPool::Slot {
-    Slot(WorkStealingPool& p, unsigned i) : pool(&p), index(i), owner(deque.owner()), stealer(deque.stealer()) {}
+    using Deque = ChaseLevDeque<Job*, PoolFences>;
+    Slot(WorkStealingPool& p, unsigned i, PoolFences fences)
+        : pool(&p), index(i), deque(256, fences), owner(deque.owner()), stealer(deque.stealer()) {}
 
     WorkStealingPool* const pool;
     const unsigned index;
-    ChaseLevDeque<Job*> deque;
-    ChaseLevDeque<Job*>::Owner owner;
-    ChaseLevDeque<Job*>::Stealer stealer;
+    Deque deque;
+    Deque::Owner owner;
+    Deque::Stealer stealer;
     JobQueue mailbox;
     std::vector<unsigned> victims;  // other slots, nearest first (locality) or index order
     std::vector<unsigned> groups;   // distance class of each victim
@@ -134,8 +137,9 @@ WorkStealingPool::WorkStealingPool(const Options& options, bool locality)
     const unsigned n = options.threads != 0 ? options.threads : topology_.cores();
     const Topology::VictimOrder order = topology_.victim_order(n);
     std::uint64_t seed = options.seed;
+    const PoolFences fences{options.asymmetric_fences && process_barrier_available()};
     for (unsigned i = 0; i < n; ++i) {
-        slots_.push_back(std::make_unique<Slot>(*this, i));
+        slots_.push_back(std::make_unique<Slot>(*this, i, fences));
         slots_[i]->victims = order.order[i];
         slots_[i]->groups = order.group[i];
         slots_[i]->rng = splitmix(seed);
@@ -308,7 +312,7 @@ Job* WorkStealingPool::steal(Slot& s) noexcept {
             for (int attempt = 0; attempt < 4; ++attempt) {
                 if (victim.stealer.empty_hint()) break;
                 bump(s.steal_attempts);
-                Steal<Job*> got = victim.stealer.steal();
+                const Steal<Job*> got = victim.stealer.steal();
                 if (got.status == Steal<Job*>::Status::success) {
                     bump(s.steals);
                     return got.value;

@@ -5,14 +5,25 @@
 #include <atomic>
 #include <cstdint>
 #include <thread>
+#include <type_traits>
 #include <vector>
 
+#include "process_barrier.hpp"
 #include "settee/scheduler/chase_lev_deque.hpp"
 #include "test_support.hpp"
 
 using settee::scheduler::ChaseLevDeque;
 using settee::scheduler::Steal;
+using settee::scheduler::SymmetricFences;
 using namespace settee::scheduler::test;
+
+namespace {
+// The pool's asymmetric policy (compiler barrier in pop, process-wide barrier in steal), where
+// the platform has it; the contention tests run with both policies.
+struct AsymmetricFences : settee::scheduler::detail::PoolFences {
+    AsymmetricFences() : PoolFences{settee::scheduler::detail::process_barrier_available()} {}
+};
+}  // namespace
 
 TEST_CASE("deque: owner pops in LIFO order and the buffer grows", "[deque]") {
     ChaseLevDeque<std::uint64_t> dq(2);
@@ -48,9 +59,10 @@ TEST_CASE("deque: a thief takes the oldest element", "[deque]") {
 namespace {
 // One owner pushing `items` unique values (1..items) in bursts and popping some itself, and
 // `thieves` threads stealing, all recording what they took. Returns per-item take counts.
+template <class Fences>
 std::vector<std::uint32_t> contend(std::size_t items, unsigned thieves, std::size_t initial_capacity,
                                    bool owner_pops) {
-    ChaseLevDeque<std::uint64_t> dq(initial_capacity);
+    ChaseLevDeque<std::uint64_t, Fences> dq(initial_capacity);
     auto owner = dq.owner();
     std::vector<std::atomic<std::uint32_t>> taken(items + 1);
     std::atomic<bool> done{false};
@@ -99,12 +111,15 @@ std::vector<std::uint32_t> contend(std::size_t items, unsigned thieves, std::siz
 }
 }  // namespace
 
-TEST_CASE("deque: one owner and up to 32 thieves consume every item exactly once", "[deque][concurrency]") {
-    const std::size_t items = scaled(200000) * stress_scale();
+TEMPLATE_TEST_CASE("deque: one owner and up to 32 thieves consume every item exactly once", "[deque][concurrency]",
+                   SymmetricFences, AsymmetricFences) {
+    // A process barrier costs microseconds per steal: fewer items with the asymmetric policy.
+    const std::size_t items =
+        (std::is_same_v<TestType, SymmetricFences> ? scaled(200000) : scaled(20000)) * stress_scale();
     for (unsigned thieves : {1u, 2u, 4u, 8u, 32u}) {
         for (bool owner_pops : {false, true}) {
             INFO("thieves=" << thieves << " owner_pops=" << owner_pops);
-            const auto taken = contend(items, thieves, 256, owner_pops);
+            const auto taken = contend<TestType>(items, thieves, 256, owner_pops);
             CHECK(taken[0] == 0);
             std::size_t bad = 0;
             for (std::size_t i = 1; i <= items; ++i) bad += taken[i] != 1;
@@ -113,20 +128,23 @@ TEST_CASE("deque: one owner and up to 32 thieves consume every item exactly once
     }
 }
 
-TEST_CASE("deque: growth under contention never loses or duplicates an element", "[deque][concurrency]") {
+TEMPLATE_TEST_CASE("deque: growth under contention never loses or duplicates an element", "[deque][concurrency]",
+                   SymmetricFences, AsymmetricFences) {
     // Capacity 2: nearly every burst grows the buffer while thieves are inside steal().
-    const std::size_t items = scaled(100000) * stress_scale();
+    const std::size_t items =
+        (std::is_same_v<TestType, SymmetricFences> ? scaled(100000) : scaled(20000)) * stress_scale();
     for (unsigned thieves : {2u, 8u, 32u}) {
         INFO("thieves=" << thieves);
-        const auto taken = contend(items, thieves, 2, false);
+        const auto taken = contend<TestType>(items, thieves, 2, false);
         std::size_t bad = 0;
         for (std::size_t i = 1; i <= items; ++i) bad += taken[i] != 1;
         REQUIRE(bad == 0);
     }
 }
 
-TEST_CASE("deque: the one-element race between pop and steal has exactly one winner", "[deque][concurrency]") {
-    ChaseLevDeque<std::uint64_t> dq;
+TEMPLATE_TEST_CASE("deque: the one-element race between pop and steal has exactly one winner", "[deque][concurrency]",
+                   SymmetricFences, AsymmetricFences) {
+    ChaseLevDeque<std::uint64_t, TestType> dq;
     auto owner = dq.owner();
     auto thief = dq.stealer();
     const std::uint64_t rounds = scaled(20000) * stress_scale();

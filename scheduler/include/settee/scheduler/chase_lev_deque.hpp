@@ -36,6 +36,17 @@
 //    read a slot the owner is overwriting; the value is then discarded by its failed CAS, and
 //    the atomic slot keeps that read free of data races.
 //
+//  * Fences: the store-load pair (owner: store bottom, load top; thief: load top, load bottom)
+//    needs a full fence on both sides, which on x86 costs the owner ~20-40 cycles per pop. The
+//    Fences policy can make it asymmetric (Ladan-Mozes, Lee & Vyukov, "Location-based memory
+//    fences", SPAA'11; Morrison & Afek, "Fence-free work stealing on bounded TSO processors",
+//    ASPLOS'14): the owner only stops the compiler and each steal attempt forces a barrier on
+//    every running thread (Linux membarrier, Windows FlushProcessWriteBuffers). The argument:
+//    at the moment that barrier hits the owner, either its bottom store is already visible
+//    (the thief sees the smaller bottom), or its later top load sees at least the top the thief
+//    read before the barrier (so the owner takes the last element only through the CAS). It
+//    holds for one element per steal, so steals take one element.
+//
 // Hazards: T must be trivially copyable and lock-free as std::atomic<T> (pointers, integers).
 #pragma once
 
@@ -56,6 +67,15 @@
 #endif
 
 namespace settee::scheduler {
+
+/// The paper's fences: a seq_cst fence in the owner's pop() and one in the thieves' steal().
+/// A deque may instead take a policy object with the same two members that moves the whole
+/// cost to the thief (an asymmetric fence: the owner's side only stops the compiler, the
+/// thief's side makes every running thread of the process execute a full barrier).
+struct SymmetricFences {
+    static void owner_fence() noexcept { std::atomic_thread_fence(std::memory_order_seq_cst); }
+    static void thief_fence() noexcept { std::atomic_thread_fence(std::memory_order_seq_cst); }
+};
 
 /// Result of one steal attempt.
 template <class T>
@@ -78,13 +98,13 @@ struct Steal {
 ///   owner.push(&job);
 ///   if (auto j = owner.pop()) run(**j);
 ///   auto s = thief.steal();              // s.status == Steal<Job*>::Status::success -> s.value
-template <class T>
+template <class T, class Fences = SymmetricFences>
 class ChaseLevDeque {
     static_assert(std::is_trivially_copyable_v<T>, "elements are copied through atomics");
     static_assert(std::atomic<T>::is_always_lock_free, "elements must be lock-free atomics");
 
 public:
-    explicit ChaseLevDeque(std::size_t initial_capacity = 256) {
+    explicit ChaseLevDeque(std::size_t initial_capacity = 256, Fences fences = {}) : fences_(fences) {
         std::size_t cap = 2;
         while (cap < initial_capacity) cap *= 2;
         buffer_.store(Buffer::make(cap), std::memory_order_relaxed);
@@ -197,9 +217,10 @@ private:
         const std::int64_t b = bottom_.load(std::memory_order_relaxed) - 1;
         Buffer* buf = buffer_.load(std::memory_order_relaxed);
         bottom_.store(b, std::memory_order_relaxed);
-        // seq_cst: orders the bottom_ store before the top_ load against the thief's seq_cst
-        // fence between its top_ and bottom_ loads (the store-load pair of the algorithm).
-        std::atomic_thread_fence(std::memory_order_seq_cst);
+        // seq_cst fence (or the owner half of an asymmetric one): orders the bottom_ store
+        // before the top_ load against the thief's fence between its top_ and bottom_ loads
+        // (the store-load pair of the algorithm).
+        fences_.owner_fence();
         std::int64_t t = top_.load(std::memory_order_relaxed);
         bool got = false;
         if (t < b) [[likely]] {
@@ -228,8 +249,9 @@ private:
         thieves_.fetch_add(1, std::memory_order_seq_cst);
         // acquire: pairs with the thieves' CAS on top_ (and owner's), for the slot contents.
         std::int64_t t = top_.load(std::memory_order_acquire);
-        // seq_cst: pairs with the fence in pop(); see the one-element race.
-        std::atomic_thread_fence(std::memory_order_seq_cst);
+        // seq_cst fence (or the heavy half of an asymmetric one): pairs with the fence in
+        // pop(); see the one-element race.
+        fences_.thief_fence();
         // acquire: pairs with the release store in push(), so slot b-1 is written.
         const std::int64_t b = bottom_.load(std::memory_order_acquire);
         Steal<T> result{Steal<T>::Status::empty};
@@ -304,6 +326,7 @@ private:
     std::int64_t top_cache_ = 0;  // owner's last view of top_ (top_ only grows)
     Buffer* retired_ = nullptr;
     bool owner_taken_ = false;
+    [[no_unique_address]] Fences fences_;
 };
 
 }  // namespace settee::scheduler

@@ -44,6 +44,12 @@ struct Options {
     /// a sleeper costs tens of microseconds on a VM, so a short spin pays for itself; idle CPU
     /// use stays ~0 because the spin ends.
     unsigned spin_us = 50;
+    /// Work stealing: move the deque's store-load fence from the owner's pop to the thieves
+    /// (asymmetric fence; Linux membarrier, Windows FlushProcessWriteBuffers). The owner's
+    /// push/pop then has no locked instruction, and each steal attempt costs a system call
+    /// (~8 us here). Right when steals are rare next to spawns (fork-join); falls back to the
+    /// symmetric fences where the platform has no process-wide barrier.
+    bool asymmetric_fences = true;
     /// Seed for victim selection.
     std::uint64_t seed = 0x5e77ee;
 };

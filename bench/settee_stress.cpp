@@ -468,8 +468,11 @@ int main(int argc, char** argv) {
         }
     }
 
-    std::cout << "settee-stress: seed " << hex(seed) << ", "
-              << (time_limited ? std::to_string(seconds) + " s" : std::string("no time limit"));
+    std::cout << "settee-stress: seed " << hex(seed) << ", ";
+    if (time_limited)
+        std::cout << seconds << " s";
+    else
+        std::cout << "no time limit";
     if (iterations != 0) std::cout << ", " << iterations << " iterations";
     std::cout << ", worker counts";
     for (unsigned w : counts) std::cout << ' ' << w;

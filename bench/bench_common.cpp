@@ -215,6 +215,58 @@ void Reporter::finish() {
 }
 
 // ---------------------------------------------------------------------------------------------
+// Contenders
+
+namespace {
+double run_once(Contender& c) {
+    if (c.prepare) c.prepare();
+    const auto t0 = std::chrono::steady_clock::now();
+    std::uint64_t result = c.run();
+    const auto t1 = std::chrono::steady_clock::now();
+    if (c.finish) result = c.finish();
+    c.record.timing.results.push_back(result);
+    return std::chrono::duration<double, std::nano>(t1 - t0).count();
+}
+
+std::string label(const Record& r) {
+    return r.bench + " " + r.runtime + " " + r.strategy + " T=" + std::to_string(r.threads);
+}
+}  // namespace
+
+void run_contenders(BenchContext& ctx, std::vector<Contender>& contenders) {
+    std::vector<unsigned> reps(contenders.size());
+    unsigned rounds = 0;
+    for (std::size_t i = 0; i < contenders.size(); ++i) {
+        Contender& c = contenders[i];
+        ctx.progress(label(c.record) + " (warm-up)");
+        c.record.timing = {};
+        reps[i] = ctx.reps().after_warmup(run_once(c));
+        rounds = std::max(rounds, reps[i]);
+    }
+    const auto rep = [&](std::size_t i) { contenders[i].record.timing.rep_ns.push_back(run_once(contenders[i])); };
+    const std::size_t n = contenders.size();
+    if (ctx.options().sequential) {
+        for (std::size_t i = 0; i < n; ++i) {
+            ctx.progress(label(contenders[i].record));
+            for (unsigned r = 0; r < reps[i]; ++r) rep(i);
+        }
+    } else {
+        for (unsigned round = 0; round < rounds; ++round) {
+            if (n != 0) ctx.progress(contenders[0].record.bench + " round " + std::to_string(round + 1) + "/" +
+                                     std::to_string(rounds));
+            for (std::size_t k = 0; k < n; ++k) {
+                const std::size_t i = (k + round) % n;
+                if (round < reps[i]) rep(i);
+            }
+        }
+    }
+    for (Contender& c : contenders) {
+        if (c.annotate) c.annotate(c.record);
+        ctx.reporter().report(std::move(c.record), c.expected);
+    }
+}
+
+// ---------------------------------------------------------------------------------------------
 // BenchContext
 
 BenchContext::BenchContext() {
@@ -250,6 +302,9 @@ void BenchContext::add_common_options(CLI::App& app) {
                    "(called on the main thread)")
         ->check(CLI::IsMember({"task", "direct"}))
         ->capture_default_str();
+    app.add_flag("--sequential", options_.sequential,
+                 "Run each configuration's repetitions back to back (default: round-robin across the "
+                 "configurations being compared, so outside load hits them alike)");
     app.add_flag("--table", options_.table, "Print an aligned table (default when stdout is a terminal)");
     app.add_flag("--json", options_.json, "Print JSON lines even on a terminal");
     // Common options may also follow the subcommand name.

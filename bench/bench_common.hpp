@@ -130,6 +130,26 @@ struct Record {
     Json extra = Json::object();
 };
 
+/// One configuration in a comparison (settee with one strategy, oneTBB, OpenMP, serial ...):
+/// what to report and how to run one repetition. Resources it needs (an executor, an arena)
+/// are owned by the closures (capture a shared_ptr), so they live as long as the Contender.
+struct Contender {
+    Record record;                          ///< bench, runtime, strategy, threads, tasks, extra
+    std::uint64_t expected = 0;             ///< the serial value every repetition must produce
+    std::function<void()> prepare;          ///< untimed, before each run; may be empty
+    std::function<std::uint64_t()> run;     ///< timed; returns the result unless `finish` is set
+    std::function<std::uint64_t()> finish;  ///< untimed, after each run: the result; may be empty
+    std::function<void(Record&)> annotate;  ///< after the last repetition: add extras; may be empty
+};
+
+class BenchContext;
+
+/// Warms every contender up once (in order), then runs their timed repetitions round-robin,
+/// rotating the starting contender each round, so a burst of load from outside hits all of
+/// them alike instead of one configuration's whole series (--sequential: each contender's
+/// repetitions back to back instead). Reports every contender at the end, in order.
+void run_contenders(BenchContext& ctx, std::vector<Contender>& contenders);
+
 /// Prints results as JSON lines or, in table mode, collects them and prints a table at finish().
 /// Owned by BenchContext; single-threaded (call it from the main thread between runs).
 class Reporter {
@@ -166,6 +186,7 @@ struct CommonOptions {
     std::vector<std::string> strategies;   ///< settee strategies; default all four
     std::vector<std::string> runtimes;     ///< settee, tbb, omp, serial; default all
     std::string root = "task";             ///< how the settee root runs: "task" or "direct"
+    bool sequential = false;               ///< run_contenders: no interleaving
     bool table = false;
     bool json = false;
 };

@@ -20,9 +20,12 @@
 //
 // Executors, arenas and task groups are made once per configuration, outside the timed region:
 // a repetition times the root's fork and join (arena.execute / parallel region for the peers)
-// and everything spawned beneath it.
+// and everything spawned beneath it. The configurations of one workload and thread count run
+// their repetitions round-robin (run_contenders), so outside load hits them alike.
 #include <cstdint>
 #include <cstring>
+#include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -288,6 +291,19 @@ struct SpawnOptions {
     unsigned queens = 12;
 };
 
+#ifdef SETTEE_BENCH_HAS_TBB
+/// oneTBB at T threads: an arena of T slots (one reserved for the calling thread) and a cap on
+/// the process's TBB threads, alive for as long as the contender that owns it.
+struct TbbEnv {
+    explicit TbbEnv(unsigned threads)
+        : cap(tbb::global_control::max_allowed_parallelism, threads), arena(static_cast<int>(threads)) {}
+    tbb::global_control cap;
+    tbb::task_arena arena;
+};
+#endif
+
+/// Builds, for each workload and thread count, the contenders of every selected runtime and
+/// runs them together (run_contenders), so their ratios come from the same stretch of time.
 class SpawnBench {
 public:
     SpawnBench(BenchContext& ctx, const SpawnOptions& o) : ctx_(ctx), o_(o) {}
@@ -302,211 +318,177 @@ public:
     }
 
 private:
-    Record record(const std::string& bench, const std::string& runtime, const std::string& strategy,
-                  unsigned threads, std::uint64_t tasks, Timing timing) const {
-        Record r;
-        r.bench = bench;
-        r.runtime = runtime;
-        r.strategy = strategy;
-        r.threads = threads;
-        r.tasks = tasks;
-        r.timing = std::move(timing);
-        return r;
-    }
+    using Run = std::function<std::uint64_t()>;
 
-    // Runs `body(exec)` (the workload, from inside the root) for every selected strategy.
-    template <class Body>
-    void settee_rows(const std::string& bench, unsigned threads, std::uint64_t tasks, std::uint64_t expected,
-                     Body&& body) {
-        if (!ctx_.wants("settee")) return;
-        for (const scheduler::Strategy s : ctx_.strategies()) {
-            if (ctx_.skip_serial_strategy(s, threads)) continue;
-            ctx_.progress(bench + " settee " + scheduler::to_string(s) + " T=" + std::to_string(threads));
-            const auto exec = ctx_.make_executor(s, threads);
-            exec->reset_stats();
-            Timing t = measure(ctx_.reps(), [&] { return run_root(ctx_, *exec, [&] { return body(*exec); }); });
-            std::uint64_t steals = 0;
-            for (const auto& ws : exec->worker_stats()) steals += ws.steals;
-            Record r = record(bench, "settee", scheduler::to_string(s),
-                              s == scheduler::Strategy::serial ? 1 : threads, tasks, std::move(t));
-            r.extra["root"] = ctx_.options().root;
-            r.extra["steals_per_rep"] = steals / (r.timing.rep_ns.size() + 1);
-            ctx_.reporter().report(std::move(r), expected);
-        }
-    }
-
-    template <class Body>
-    void tbb_row([[maybe_unused]] const std::string& bench, [[maybe_unused]] unsigned threads,
-                 [[maybe_unused]] std::uint64_t tasks, [[maybe_unused]] std::uint64_t expected,
-                 [[maybe_unused]] Body&& body) {
-#ifdef SETTEE_BENCH_HAS_TBB
-        if (!ctx_.wants("tbb")) return;
-        ctx_.progress(bench + " tbb T=" + std::to_string(threads));
-        tbb::global_control cap{tbb::global_control::max_allowed_parallelism, threads};
-        tbb::task_arena arena{static_cast<int>(threads)};
-        Timing t = measure(ctx_.reps(), [&] {
-            std::uint64_t r = 0;
-            arena.execute([&] { r = body(); });
-            return r;
-        });
-        Record r = record(bench, "tbb", "task_group", threads, tasks, std::move(t));
-        r.extra["tbb_version"] = TBB_VERSION_STRING;
-        ctx_.reporter().report(std::move(r), expected);
-#endif
-    }
-
-    template <class Body>
-    void omp_row([[maybe_unused]] const std::string& bench, [[maybe_unused]] unsigned threads,
-                 [[maybe_unused]] std::uint64_t tasks, [[maybe_unused]] std::uint64_t expected,
-                 [[maybe_unused]] Body&& body) {
-#ifdef SETTEE_BENCH_HAS_OMP
-        if (!ctx_.wants("omp")) return;
-        ctx_.progress(bench + " omp T=" + std::to_string(threads));
-        omp_set_dynamic(0);  // num_threads(T) means T threads
-        Timing t = measure(ctx_.reps(), [&] { return omp_root(threads, body); });
-        Record r = record(bench, "omp", "task", threads, tasks, std::move(t));
-        r.extra["omp_impl"] = kOmpImpl;
-        ctx_.reporter().report(std::move(r), expected);
-#endif
-    }
-
-    template <class Body>
-    void serial_row(const std::string& bench, unsigned threads, std::uint64_t tasks, std::uint64_t expected,
-                    Body&& body) {
-        if (!ctx_.wants("serial")) return;
+    [[nodiscard]] unsigned min_threads() const {
         const auto& ts = ctx_.options().threads;
-        if (threads != *std::min_element(ts.begin(), ts.end())) return;  // one thread whatever T is
-        ctx_.progress(bench + " serial");
-        Timing t = measure(ctx_.reps(), body);
-        ctx_.reporter().report(record(bench, "serial", "recursive", 1, tasks, std::move(t)), expected);
+        return *std::min_element(ts.begin(), ts.end());
+    }
+
+    static Contender contender(const std::string& bench, const std::string& runtime, const std::string& strategy,
+                               unsigned threads, std::uint64_t tasks, std::uint64_t expected) {
+        Contender c;
+        c.record.bench = bench;
+        c.record.runtime = runtime;
+        c.record.strategy = strategy;
+        c.record.threads = threads;
+        c.record.tasks = tasks;
+        c.expected = expected;
+        return c;
+    }
+
+    // The per-runtime contenders of one workload at one thread count. `settee` gets the executor
+    // and returns the root's body; `tbb` and `omp` are the bodies run inside the arena / region.
+    // `prepare`/`finish` (may be empty) bracket every repetition outside the timed region.
+    struct Bodies {
+        std::function<Run(scheduler::Executor&)> settee;
+        Run serial, tbb, omp;
+        std::function<void()> prepare;
+        std::function<std::uint64_t()> finish;
+    };
+
+    void compare(const std::string& bench, unsigned threads, std::uint64_t tasks, std::uint64_t expected,
+                 const Bodies& b) {
+        std::vector<Contender> cs;
+        const auto add = [&](Contender c) {
+            c.prepare = b.prepare;
+            c.finish = b.finish;
+            cs.push_back(std::move(c));
+        };
+        if (ctx_.wants("serial") && threads == min_threads()) {
+            Contender c = contender(bench, "serial", "recursive", 1, tasks, expected);
+            c.run = b.serial;
+            add(std::move(c));
+        }
+        if (ctx_.wants("settee")) {
+            for (const scheduler::Strategy s : ctx_.strategies()) {
+                if (ctx_.skip_serial_strategy(s, threads)) continue;
+                std::shared_ptr<scheduler::Executor> exec = ctx_.make_executor(s, threads);
+                exec->reset_stats();
+                Contender c = contender(bench, "settee", scheduler::to_string(s),
+                                        s == scheduler::Strategy::serial ? 1 : threads, tasks, expected);
+                c.run = [this, exec, body = b.settee(*exec)] { return run_root(ctx_, *exec, body); };
+                c.annotate = [this, exec](Record& r) {
+                    std::uint64_t steals = 0;
+                    for (const auto& ws : exec->worker_stats()) steals += ws.steals;
+                    r.extra["root"] = ctx_.options().root;
+                    r.extra["steals_per_rep"] = steals / (r.timing.rep_ns.size() + 1);
+                };
+                add(std::move(c));
+            }
+        }
+#ifdef SETTEE_BENCH_HAS_TBB
+        if (ctx_.wants("tbb")) {
+            auto env = std::make_shared<TbbEnv>(threads);
+            Contender c = contender(bench, "tbb", "task_group", threads, tasks, expected);
+            c.run = [env, body = b.tbb] {
+                std::uint64_t r = 0;
+                env->arena.execute([&] { r = body(); });
+                return r;
+            };
+            c.record.extra["tbb_version"] = TBB_VERSION_STRING;
+            add(std::move(c));
+        }
+#endif
+#ifdef SETTEE_BENCH_HAS_OMP
+        if (ctx_.wants("omp")) {
+            omp_set_dynamic(0);  // num_threads(T) means T threads
+            Contender c = contender(bench, "omp", "task", threads, tasks, expected);
+            c.run = [threads, body = b.omp] { return omp_root(threads, body); };
+            c.record.extra["omp_impl"] = kOmpImpl;
+            add(std::move(c));
+        }
+#endif
+        run_contenders(ctx_, cs);
     }
 
     void run_fib() {
         const unsigned n = o_.fib_n;
-        const std::uint64_t tasks = fib_value(n + 1) - 1, expected = fib_value(n);
-        for (unsigned threads : ctx_.options().threads) {
-            serial_row("fib", threads, tasks, expected, [n] { return fib_serial(n); });
-            settee_rows("fib", threads, tasks, expected, [n](Executor& ex) { return fib_settee(ex, n); });
+        Bodies b;
+        b.serial = [n] { return fib_serial(n); };
+        b.settee = [n](Executor& ex) -> Run { return [&ex, n] { return fib_settee(ex, n); }; };
 #ifdef SETTEE_BENCH_HAS_TBB
-            tbb_row("fib", threads, tasks, expected, [n] { return fib_tbb(n); });
+        b.tbb = [n] { return fib_tbb(n); };
 #endif
 #ifdef SETTEE_BENCH_HAS_OMP
-            omp_row("fib", threads, tasks, expected, [n] { return fib_omp(n); });
+        b.omp = [n] { return fib_omp(n); };
 #endif
-        }
+        for (unsigned threads : ctx_.options().threads) compare("fib", threads, fib_value(n + 1) - 1, fib_value(n), b);
     }
 
     void run_skynet() {
         const std::uint64_t leaves = pow10(o_.skynet_depth);
-        const std::uint64_t tasks = skynet_spawns(o_.skynet_depth), expected = leaves * (leaves - 1) / 2;
-        for (unsigned threads : ctx_.options().threads) {
-            serial_row("skynet", threads, tasks, expected, [leaves] { return skynet_serial(0, leaves); });
-            settee_rows("skynet", threads, tasks, expected,
-                        [leaves](Executor& ex) { return skynet_settee(ex, 0, leaves); });
+        Bodies b;
+        b.serial = [leaves] { return skynet_serial(0, leaves); };
+        b.settee = [leaves](Executor& ex) -> Run { return [&ex, leaves] { return skynet_settee(ex, 0, leaves); }; };
 #ifdef SETTEE_BENCH_HAS_TBB
-            tbb_row("skynet", threads, tasks, expected, [leaves] { return skynet_tbb(0, leaves); });
+        b.tbb = [leaves] { return skynet_tbb(0, leaves); };
 #endif
 #ifdef SETTEE_BENCH_HAS_OMP
-            omp_row("skynet", threads, tasks, expected, [leaves] { return skynet_omp(0, leaves); });
+        b.omp = [leaves] { return skynet_omp(0, leaves); };
 #endif
-        }
+        for (unsigned threads : ctx_.options().threads)
+            compare("skynet", threads, skynet_spawns(o_.skynet_depth), leaves * (leaves - 1) / 2, b);
     }
 
     void run_nqueens() {
         const Board root{o_.queens, 0, 0, 0, 0};
-        const std::uint64_t tasks = nqueens_spawns(root), expected = kQueensSolutions[o_.queens];
-        for (unsigned threads : ctx_.options().threads) {
-            serial_row("nqueens", threads, tasks, expected, [root] { return nqueens_serial(root); });
-            settee_rows("nqueens", threads, tasks, expected, [root](Executor& ex) { return nqueens_settee(ex, root); });
+        Bodies b;
+        b.serial = [root] { return nqueens_serial(root); };
+        b.settee = [root](Executor& ex) -> Run { return [&ex, root] { return nqueens_settee(ex, root); }; };
 #ifdef SETTEE_BENCH_HAS_TBB
-            tbb_row("nqueens", threads, tasks, expected, [root] { return nqueens_tbb(root); });
+        b.tbb = [root] { return nqueens_tbb(root); };
 #endif
 #ifdef SETTEE_BENCH_HAS_OMP
-            omp_row("nqueens", threads, tasks, expected, [root] { return nqueens_omp(root); });
+        b.omp = [root] { return nqueens_omp(root); };
 #endif
-        }
+        const std::uint64_t tasks = nqueens_spawns(root);
+        for (unsigned threads : ctx_.options().threads)
+            compare("nqueens", threads, tasks, kQueensSolutions[o_.queens], b);
     }
 
     void run_flat() {
         const std::size_t n = o_.flat_n;
-        std::vector<std::uint8_t> flags(n);
-        std::uint8_t* const f = flags.data();
-        // The flag reset and the count are outside the timed region (measure's prepare/finish).
-        const auto prepare = [&] { std::memset(f, 0, n); };
-        const auto count = [&] {
+        auto flags = std::make_shared<std::vector<std::uint8_t>>(n);
+        std::uint8_t* const f = flags->data();
+        Bodies b;
+        // The flag reset and the count are outside the timed region.
+        b.prepare = [f, n] { std::memset(f, 0, n); };
+        b.finish = [flags] {
             std::uint64_t c = 0;
-            for (std::uint8_t x : flags) c += x;
+            for (std::uint8_t x : *flags) c += x;
             return c;
         };
-        for (unsigned threads : ctx_.options().threads) {
-            if (ctx_.wants("serial") && threads == *std::min_element(ctx_.options().threads.begin(),
-                                                                     ctx_.options().threads.end())) {
-                ctx_.progress("flat serial");
-                Timing t = measure(ctx_.reps(), prepare, [&] {
-                    for (std::size_t i = 0; i < n; ++i) FlatTask{f, i}();
-                    keep(f[0]);
-                }, count);
-                ctx_.reporter().report(record("flat", "serial", "loop", 1, n, std::move(t)), n);
-            }
-            if (ctx_.wants("settee")) {
-                for (const scheduler::Strategy s : ctx_.strategies()) {
-                    if (ctx_.skip_serial_strategy(s, threads)) continue;
-                    ctx_.progress("flat settee " + std::string(scheduler::to_string(s)) + " T=" +
-                                  std::to_string(threads));
-                    const auto exec = ctx_.make_executor(s, threads);
-                    // One group per configuration: its frame storage is kept across waits, so
-                    // after the warm-up a repetition allocates nothing (the group's design).
-                    TaskGroup<FlatTask> group{*exec};
-                    exec->reset_stats();
-                    Timing t = measure(ctx_.reps(), prepare, [&] {
-                        run_root(ctx_, *exec, [&] {
-                            for (std::size_t i = 0; i < n; ++i) group.run(FlatTask{f, i});
-                            group.wait();
-                            return std::uint64_t{0};
-                        });
-                    }, count);
-                    std::uint64_t steals = 0;
-                    for (const auto& ws : exec->worker_stats()) steals += ws.steals;
-                    Record r = record("flat", "settee", scheduler::to_string(s),
-                                      s == scheduler::Strategy::serial ? 1 : threads, n, std::move(t));
-                    r.extra["root"] = ctx_.options().root;
-                    r.extra["steals_per_rep"] = steals / (r.timing.rep_ns.size() + 1);
-                    ctx_.reporter().report(std::move(r), n);
-                }
-            }
+        b.serial = [f, n] {
+            for (std::size_t i = 0; i < n; ++i) FlatTask{f, i}();
+            keep(f[0]);
+            return std::uint64_t{0};
+        };
+        // One group per executor: its frame storage is kept across waits, so after the warm-up a
+        // repetition allocates nothing (the group's design). The group lives in the closure.
+        b.settee = [f, n](Executor& ex) -> Run {
+            auto group = std::make_shared<TaskGroup<FlatTask>>(ex);
+            return [group, f, n] {
+                for (std::size_t i = 0; i < n; ++i) group->run(FlatTask{f, i});
+                group->wait();
+                return std::uint64_t{0};
+            };
+        };
 #ifdef SETTEE_BENCH_HAS_TBB
-            if (ctx_.wants("tbb")) {
-                ctx_.progress("flat tbb T=" + std::to_string(threads));
-                tbb::global_control cap{tbb::global_control::max_allowed_parallelism, threads};
-                tbb::task_arena arena{static_cast<int>(threads)};
-                Timing t = measure(ctx_.reps(), prepare, [&] {
-                    arena.execute([&] {
-                        tbb::task_group g;
-                        for (std::size_t i = 0; i < n; ++i) g.run(FlatTask{f, i});
-                        g.wait();
-                    });
-                }, count);
-                Record r = record("flat", "tbb", "task_group", threads, n, std::move(t));
-                r.extra["tbb_version"] = TBB_VERSION_STRING;
-                ctx_.reporter().report(std::move(r), n);
-            }
+        b.tbb = [f, n] {
+            tbb::task_group g;
+            for (std::size_t i = 0; i < n; ++i) g.run(FlatTask{f, i});
+            g.wait();
+            return std::uint64_t{0};
+        };
 #endif
 #ifdef SETTEE_BENCH_HAS_OMP
-            if (ctx_.wants("omp")) {
-                ctx_.progress("flat omp T=" + std::to_string(threads));
-                omp_set_dynamic(0);
-                Timing t = measure(ctx_.reps(), prepare, [&] {
-                    omp_root(threads, [&] {
-                        flat_omp(f, n);
-                        return std::uint64_t{0};
-                    });
-                }, count);
-                Record r = record("flat", "omp", "task", threads, n, std::move(t));
-                r.extra["omp_impl"] = kOmpImpl;
-                ctx_.reporter().report(std::move(r), n);
-            }
+        b.omp = [f, n] {
+            flat_omp(f, n);
+            return std::uint64_t{0};
+        };
 #endif
-        }
+        for (unsigned threads : ctx_.options().threads) compare("flat", threads, n, n, b);
     }
 
     BenchContext& ctx_;

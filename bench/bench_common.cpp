@@ -159,6 +159,7 @@ void Reporter::finish() {
     }
     std::vector<bool> show(head.size(), true);
     show[1] = any_shape;
+    show[9] = !tbb.empty();
     show[11] = any_extra;
     std::vector<std::size_t> width(head.size());
     for (std::size_t c = 0; c < head.size(); ++c) {
@@ -178,8 +179,8 @@ void Reporter::finish() {
         while (!line.empty() && line.back() == ' ') line.pop_back();
         std::cout << line << '\n';
     };
-    std::cout << "ns per task (wall time of one repetition / tasks); vs tbb = median / oneTBB median, "
-                 "same bench and threads\n";
+    std::cout << "ns per task (wall time of one repetition / tasks)"
+              << (tbb.empty() ? "" : "; vs tbb = median / oneTBB median, same bench and threads") << '\n';
     print_row(head);
     std::string rule;
     for (std::size_t c = 0; c < head.size(); ++c)

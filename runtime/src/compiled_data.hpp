@@ -15,7 +15,6 @@
 #pragma once
 
 #include <atomic>
-#include <chrono>
 #include <cstdint>
 #include <exception>
 #include <limits>
@@ -57,7 +56,6 @@ struct RunState {
     bool trace = false;
     bool record_worker = false;
     bool affinity = false;
-    std::chrono::steady_clock::time_point t0{};
 
     /// Completion units outstanding (sink nodes or task lists). Written by every finishing
     /// unit: on its own cache line.

@@ -94,7 +94,6 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
     std::vector<scheduler::WorkerStats> before;
     if (options.stats) before = exec.worker_stats();
     const auto t0 = std::chrono::steady_clock::now();
-    run.t0 = t0;
 
     scheduler::WaitCounter done(exec, 1);
     run.done = &done;

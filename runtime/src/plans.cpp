@@ -10,13 +10,16 @@
 // then strictly increases the stage, so the split quotient is acyclic; it is used only when
 // needed, because it can split clusters that did not have to be.
 //
-// Static plan. Critical-path list scheduling (HLFET, as in Hermann, Raffin, Faure, EGPGV 2009,
-// section on static partitioning): priorities are bottom levels (cost of the costliest path
-// from a task to a sink); the highest-priority ready task goes to the worker where it can start
-// first, given each worker's finish time and its predecessors' finish times (ties: the worker
-// of its latest predecessor, then the lowest index). Each worker's list keeps the assignment
-// order, which is a topological order of the whole graph: the argument against deadlock in
-// replay.cpp rests on it.
+// Static plan. Critical-path list scheduling (Hermann, Raffin, Faure, EGPGV 2009, partition
+// computed once and replayed): priorities are bottom levels (cost of the costliest path from a
+// task to a sink); the highest-priority ready task goes to the worker where it can start first
+// (earliest task first, as in ETF/HEFT), given each worker's finish time and its predecessors'
+// finish times, where a predecessor on another worker counts `comm` later: an edge between
+// workers costs cache-line transfers at run time (machine-facts: ~0.3 us a round trip), so the
+// schedule keeps dependent tasks together unless that costs more than half a mean task.
+// Ties go to the worker of the latest predecessor, then the lowest index. Each worker's list
+// keeps the assignment order, which is a topological order of the whole graph: the argument
+// against deadlock in replay.cpp rests on it.
 //
 // Both plans also order each relaxed-accumulate exclusion class as a chain (they have no
 // tokens).
@@ -337,18 +340,28 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         return topo_pos[a] > topo_pos[b];
     };
     std::priority_queue<std::uint32_t, std::vector<std::uint32_t>, decltype(lower_priority)> ready(lower_priority);
-    std::vector<double> ready_at(n, 0.0), free_at(workers, 0.0);
-    std::vector<std::uint32_t> preferred(n, kNone), owner(n, 0);
+    // Per task, from its predecessors assigned so far: the latest finish (m1) and its worker
+    // (o1), and the latest finish on other workers (m2): it may start on o1 at max(m1, m2 +
+    // comm), elsewhere at m1 + comm (approximate when o1 changes; a heuristic only).
+    constexpr double kNever = -1;
+    std::vector<double> m1(n, kNever), m2(n, kNever), free_at(workers, 0.0);
+    std::vector<std::uint32_t> o1(n, kNone), owner(n, 0);
     std::vector<std::vector<std::uint32_t>> lists(workers);
+    const double comm = n == 0 ? 0 : 0.5 * stats.work / n;
     for (std::uint32_t t = 0; t < n; ++t)
         if (indeg[t] == 0) ready.push(t);
     while (!ready.empty()) {
         const std::uint32_t t = ready.top();
         ready.pop();
-        unsigned best = preferred[t] != kNone ? preferred[t] : 0;
-        double best_start = std::max(free_at[best], ready_at[t]);
+        auto start_on = [&](unsigned w) {
+            double at = 0;
+            if (o1[t] != kNone) at = w == o1[t] ? std::max(m1[t], m2[t] < 0 ? 0 : m2[t] + comm) : m1[t] + comm;
+            return std::max(free_at[w], at);
+        };
+        unsigned best = o1[t] != kNone ? o1[t] : 0;
+        double best_start = start_on(best);
         for (unsigned w = 0; w < workers; ++w) {
-            const double start = std::max(free_at[w], ready_at[t]);
+            const double start = start_on(w);
             if (start < best_start) {
                 best = w;
                 best_start = start;
@@ -360,9 +373,17 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         lists[best].push_back(t);
         for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) {
             const std::uint32_t s = out[k];
-            if (preferred[s] == kNone || finish >= ready_at[s]) {
-                ready_at[s] = std::max(ready_at[s], finish);
-                preferred[s] = best;
+            if (o1[s] == kNone) {
+                m1[s] = finish;
+                o1[s] = best;
+            } else if (o1[s] == best) {
+                m1[s] = std::max(m1[s], finish);
+            } else if (finish > m1[s]) {
+                m2[s] = std::max(m2[s], m1[s]);
+                m1[s] = finish;
+                o1[s] = best;
+            } else {
+                m2[s] = std::max(m2[s], finish);
             }
             if (--indeg[s] == 0) ready.push(s);
         }

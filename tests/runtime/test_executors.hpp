@@ -12,34 +12,39 @@ namespace settee::runtime::test {
 struct ExecutorConfig {
     scheduler::Strategy strategy;
     unsigned threads;
+    /// Off: Executor::suspend() helps (runs other jobs on the waiting thread) instead of
+    /// switching fibers, a different path through nested runs and loops.
+    bool fibers = true;
 
     [[nodiscard]] std::string describe() const {
-        return std::string(scheduler::to_string(strategy)) + "/" + std::to_string(threads);
+        return std::string(scheduler::to_string(strategy)) + "/" + std::to_string(threads) + (fibers ? "" : "/no-fibers");
     }
     [[nodiscard]] std::unique_ptr<scheduler::Executor> make() const {
         scheduler::Options o;
         o.strategy = strategy;
         o.threads = threads;
+        o.fibers = fibers;
         return scheduler::make_executor(o);
     }
 };
 
-/// Every executor strategy with 1, 2, 4, 8 and 32 threads (serial: once). 32 oversubscribes the
-/// two-core machines on purpose.
+/// Every executor strategy with 1, 2, 4, 8 and 32 threads (serial: once), plus a pool without
+/// fibers. 32 oversubscribes the two-core machines on purpose.
 inline std::vector<ExecutorConfig> all_executor_configs() {
     std::vector<ExecutorConfig> out;
     for (const auto s : {scheduler::Strategy::work_stealing, scheduler::Strategy::work_stealing_locality,
                          scheduler::Strategy::central_queue})
         for (const unsigned t : {1u, 2u, 4u, 8u, 32u}) out.push_back({s, t});
     out.push_back({scheduler::Strategy::serial, 1});
+    out.push_back({scheduler::Strategy::work_stealing, 4, false});
     return out;
 }
 
 /// A smaller set for the expensive tests: each strategy once, plus the oversubscribed pool.
 inline std::vector<ExecutorConfig> few_executor_configs() {
-    return {{scheduler::Strategy::work_stealing, 2},  {scheduler::Strategy::work_stealing, 32},
+    return {{scheduler::Strategy::work_stealing, 2},          {scheduler::Strategy::work_stealing, 32},
             {scheduler::Strategy::work_stealing_locality, 4}, {scheduler::Strategy::central_queue, 4},
-            {scheduler::Strategy::serial, 1}};
+            {scheduler::Strategy::serial, 1},                 {scheduler::Strategy::work_stealing, 4, false}};
 }
 
 }  // namespace settee::runtime::test

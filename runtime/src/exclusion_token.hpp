@@ -69,8 +69,6 @@ public:
         }
     }
 
-    [[nodiscard]] bool free_now() const noexcept { return state_.load() == 0; }
-
 private:
     std::atomic<std::uintptr_t> state_{0};
 };

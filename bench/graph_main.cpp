@@ -8,8 +8,8 @@
 // OpenMP tasks with `depend` clauses, and a serial loop over a topological order (the floor).
 // One JSON line per configuration: the standard fields of bench_common.hpp plus `shape`, `edges`,
 // `cost`, `seed`, `replays_per_rep`, `replays_per_s` and, where a graph is built ahead of the
-// replays, `build_ns_per_task` (median of three builds after a warm-up one; `build_min_ns_per_task`
-// is their minimum). Every repetition is validated (graph_workload.hpp).
+// replays, `build_ns_per_task` (median of three warm builds; `build_min_ns_per_task` is their
+// minimum, `build_cold_ns_per_task` the first build of the process's copy: graph_workload.hpp). Every repetition is validated (graph_workload.hpp).
 //
 // Default sizes are 1e3, 1e4, 1e5 and 1e6 tasks, but the 1e6 size only runs for the shapes whose
 // replays are cheap on every peer (chain, fanout, wavefront): on the others OpenMP with two
@@ -27,6 +27,10 @@
 #include <stdexcept>
 
 #include "graph_workload.hpp"
+
+#ifdef __GLIBC__
+#include <malloc.h>
+#endif
 
 namespace settee::bench {
 namespace graph {
@@ -73,6 +77,19 @@ std::uint64_t Checker::finish_rep(unsigned replays, const char* who) {
     return (1ULL << 63) | (wrong << 32) | (violations & 0xffffffffULL);
 }
 
+void configure_heap() noexcept {
+#ifdef __GLIBC__
+    (void)mallopt(M_MMAP_THRESHOLD, 1 << 30);
+    (void)mallopt(M_TRIM_THRESHOLD, 1 << 30);
+#endif
+}
+
+void fresh_heap() noexcept {
+#ifdef __GLIBC__
+    (void)malloc_trim(0);
+#endif
+}
+
 void check_or_abort(const RunSpec& spec, unsigned replays, const char* who) {
     if (spec.checker->finish_rep(replays, who) != spec.gc->graph.size()) std::abort();
 }
@@ -103,6 +120,7 @@ void report(const RunSpec& spec, const std::string& runtime_name, const std::str
     if (build.median_ns >= 0) {
         r.extra["build_ns_per_task"] = per_task(build.median_ns);
         r.extra["build_min_ns_per_task"] = per_task(build.min_ns);
+        r.extra["build_cold_ns_per_task"] = per_task(build.cold_ns);
     }
     for (const auto& [key, value] : extra.items()) r.extra[key] = value;
     spec.ctx->reporter().report(std::move(r), g.size());
@@ -137,6 +155,7 @@ void run_graph(BenchContext& ctx, const GraphOptions& opt, bool tasks_given) {
     std::vector<runtime::Shape> shapes;
     for (const auto& s : opt.shapes) shapes.push_back(runtime::parse_shape(s));
     const runtime::CostModel cost = runtime::CostModel::parse(opt.cost);
+    configure_heap();
     const runtime::BusyWork work;
 
     std::vector<unsigned> threads = ctx.options().threads;

@@ -89,8 +89,7 @@ void run_settee(const RunSpec& spec) {
 
     // With --trace, tasks carry their role in the graph as trace category (part of the build).
     const bool categories = !spec.settee->trace_dir.empty();
-    runtime::CompiledGraph compiled;
-    const auto build = [&] {
+    const auto build = [&](runtime::CompiledGraph& out) {
         const auto t0 = std::chrono::steady_clock::now();
         runtime::Graph builder("synthetic");
         builder.reserve(g.size(), 0, g.edge_count());
@@ -100,10 +99,14 @@ void run_settee(const RunSpec& spec) {
         }
         for (std::uint32_t t = 0; t < g.size(); ++t)
             for (const std::uint32_t s : g.successors(t)) builder.precede(runtime::TaskId{t}, runtime::TaskId{s});
-        compiled = builder.compile();
+        out = builder.compile();
         return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
     };
-    const BuildTiming build_time = time_builds(build, [&] { compiled = runtime::CompiledGraph(); });
+    runtime::CompiledGraph compiled, spare;
+    fresh_heap();
+    const double cold = build(compiled);
+    const BuildTiming build_time =
+        time_builds(cold, [&] { return build(spare); }, [&] { spare = runtime::CompiledGraph(); });
 
     bool first_executor = true;
     for (const scheduler::Strategy es : ctx.strategies()) {

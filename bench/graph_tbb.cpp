@@ -22,41 +22,48 @@ void run_tbb(const RunSpec& spec) {
     const TaskBody* const b = &body;
 
     tbb::task_arena arena(static_cast<int>(spec.threads));
-    // Declared before the nodes so the nodes are destroyed first.
-    std::optional<tbb::flow::graph> flow;
-    std::deque<Node> nodes;
-    std::vector<std::uint32_t> sources;
-    const auto build = [&] {
+    struct Flow {
+        // Declared before the nodes so the nodes are destroyed first.
+        std::optional<tbb::flow::graph> graph;
+        std::deque<Node> nodes;
+    };
+    const auto build = [&](Flow& f) {
         // The graph attaches to the arena it is constructed in; its tasks run there.
         const auto t0 = std::chrono::steady_clock::now();
-        flow.emplace();
+        f.graph.emplace();
         for (std::uint32_t t = 0; t < g.size(); ++t)
-            nodes.emplace_back(*flow, [b, t](const tbb::flow::continue_msg&) {
+            f.nodes.emplace_back(*f.graph, [b, t](const tbb::flow::continue_msg&) {
                 (*b)(t);
                 return tbb::flow::continue_msg{};
             });
         for (std::uint32_t t = 0; t < g.size(); ++t)
-            for (const std::uint32_t s : g.successors(t)) tbb::flow::make_edge(nodes[t], nodes[s]);
+            for (const std::uint32_t s : g.successors(t)) tbb::flow::make_edge(f.nodes[t], f.nodes[s]);
         return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
     };
-    const auto destroy = [&] {
-        nodes.clear();
-        flow.reset();
+    const auto destroy = [](Flow& f) {
+        f.nodes.clear();
+        f.graph.reset();
     };
+    Flow flow, spare;
     BuildTiming build_time;
-    arena.execute([&] { build_time = time_builds(build, destroy); });
+    fresh_heap();
+    arena.execute([&] {
+        const double cold = build(flow);
+        build_time = time_builds(cold, [&] { return build(spare); }, [&] { destroy(spare); });
+    });
+    std::vector<std::uint32_t> sources;
     for (std::uint32_t t = 0; t < g.size(); ++t)
         if (g.predecessors(t).empty()) sources.push_back(t);
 
     ReplayTiming timing = time_replays(spec, "tbb flow_graph", [&] {
         arena.execute([&] {
-            for (const std::uint32_t s : sources) nodes[s].try_put(tbb::flow::continue_msg{});
-            flow->wait_for_all();
+            for (const std::uint32_t s : sources) flow.nodes[s].try_put(tbb::flow::continue_msg{});
+            flow.graph->wait_for_all();
         });
     });
     report(spec, "tbb", "flow_graph", std::move(timing), build_time);
 
-    arena.execute(destroy);
+    arena.execute([&] { destroy(flow); });
 }
 
 }  // namespace settee::bench::graph

@@ -95,26 +95,41 @@ struct ReplayTiming {
     unsigned replays_per_rep = 1;
 };
 
-/// Build time of a graph: the median and the minimum of several builds after a warm-up build.
+/// Build time of a graph. The graph that is replayed is built first, after fresh_heap() (as an
+/// application builds its graph once); that build is `cold_ns` (it pays for first-touch page
+/// faults). Then a spare copy is built once untimed and three times timed, destroyed in between:
+/// `median_ns` and `min_ns` of those are the warm build cost.
 struct BuildTiming {
     double median_ns = -1;  ///< < 0: nothing was built
     double min_ns = -1;
+    double cold_ns = -1;
 };
 
-/// Times `build()` (returns the time of one build in ns) a few times after an untimed warm-up
-/// (the first build pays for first-touch page faults and the allocator's growth): three timed
-/// builds, fewer when one takes longer than half a second. `destroy()` runs between builds.
+/// Makes the heap predictable for the whole graph subcommand (glibc: every allocation from the
+/// main heap, no automatic trimming), so that a freed graph's memory stays mapped and a rebuild
+/// does not pay page faults again: warm builds measure the builder, not the kernel.
+void configure_heap() noexcept;
+
+/// Returns freed heap memory to the system (glibc: malloc_trim), so that the graph built next is
+/// laid out on fresh memory whatever ran before it. Called before each runtime builds the graph
+/// it replays: a oneTBB graph built on the scattered free lists a destroyed graph leaves behind
+/// replays 3-5x slower than one built on fresh memory.
+void fresh_heap() noexcept;
+
+/// See BuildTiming. `build_spare()` builds the spare copy and returns its build time in ns,
+/// `destroy_spare()` destroys it. Fewer timed builds when one takes longer than half a second.
 template <class Build, class Destroy>
-BuildTiming time_builds(Build&& build, Destroy&& destroy) {
-    (void)build();
+BuildTiming time_builds(double cold_ns, Build&& build_spare, Destroy&& destroy_spare) {
+    (void)build_spare();
     std::vector<double> ns;
     for (int i = 0; i < 3; ++i) {
-        destroy();
-        ns.push_back(build());
+        destroy_spare();
+        ns.push_back(build_spare());
         if (ns.back() > 5e8) break;
     }
+    destroy_spare();
     std::sort(ns.begin(), ns.end());
-    return {ns[ns.size() / 2], ns.front()};
+    return {ns[ns.size() / 2], ns.front(), cold_ns};
 }
 
 /// Options of the settee runner (graph_settee.cpp).

@@ -52,6 +52,7 @@ struct RunState {
     CompiledData* graph = nullptr;
     scheduler::Executor* exec = nullptr;
     scheduler::WaitCounter* done = nullptr;
+    unsigned workers = 1;  ///< exec->concurrency()
     Strategy strategy = Strategy::fine;
     bool trace = false;
     bool record_worker = false;

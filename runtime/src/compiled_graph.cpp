@@ -82,6 +82,7 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
     detail::RunState& run = d.run;
     run.graph = &d;
     run.exec = &exec;
+    run.workers = workers;
     run.strategy = options.strategy;
     run.trace = options.trace;
     run.affinity = options.strategy == Strategy::affinity;

@@ -157,7 +157,8 @@ void submit_node(DagPlan& p, RunState& run, std::uint32_t s) noexcept {
     DagNode& node = p.nodes[s];
     if (run.affinity) {
         const int w = run.graph->ran_on[s];
-        if (w >= 0) {
+        // The record may come from a run on an executor with more workers.
+        if (w >= 0 && static_cast<unsigned>(w) < run.workers) {
             submit_released_to(*run.exec, node, static_cast<unsigned>(w));
             return;
         }
@@ -210,7 +211,7 @@ void run_from(DagPlan& p, std::uint32_t i, bool holding, std::uint32_t& sinks) n
             bool keep = next == kNone;
             if (keep && run.affinity) {
                 const int w = run.graph->ran_on[*s];
-                if (w >= 0) {
+                if (w >= 0 && static_cast<unsigned>(w) < run.workers) {
                     if (me == -2) me = run.exec->current_worker();
                     keep = w == me;
                 }

@@ -107,6 +107,7 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
         run.units_left.store(list->nonempty, std::memory_order_relaxed);
         detail::start_list(*list, run);
     }
+    detail::run_deferred_jobs();
     exec.suspend(done);
     const auto t1 = std::chrono::steady_clock::now();
 

@@ -46,9 +46,11 @@
 // turn every fan-out into recursion, deep enough to overflow on long ladders. So submissions
 // made while releasing successors are marked in a thread-local flag; a runtime job entered
 // under that flag only pushes itself onto a thread-local list and returns, and the job that
-// submitted it drains the list when it is done. Thread-local state is touched only inside
-// non-inlined functions: a job can be resumed on another thread after a fiber switch, and a
-// cached TLS address would then be the old thread's.
+// submitted it drains the list when it is done (only the outermost drain loops, so the stack
+// stays shallow). A run started inside a drained job (TaskContext::run on the serial executor)
+// runs the deferred jobs itself before it waits: they include its own. Thread-local state is
+// touched only inside non-inlined functions: a job can be resumed on another thread after a
+// fiber switch, and a cached TLS address would then be the old thread's.
 //
 // Hazards: a task that suspends (TaskContext::run) may continue on another worker; everything
 // here re-reads current_worker() after a task ran. A skipped task (cancelled run) is still
@@ -72,6 +74,7 @@ using scheduler::Job;
 namespace {
 
 thread_local bool t_releasing = false;
+thread_local bool t_draining = false;
 thread_local Job* t_deferred = nullptr;
 
 [[gnu::noinline]] bool releasing() noexcept { return t_releasing; }
@@ -99,8 +102,20 @@ thread_local Job* t_deferred = nullptr;
     t_releasing = false;
 }
 
+[[gnu::noinline]] bool begin_drain() noexcept {
+    if (t_draining || t_deferred == nullptr) return false;
+    t_draining = true;
+    return true;
+}
+
+[[gnu::noinline]] void end_drain() noexcept { t_draining = false; }
+
+/// Runs the jobs deferred on this thread. Only the outermost drain loops: a deferred job that
+/// defers more leaves them to it, so the stack stays two jobs deep however long the ladder.
 void drain_deferred() noexcept {
+    if (!begin_drain()) return;
     while (Job* j = pop_deferred()) j->fn(*j);
+    end_drain();
 }
 
 std::int64_t now_ns() noexcept {
@@ -227,6 +242,10 @@ void run_from(DagPlan& p, std::uint32_t i, bool holding, std::uint32_t& sinks) n
 }
 
 }  // namespace
+
+void run_deferred_jobs() noexcept {
+    while (Job* j = pop_deferred()) j->fn(*j);
+}
 
 void RunState::fail(std::exception_ptr e) noexcept {
     if (!failed.exchange(true)) error = std::move(e);

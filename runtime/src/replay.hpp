@@ -18,6 +18,10 @@ void root_chunk_job(scheduler::Job& job) noexcept;
 /// A ListRunner: runs its list from the cursor until the end or a task not yet released.
 void list_runner_job(scheduler::Job& job) noexcept;
 
+/// Runs every job deferred on this thread by an inline-submitting executor (see replay.cpp),
+/// including those they defer in turn. Called by run() before it waits.
+void run_deferred_jobs() noexcept;
+
 /// Submits the first jobs of a run. The run's units_left must count the plan's units.
 void start_dag(DagPlan& plan, RunState& run, unsigned workers) noexcept;
 void start_list(ListPlan& plan, RunState& run) noexcept;

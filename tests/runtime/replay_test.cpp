@@ -93,6 +93,31 @@ TEST_CASE("a long ladder on the serial executor does not recurse", "[replay]") {
     }
 }
 
+TEST_CASE("nested runs inside fanned-out tasks complete on an inline executor", "[replay]") {
+    // The serial executor runs a job inside submit(): the fanned-out composite tasks are
+    // deferred, and each of their nested runs fans out again.
+    constexpr int subs = 20;
+    std::vector<CompiledGraph> inner;
+    std::vector<int> done(subs * 10, 0);
+    for (int s = 0; s < subs; ++s) {
+        Graph g("inner");
+        const TaskId root = g.emit("root", [] {});
+        for (int k = 0; k < 10; ++k) g.emit("leaf", [&done, s, k] { ++done[static_cast<std::size_t>(s * 10 + k)]; }).succeed(root);
+        inner.push_back(g.compile());
+    }
+    Graph outer("outer");
+    const TaskId start = outer.emit("start", [] {});
+    for (int s = 0; s < subs; ++s) outer.emit("sub", inner[static_cast<std::size_t>(s)]).succeed(start);
+    CompiledGraph c = outer.compile();
+    auto exec = ExecutorConfig{settee::scheduler::Strategy::serial, 1}.make();
+    for (const Strategy s : all_strategies) {
+        std::fill(done.begin(), done.end(), 0);
+        c.run(*exec, s);
+        INFO(to_string(s));
+        CHECK(std::count(done.begin(), done.end(), 1) == subs * 10);
+    }
+}
+
 TEST_CASE("an empty graph runs and returns", "[replay]") {
     auto exec = ExecutorConfig{settee::scheduler::Strategy::work_stealing, 2}.make();
     CompiledGraph empty;

@@ -167,17 +167,22 @@ void report(const RunSpec& spec, const std::string& runtime, const std::string& 
 /// Checker has printed what went wrong).
 void check_or_abort(const RunSpec& spec, unsigned replays, const char* who);
 
-/// Times `replay()` (one replay of the graph): one replay to size the repetitions, then
+/// Times `replay()` (one replay of the graph): two replays to size the repetitions, then
 /// measure()'s warm-up and spec.reps timed repetitions of k replays each, validated by the
 /// Checker after each.
 template <class Replay>
 ReplayTiming time_replays(const RunSpec& spec, const char* who, Replay&& replay) {
     spec.checker->reset();
-    const auto t0 = std::chrono::steady_clock::now();
-    replay();
-    const double first_ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
-    check_or_abort(spec, 1, who);
-    const double fit = spec.gc->rep_budget_ns / std::max(first_ns, 1.0);
+    // The faster of two replays sizes the repetitions (the first may start threads).
+    double replay_ns = 0;
+    for (int i = 0; i < 2; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        replay();
+        const double ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
+        replay_ns = i == 0 ? ns : std::min(replay_ns, ns);
+    }
+    check_or_abort(spec, 2, who);
+    const double fit = spec.gc->rep_budget_ns / std::max(replay_ns, 1.0);
     const unsigned k = std::max(1u, std::min(spec.gc->max_replays_per_rep, static_cast<unsigned>(std::min(fit, 1e9))));
     ReplayTiming out;
     out.replays_per_rep = k;

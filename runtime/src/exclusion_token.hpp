@@ -33,6 +33,7 @@ class ExclusionToken {
 public:
     /// Takes the token (true), or queues `waiter` to be handed the token later (false).
     bool acquire_or_wait(scheduler::Job& waiter) noexcept {
+        // relaxed: a first guess for the CAS loop below, which orders what matters.
         std::uintptr_t s = state_.load(std::memory_order_relaxed);
         for (;;) {
             if (s == 0) {
@@ -63,7 +64,9 @@ public:
             }
             scheduler::Job* top = reinterpret_cast<scheduler::Job*>(s & ~std::uintptr_t{1});
             const std::uintptr_t rest = reinterpret_cast<std::uintptr_t>(top->next) | 1;
-            // acquire on failure: a newer push's next link must be visible on the retry.
+            // relaxed on success: the token stays held; the hand-over to `top` is published by
+            // the caller's Executor::submit. acquire on failure: a newer push's next link must
+            // be visible on the retry.
             if (state_.compare_exchange_weak(s, rest, std::memory_order_relaxed, std::memory_order_acquire))
                 return top;
         }

@@ -52,7 +52,9 @@ TEST_CASE("replay allocates nothing, for every strategy, traced or not", "[concu
     const SyntheticGraph sg = make_synthetic_graph(Shape::random, 2000, 3);
     std::atomic<std::uint64_t> sum{0};
     const auto base = static_cast<std::uint32_t>(g.task_count());
-    for (std::uint32_t t = 0; t < sg.size(); ++t) g.emit("r", [&sum, t] { sum.fetch_add(t, std::memory_order_relaxed); });
+    for (std::uint32_t t = 0; t < sg.size(); ++t) g.emit("r", [&sum, t] {
+            sum.fetch_add(t, std::memory_order_relaxed);  // relaxed: never read concurrently
+        });
     for (std::uint32_t t = 0; t < sg.size(); ++t)
         for (const std::uint32_t s : sg.successors(t)) g.precede(TaskId{base + t}, TaskId{base + s});
     CompiledGraph c = g.compile();

@@ -40,7 +40,7 @@ struct FakeEngine {
         for (int i = begin; i < end; ++i) {
             const auto k = static_cast<std::size_t>(i);
             (*s.out)[k] = (*s.in)[k] * (*s.in)[k];
-            (*s.visits)[k].fetch_add(1, std::memory_order_relaxed);
+            (*s.visits)[k].fetch_add(1, std::memory_order_relaxed);  // relaxed: read after finish()
         }
     }
 

@@ -14,6 +14,7 @@ std::atomic<bool> counting{false};
 std::atomic<std::uint64_t> allocations{0};
 
 void* allocate(std::size_t size, std::size_t align) {
+    // relaxed: a counter read after the counted work is joined (the run's completion orders it).
     if (counting.load(std::memory_order_relaxed)) allocations.fetch_add(1, std::memory_order_relaxed);
     if (size == 0) size = 1;
     void* p = nullptr;
@@ -30,7 +31,7 @@ void* allocate(std::size_t size, std::size_t align) {
 namespace settee::runtime::test {
 
 void start_counting_allocations() noexcept {
-    allocations.store(0, std::memory_order_relaxed);
+    allocations.store(0, std::memory_order_relaxed);  // relaxed: ordered by the seq_cst store below
     // seq_cst store: the run that follows on this thread (and the jobs it publishes) is ordered
     // after it.
     counting.store(true);

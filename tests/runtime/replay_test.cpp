@@ -23,7 +23,7 @@ namespace {
 struct Recorder {
     explicit Recorder(std::size_t n) : runs(n), start(n), end(n) {}
     void reset() {
-        for (auto& r : runs) r.store(0, std::memory_order_relaxed);
+        for (auto& r : runs) r.store(0, std::memory_order_relaxed);  // relaxed: published by run()'s submits
         clock.store(0);
     }
     std::vector<std::atomic<std::uint32_t>> runs;
@@ -37,7 +37,7 @@ CompiledGraph build(const SyntheticGraph& sg, Recorder& rec, std::uint32_t clust
     for (std::uint32_t t = 0; t < sg.size(); ++t)
         g.emit("t", [&rec, t] {
              rec.start[t] = rec.clock.fetch_add(1);
-             rec.runs[t].fetch_add(1, std::memory_order_relaxed);
+             rec.runs[t].fetch_add(1, std::memory_order_relaxed);  // relaxed: read after run() returns
              rec.end[t] = rec.clock.fetch_add(1);
          }).cluster(clusters[t]);
     for (std::uint32_t t = 0; t < sg.size(); ++t)

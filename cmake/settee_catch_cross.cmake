@@ -45,7 +45,8 @@ add_library(Catch2::Catch2WithMain ALIAS settee_catch2_with_main)
 ## catch_discover_tests(<target> [TEST_SPEC spec...] [EXTRA_ARGS arg...] [PROPERTIES k v...]
 ##                      [TEST_PREFIX p] [TEST_SUFFIX s] [WORKING_DIRECTORY dir] ...)
 ## Cross-build stand-in for Catch's function: one ctest per call, running the whole executable.
-## The reporter/output options of Catch's version are accepted and ignored.
+## The reporter/output options of Catch's version are accepted and ignored; TEST_LIST works as
+## in Catch's (the variable is set for ctest scripts included after the discovery).
 function(catch_discover_tests target)
     # PARSE_ARGV keeps a list value intact (PROPERTIES ... LABELS "a;b").
     cmake_parse_arguments(PARSE_ARGV 1 arg ""
@@ -69,13 +70,48 @@ function(catch_discover_tests target)
     if(NOT arg_WORKING_DIRECTORY)
         set(arg_WORKING_DIRECTORY "${CMAKE_CURRENT_BINARY_DIR}")
     endif()
-    add_test(NAME "${unique}" COMMAND ${target} ${arg_TEST_SPEC} ${arg_EXTRA_ARGS}
-             WORKING_DIRECTORY "${arg_WORKING_DIRECTORY}")
-    if(arg_PROPERTIES)
-        set_tests_properties("${unique}" PROPERTIES ${arg_PROPERTIES})
+    if(NOT arg_TEST_LIST)
+        set(arg_TEST_LIST ${target}_TESTS)
     endif()
-    get_test_property("${unique}" TIMEOUT timeout)
-    if(NOT timeout OR timeout LESS SETTEE_CROSS_TEST_TIMEOUT)
-        set_tests_properties("${unique}" PROPERTIES TIMEOUT ${SETTEE_CROSS_TEST_TIMEOUT})
-    endif()
+
+    # Like Catch's version, the test is defined by a script ctest includes (TEST_INCLUDE_FILES),
+    # so scripts included after it can set properties on it through the TEST_LIST variable.
+    get_property(emulator TARGET ${target} PROPERTY CROSSCOMPILING_EMULATOR)
+    set(command)
+    foreach(word IN LISTS emulator)
+        string(APPEND command " [==[${word}]==]")
+    endforeach()
+    string(APPEND command " [==[$<TARGET_FILE:${target}>]==]")
+    foreach(word IN LISTS arg_TEST_SPEC arg_EXTRA_ARGS)
+        string(APPEND command " [==[${word}]==]")
+    endforeach()
+
+    # Properties as key/value pairs; a value may itself be a list (LABELS "a;b").
+    set(properties " WORKING_DIRECTORY [==[${arg_WORKING_DIRECTORY}]==]")
+    set(timeout ${SETTEE_CROSS_TEST_TIMEOUT})
+    set(key "")
+    foreach(item IN LISTS arg_PROPERTIES)
+        if(key STREQUAL "")
+            set(key "${item}")
+            continue()
+        endif()
+        if(key STREQUAL "TIMEOUT")
+            if(item GREATER timeout)
+                set(timeout ${item})
+            endif()
+        else()
+            string(APPEND properties " ${key} [==[${item}]==]")
+        endif()
+        set(key "")
+    endforeach()
+    string(APPEND properties " TIMEOUT ${timeout}")
+
+    string(MAKE_C_IDENTIFIER "${unique}" script_id)
+    set(script "${CMAKE_CURRENT_BINARY_DIR}/${script_id}_tests.cmake")
+    string(CONCAT content
+        "add_test([==[${unique}]==]${command})\n"
+        "set_tests_properties([==[${unique}]==] PROPERTIES${properties})\n"
+        "set(${arg_TEST_LIST} [==[${unique}]==])\n")
+    file(GENERATE OUTPUT "${script}" CONTENT "${content}")
+    set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${script}")
 endfunction()

@@ -66,6 +66,12 @@
 #include "settee/scheduler/executor.hpp"
 #include "settee/scheduler/wait_counter.hpp"
 
+#if defined(_MSC_VER)
+#define SETTEE_RUNTIME_NOINLINE __declspec(noinline)
+#else
+#define SETTEE_RUNTIME_NOINLINE __attribute__((noinline))
+#endif
+
 namespace settee::runtime::detail {
 
 using scheduler::Executor;
@@ -77,38 +83,38 @@ thread_local bool t_releasing = false;
 thread_local bool t_draining = false;
 thread_local Job* t_deferred = nullptr;
 
-[[gnu::noinline]] bool releasing() noexcept { return t_releasing; }
+SETTEE_RUNTIME_NOINLINE bool releasing() noexcept { return t_releasing; }
 
-[[gnu::noinline]] void defer(Job& job) noexcept {
+SETTEE_RUNTIME_NOINLINE void defer(Job& job) noexcept {
     job.next = t_deferred;
     t_deferred = &job;
 }
 
-[[gnu::noinline]] Job* pop_deferred() noexcept {
+SETTEE_RUNTIME_NOINLINE Job* pop_deferred() noexcept {
     Job* j = t_deferred;
     if (j != nullptr) t_deferred = j->next;
     return j;
 }
 
-[[gnu::noinline]] void submit_released(Executor& exec, Job& job) noexcept {
+SETTEE_RUNTIME_NOINLINE void submit_released(Executor& exec, Job& job) noexcept {
     t_releasing = true;
     exec.submit(job);
     t_releasing = false;
 }
 
-[[gnu::noinline]] void submit_released_to(Executor& exec, Job& job, unsigned worker) noexcept {
+SETTEE_RUNTIME_NOINLINE void submit_released_to(Executor& exec, Job& job, unsigned worker) noexcept {
     t_releasing = true;
     exec.submit_to(job, worker);
     t_releasing = false;
 }
 
-[[gnu::noinline]] bool begin_drain() noexcept {
+SETTEE_RUNTIME_NOINLINE bool begin_drain() noexcept {
     if (t_draining || t_deferred == nullptr) return false;
     t_draining = true;
     return true;
 }
 
-[[gnu::noinline]] void end_drain() noexcept { t_draining = false; }
+SETTEE_RUNTIME_NOINLINE void end_drain() noexcept { t_draining = false; }
 
 /// Runs the jobs deferred on this thread. Only the outermost drain loops: a deferred job that
 /// defers more leaves them to it, so the stack stays two jobs deep however long the ladder.
@@ -132,7 +138,7 @@ void finish_units(RunState& run, std::uint32_t units) noexcept {
     if (run.units_left.fetch_sub(units, std::memory_order_acq_rel) == units) done->done();
 }
 
-[[gnu::noinline]] void execute_recorded(RunState& run, std::uint32_t t) noexcept {
+SETTEE_RUNTIME_NOINLINE void execute_recorded(RunState& run, std::uint32_t t) noexcept {
     CompiledData& g = *run.graph;
     const int worker = run.exec->current_worker();
     const std::int64_t start = run.trace ? now_ns() : 0;

@@ -343,6 +343,7 @@ private:
     struct Bodies {
         std::function<Run(scheduler::Executor&)> settee;
         Run serial, tbb, omp;
+        std::string serial_name = "recursive";  ///< the serial row's strategy field
         std::function<void()> prepare;
         std::function<std::uint64_t()> finish;
     };
@@ -356,7 +357,7 @@ private:
             cs.push_back(std::move(c));
         };
         if (ctx_.wants("serial") && threads == min_threads()) {
-            Contender c = contender(bench, "serial", "recursive", 1, tasks, expected);
+            Contender c = contender(bench, "serial", b.serial_name, 1, tasks, expected);
             c.run = b.serial;
             add(std::move(c));
         }
@@ -459,6 +460,7 @@ private:
             for (std::uint8_t x : *flags) c += x;
             return c;
         };
+        b.serial_name = "loop";
         b.serial = [f, n] {
             for (std::size_t i = 0; i < n; ++i) FlatTask{f, i}();
             keep(f[0]);

@@ -257,6 +257,7 @@ bool TaskContext::cancelled() const noexcept {
 }
 
 void TaskContext::run(CompiledGraph& graph) const {
+    if (moved_ != nullptr) *moved_ = true;
     RunOptions options;
     options.strategy = run_->strategy;
     options.trace = run_->trace && graph.has_trace();

@@ -138,11 +138,15 @@ void finish_units(RunState& run, std::uint32_t units) noexcept {
     if (run.units_left.fetch_sub(units, std::memory_order_acq_rel) == units) done->done();
 }
 
-SETTEE_RUNTIME_NOINLINE void execute_recorded(RunState& run, std::uint32_t t) noexcept {
+/// Runs t and records its worker (and, when tracing, its times). `me` caches the calling job's
+/// worker (-2: not looked up yet): it changes only when a task suspends, which happens through
+/// TaskContext::run, and that marks `moved`.
+SETTEE_RUNTIME_NOINLINE void execute_recorded(RunState& run, std::uint32_t t, int& me) noexcept {
     CompiledData& g = *run.graph;
-    const int worker = run.exec->current_worker();
+    const int worker = run.trace || me == -2 ? run.exec->current_worker() : me;
     const std::int64_t start = run.trace ? now_ns() : 0;
-    TaskContext ctx(run, t);
+    bool moved = false;
+    TaskContext ctx(run, t, &moved);
     const TaskFn f = g.tasks.fns[t];
     try {
         f.invoke(f.payload, ctx);
@@ -151,17 +155,18 @@ SETTEE_RUNTIME_NOINLINE void execute_recorded(RunState& run, std::uint32_t t) no
     }
     if (run.trace) g.trace[t] = TraceSlot{start, now_ns(), worker};
     g.ran_on[t] = static_cast<std::int16_t>(worker);
+    me = moved ? run.exec->current_worker() : worker;
 }
 
-/// Runs task t unless the run is cancelled.
-inline void execute_task(RunState& run, std::uint32_t t) noexcept {
+/// Runs task t unless the run is cancelled. `me`: see execute_recorded.
+inline void execute_task(RunState& run, std::uint32_t t, int& me) noexcept {
     // relaxed: a hint; a task that misses a concurrent cancellation simply runs.
     if (run.cancelled.load(std::memory_order_relaxed)) {
         if (run.trace) run.graph->trace[t].start_ns = -1;
         return;
     }
     if (run.record_worker) {
-        execute_recorded(run, t);
+        execute_recorded(run, t, me);
         return;
     }
     const TaskFn f = run.graph->tasks.fns[t];
@@ -195,6 +200,7 @@ void run_from(DagPlan& p, std::uint32_t i, bool holding, std::uint32_t& sinks) n
     DagNode* const nodes = p.nodes.get();
     std::int32_t* const pending = p.pending.get();
     const std::int32_t* const init = p.init.get();
+    int me = -2;  // this job's worker, when looked up (affinity, recording); see execute_recorded
     for (;;) {
         DagNode& n = nodes[i];
         // relaxed: no other thread touches a released node's counter in this run; the next run
@@ -207,14 +213,14 @@ void run_from(DagPlan& p, std::uint32_t i, bool holding, std::uint32_t& sinks) n
                 if (!p.tokens[cls].acquire_or_wait(n)) return;  // the holder will hand it over
                 n.fn = &dag_node_job;
             }
-            execute_task(run, i);
+            execute_task(run, i, me);
             if (cls != kNone)
                 if (Job* next_holder = p.tokens[cls].release()) submit_released(*run.exec, *next_holder);
             holding = false;
         } else {
             const std::uint32_t* m = p.members.data() + p.member_off[i];
             const std::uint32_t* const m_end = p.members.data() + p.member_off[i + 1];
-            for (; m != m_end; ++m) execute_task(run, *m);
+            for (; m != m_end; ++m) execute_task(run, *m, me);
         }
 
         const std::uint32_t* s = p.succ + p.succ_off[i];
@@ -223,7 +229,6 @@ void run_from(DagPlan& p, std::uint32_t i, bool holding, std::uint32_t& sinks) n
             ++sinks;
             return;
         }
-        int me = -2;  // affinity: this thread's worker, looked up once per node
         std::uint32_t next = kNone;
         for (; s != s_end; ++s) {
             // acq_rel: see the design note (release our writes; acquire the other predecessors').
@@ -332,6 +337,7 @@ void list_runner_job(Job& job) noexcept {
     RunState& run = *p.run;
     const std::uint32_t end = p.list_off[r.list + 1];
     const std::uint32_t* const tasks = p.tasks.data();
+    int me = -2;
     for (std::uint32_t k = r.cursor; k < end; ++k) {
         const std::uint32_t t = tasks[k];
         const std::int32_t init = p.init[t];
@@ -351,7 +357,7 @@ void list_runner_job(Job& job) noexcept {
             // relaxed: t is released; nobody else touches its counter again in this run.
             pending.store(init, std::memory_order_relaxed);
         }
-        execute_task(run, t);
+        execute_task(run, t, me);
         for (std::uint32_t x = p.cross_off[t]; x < p.cross_off[t + 1]; ++x) {
             const std::uint32_t s = p.cross[x];
             // acq_rel: as in run_from; reaching zero means s's runner has arrived and parked.

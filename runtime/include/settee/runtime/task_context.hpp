@@ -43,11 +43,15 @@ public:
     /// already (std::logic_error).
     void run(CompiledGraph& graph) const;
 
-    TaskContext(detail::RunState& run, std::uint32_t task) noexcept : run_(&run), task_{task} {}
+    /// Built by the runtime for each task it runs. `moved`, if given, is set when the task may
+    /// have continued on another thread (it ran a graph, which may suspend its fiber).
+    TaskContext(detail::RunState& run, std::uint32_t task, bool* moved = nullptr) noexcept
+        : run_(&run), task_{task}, moved_(moved) {}
 
 private:
     detail::RunState* run_;
     TaskId task_;
+    bool* moved_;
 };
 
 }  // namespace settee::runtime

@@ -80,12 +80,15 @@ public:
     /// saved, from the thread that switched away from it.
     bool try_register_resume(Job& resume) noexcept {
         resume_ = &resume;
-        std::uint64_t s = state_.load(std::memory_order_relaxed);
+        // acquire (load and CAS failure): when we read zero, the caller resumes the waiter
+        // itself, and the waiter must see everything the finished work wrote; this pairs with
+        // the seq_cst decrements in done(), as is_zero() does.
+        std::uint64_t s = state_.load(std::memory_order_acquire);
         while ((s >> 1) != 0) {
             assert((s & kSuspended) == 0 && "one waiter per WaitCounter");
-            // release: publishes resume_ to the done() whose acq_rel decrement reads this bit.
+            // release: publishes resume_ to the done() whose seq_cst decrement reads this bit.
             if (state_.compare_exchange_weak(s, s | kSuspended, std::memory_order_release,
-                                             std::memory_order_relaxed))
+                                             std::memory_order_acquire))
                 return true;
         }
         return false;

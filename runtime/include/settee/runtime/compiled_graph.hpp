@@ -4,7 +4,10 @@
 // a topological order, levels, per-task cost estimates, the critical path, total work, span and
 // parallelism. run() replays it on an Executor with one of the graph strategies (strategy.hpp)
 // without touching the heap: every job is embedded in a node allocated at compile time (or when
-// a strategy is first prepared for a worker count), every counter is reset in place.
+// a strategy is first prepared for a worker count), every counter is reset in place. What is
+// allocated on first use, once: the coarse plan, a static plan per worker count, the affinity
+// buckets and per-task worker records (prepare() does all of these), trace slots
+// (set_tracing(true)).
 //
 //   CompiledGraph step = graph.compile();
 //   step.prepare(Strategy::static_partition, exec.concurrency());  // optional: plan up front
@@ -103,8 +106,10 @@ public:
     CompiledGraph& operator=(const CompiledGraph&) = delete;
 
     /// Runs every task once and returns when all have finished; rethrows the first exception.
-    /// Call from any thread (inside a task, use TaskContext::run). The first run with a strategy
-    /// and worker count prepares its plan (allocates); later runs do not allocate.
+    /// Call from any thread; inside a task prefer TaskContext::run (same executor and strategy).
+    /// Waits with Executor::suspend (a pool worker on a fiber runs other jobs meanwhile). The
+    /// first run with a strategy and worker count prepares its plan (allocates); later runs do
+    /// not allocate. A moved-from graph throws std::logic_error.
     void run(scheduler::Executor& exec, Strategy strategy = Strategy::fine);
     void run(scheduler::Executor& exec, const RunOptions& options);
 
@@ -128,7 +133,8 @@ public:
     [[nodiscard]] std::span<const std::uint32_t> predecessors(TaskId t) const;
     [[nodiscard]] std::span<const AccessRecord> accesses(TaskId t) const;
     [[nodiscard]] std::string_view buffer_name(BufferId b) const;
-    /// All tasks, predecessors before successors (emission order where edges allow).
+    /// All tasks, predecessors before successors: emission order when no explicit edge points
+    /// backwards, else Kahn's order.
     [[nodiscard]] std::span<const std::uint32_t> topological_order() const noexcept;
     /// Level of t: 0 for roots, else 1 + the largest level of its predecessors.
     [[nodiscard]] std::uint32_t level(TaskId t) const;

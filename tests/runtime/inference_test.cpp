@@ -205,7 +205,7 @@ TEST_CASE("inference is exact on a large stream of block accesses", "[inference]
     check_equal(s, c);
 }
 
-TEST_CASE("readers of one version run concurrently; a writer waits for them all", "[inference]") {
+TEST_CASE("readers of one version run concurrently, a writer waits for them all", "[inference]") {
     Graph g;
     const DataHandle x = g.buffer("x", 10);
     const TaskId w0 = g.emit("w0", [] {}).write(x);

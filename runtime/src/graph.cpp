@@ -271,17 +271,28 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
         }
     }
 
+    // Successor CSR from the predecessor CSR (ascending: predecessors are visited by ascending
+    // successor).
+    auto build_successors = [&] {
+        c.succ_off.assign(n + 1, 0);
+        for (const std::uint32_t p : pred) ++c.succ_off[p + 1];
+        prefix_sum(c.succ_off);
+        c.succ.resize(pred.size());
+        for (std::uint32_t t = 0; t < n; ++t)
+            for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) c.succ[c.succ_off[pred[k]]++] = t;
+        unshift(c.succ_off);
+    };
+    bool have_successors = false;
+
     // 3. Topological order.
     c.topo.resize(n);
     if (forward) {
         std::iota(c.topo.begin(), c.topo.end(), 0u);
     } else {
-        std::vector<std::uint32_t> succ_off(n + 1, 0), succ(pred.size());
-        for (const std::uint32_t p : pred) ++succ_off[p + 1];
-        prefix_sum(succ_off);
-        for (std::uint32_t t = 0; t < n; ++t)
-            for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) succ[succ_off[pred[k]]++] = t;
-        unshift(succ_off);
+        build_successors();
+        have_successors = true;
+        const std::vector<std::uint32_t>& succ_off = c.succ_off;
+        const std::vector<std::uint32_t>& succ = c.succ;
         std::vector<std::uint32_t> indeg(n);
         for (std::uint32_t t = 0; t < n; ++t) indeg[t] = pred_off[t + 1] - pred_off[t];
         std::uint32_t head = 0, tail = 0;
@@ -335,14 +346,8 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     c.stats.removed_edges = removed;
     std::vector<std::uint32_t>().swap(mark);
 
-    // 5. Successor CSR (ascending: predecessors are visited by ascending successor).
-    c.succ_off.assign(n + 1, 0);
-    for (const std::uint32_t p : pred) ++c.succ_off[p + 1];
-    prefix_sum(c.succ_off);
-    c.succ.resize(pred.size());
-    for (std::uint32_t t = 0; t < n; ++t)
-        for (std::uint32_t k = pred_off[t]; k < pred_off[t + 1]; ++k) c.succ[c.succ_off[pred[k]]++] = t;
-    unshift(c.succ_off);
+    // 5. Successor CSR, unless the one built for Kahn is still exact.
+    if (!have_successors || removed != 0) build_successors();
     c.pred_off = std::move(pred_off);
     c.pred = std::move(pred);
 

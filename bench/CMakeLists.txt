@@ -83,5 +83,21 @@ if(settee_bench_fiber)
                INCLUDE_DIRECTORIES "${PROJECT_SOURCE_DIR}/scheduler/src")
 endif()
 
+# Smoke runs at tiny sizes: every subcommand still builds its rows and every row's result still
+# matches the serial value (a mismatch aborts settee-bench, which fails the test). Timings are
+# not looked at.
+if(SETTEE_BUILD_TESTS)
+  set(settee_bench_smoke_common --reps 1 --threads 1,2,4 --json --budget 0)
+  add_test(NAME settee-bench-spawn-smoke COMMAND settee-bench spawn --fib-n 15 --skynet-depth 3
+                                                 --flat-n 5000 --queens 7 ${settee_bench_smoke_common})
+  add_test(NAME settee-bench-deque-smoke COMMAND settee-bench deque --items 20000 ${settee_bench_smoke_common})
+  set(settee_bench_smoke_tests settee-bench-spawn-smoke settee-bench-deque-smoke)
+  if(settee_bench_fiber)
+    add_test(NAME settee-bench-fiber-smoke COMMAND settee-bench fiber --switches 10000 --reps 1 --json)
+    list(APPEND settee_bench_smoke_tests settee-bench-fiber-smoke)
+  endif()
+  set_tests_properties(${settee_bench_smoke_tests} PROPERTIES LABELS "bench" TIMEOUT 120)
+endif()
+
 # settee-stress: the runtime stress tester and its short ctest.
 include("${CMAKE_CURRENT_SOURCE_DIR}/stress.cmake" OPTIONAL)

@@ -77,6 +77,10 @@ if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/graph_main.cpp")
   target_compile_definitions(settee-bench PRIVATE SETTEE_BENCH_HAS_GRAPH)
 endif()
 
+# The deque benchmark also measures the pool's private asymmetric fence policy.
+set_property(SOURCE "${CMAKE_CURRENT_SOURCE_DIR}/deque_main.cpp" APPEND PROPERTY
+             INCLUDE_DIRECTORIES "${PROJECT_SOURCE_DIR}/scheduler/src")
+
 if(settee_bench_fiber)
   target_compile_definitions(settee-bench PRIVATE SETTEE_BENCH_HAS_FIBER)
   set_property(SOURCE "${CMAKE_CURRENT_SOURCE_DIR}/fiber_switch.cpp" APPEND PROPERTY

@@ -9,12 +9,16 @@
 //                   then steals them itself: the uncontended cost of a steal.
 //   deque_mixed     T >= 2: the owner pushes bursts of 16 and pops 8 after each burst, then
 //                   drains, while T-1 thieves steal; ns per item consumed.
+// Each runs with the paper's symmetric fences (strategy "chase-lev") and, where the platform has
+// a process-wide barrier, with the pool's asymmetric fences ("chase-lev-asym"; its steal rows use
+// --asym-steal-items items, since every steal is a system call).
 // `result` is N when every item was consumed exactly once (checked after each repetition,
 // outside the timed region, from each consumer's private log); anything else aborts the run.
 // Extras: `stolen` / `owner_popped` / `lost_races` per repetition (the last one).
 //
 // Thieves are std::threads started once per configuration. Between repetitions they spin on a
 // generation counter (yielding), so a repetition's clock starts with them already running.
+#include <algorithm>
 #include <atomic>
 #include <cstdint>
 #include <memory>
@@ -25,15 +29,27 @@
 #include "bench_common.hpp"
 #include "settee/scheduler/chase_lev_deque.hpp"
 
+// The pool's asymmetric fence policy is private to the scheduler (scheduler/src, on this file's
+// include path only): the owner's pop stops only the compiler, each steal forces a barrier on
+// every running thread (membarrier). Its rows are "chase-lev-asym".
+#if __has_include("process_barrier.hpp")
+#include "process_barrier.hpp"
+#define SETTEE_BENCH_HAS_PROCESS_BARRIER 1
+#else
+#define SETTEE_BENCH_HAS_PROCESS_BARRIER 0
+#endif
+
 namespace settee::bench {
 namespace {
 
 using Item = std::uintptr_t;
-using Deque = scheduler::ChaseLevDeque<Item>;
+template <class Fences>
+using DequeOf = scheduler::ChaseLevDeque<Item, Fences>;
 using StealStatus = scheduler::Steal<Item>::Status;
 
 struct DequeOptions {
     std::size_t items = std::size_t{1} << 20;
+    std::size_t asym_steal_items = std::size_t{1} << 14;
 };
 
 /// Checks that the logs together hold each of 0..n-1 exactly once; returns n if so, else the
@@ -56,7 +72,10 @@ std::uint64_t exactly_once(const std::vector<std::vector<Item>>& logs, std::size
 }
 
 /// T-1 thief threads stealing from one deque, one round per repetition.
+template <class Fences>
 class Thieves {
+    using Deque = DequeOf<Fences>;
+
 public:
     Thieves(Deque& dq, unsigned count, std::size_t items) : logs_(count + 1), lost_(count) {
         for (auto& log : logs_) log.reserve(items);
@@ -106,7 +125,7 @@ public:
     }
 
 private:
-    void loop(unsigned i, Deque::Stealer st) {
+    void loop(unsigned i, typename Deque::Stealer st) {
         std::uint64_t seen = 0;
         std::vector<Item>& log = logs_[i + 1];
         for (;;) {
@@ -143,9 +162,14 @@ private:
     alignas(64) std::atomic<std::size_t> finished_{0};
 };
 
+/// The deque benchmarks for one fence policy. `steal_n` items per steal/mixed repetition.
+template <class Fences>
 class DequeBench {
+    using Deque = DequeOf<Fences>;
+
 public:
-    DequeBench(BenchContext& ctx, const DequeOptions& o) : ctx_(ctx), n_(o.items) {}
+    DequeBench(BenchContext& ctx, std::string strategy, Fences fences, std::size_t n, std::size_t steal_n)
+        : ctx_(ctx), strategy_(std::move(strategy)), fences_(fences), n_(n), steal_n_(steal_n) {}
 
     void run() {
         if (!ctx_.wants("settee")) return;
@@ -156,20 +180,21 @@ public:
     }
 
 private:
-    Record record(const std::string& bench, const std::string& shape, unsigned threads, Timing t) const {
+    Record record(const std::string& bench, const std::string& shape, unsigned threads, std::size_t tasks,
+                  Timing t) const {
         Record r;
         r.bench = bench;
         r.runtime = "settee";
-        r.strategy = "chase-lev";
+        r.strategy = strategy_;
         r.threads = threads;
-        r.tasks = n_;
+        r.tasks = tasks;
         r.timing = std::move(t);
         if (!shape.empty()) r.extra["shape"] = shape;
         return r;
     }
 
     void push_pop() {
-        Deque dq;
+        Deque dq{256, fences_};
         auto owner = dq.owner();
         const std::uint64_t expected = static_cast<std::uint64_t>(n_) * (n_ - 1) / 2;
         ctx_.progress("deque push/pop alternate");
@@ -181,7 +206,7 @@ private:
             }
             return sum;
         });
-        ctx_.reporter().report(record("deque_push_pop", "alternate", 1, std::move(alt)), expected);
+        ctx_.reporter().report(record("deque_push_pop", "alternate", 1, n_, std::move(alt)), expected);
         ctx_.progress("deque push/pop fill_drain");
         Timing fill = measure(ctx_.reps(), [&] {
             for (std::size_t i = 0; i < n_; ++i) owner.push(i);
@@ -189,20 +214,20 @@ private:
             while (auto v = owner.pop()) sum += *v;
             return sum;
         });
-        Record r = record("deque_push_pop", "fill_drain", 1, std::move(fill));
+        Record r = record("deque_push_pop", "fill_drain", 1, n_, std::move(fill));
         r.extra["capacity"] = owner.capacity();
         ctx_.reporter().report(std::move(r), expected);
     }
 
     void steal(unsigned threads) {
-        Deque dq;
+        Deque dq{256, fences_};
         auto owner = dq.owner();
-        Thieves thieves{dq, threads - 1, n_};
+        Thieves<Fences> thieves{dq, threads - 1, steal_n_};
         auto self = dq.stealer();
         ctx_.progress("deque steal T=" + std::to_string(threads));
         Timing t = measure(ctx_.reps(), [&] { thieves.prepare(); }, [&] {
             thieves.start();
-            for (std::size_t i = 0; i < n_; ++i) owner.push(i);
+            for (std::size_t i = 0; i < steal_n_; ++i) owner.push(i);
             thieves.owner_done();
             if (threads == 1) {
                 // No thieves: the owner steals its own items through a Stealer.
@@ -220,26 +245,26 @@ private:
             // Whatever the thieves left (nothing, unless a steal reported empty wrongly) is
             // popped by the owner and shows up in owner_popped.
             while (auto v = owner.pop()) thieves.owner_log().push_back(*v);
-            return exactly_once(thieves.logs(), n_);
+            return exactly_once(thieves.logs(), steal_n_);
         });
-        Record r = record("deque_steal", "", threads, std::move(t));
+        Record r = record("deque_steal", "", threads, steal_n_, std::move(t));
         r.extra["stolen"] = threads == 1 ? thieves.owner_log().size() : thieves.stolen();
         r.extra["owner_popped"] = threads == 1 ? 0 : thieves.owner_log().size();
         r.extra["lost_races"] = thieves.lost_races();
-        ctx_.reporter().report(std::move(r), n_);
+        ctx_.reporter().report(std::move(r), steal_n_);
     }
 
     void mixed(unsigned threads) {
         constexpr std::size_t kBurst = 16;
-        Deque dq;
+        Deque dq{256, fences_};
         auto owner = dq.owner();
-        Thieves thieves{dq, threads - 1, n_};
+        Thieves<Fences> thieves{dq, threads - 1, steal_n_};
         ctx_.progress("deque mixed T=" + std::to_string(threads));
         Timing t = measure(ctx_.reps(), [&] { thieves.prepare(); }, [&] {
             auto& log = thieves.owner_log();
             thieves.start();
-            for (std::size_t i = 0; i < n_;) {
-                const std::size_t end = std::min(n_, i + kBurst);
+            for (std::size_t i = 0; i < steal_n_;) {
+                const std::size_t end = std::min(steal_n_, i + kBurst);
                 for (; i < end; ++i) owner.push(i);
                 for (std::size_t k = 0; k < kBurst / 2; ++k) {
                     auto v = owner.pop();
@@ -252,18 +277,32 @@ private:
             thieves.wait_finished();
         }, [&] {
             while (auto v = owner.pop()) thieves.owner_log().push_back(*v);
-            return exactly_once(thieves.logs(), n_);
+            return exactly_once(thieves.logs(), steal_n_);
         });
-        Record r = record("deque_mixed", "", threads, std::move(t));
+        Record r = record("deque_mixed", "", threads, steal_n_, std::move(t));
         r.extra["stolen"] = thieves.stolen();
         r.extra["owner_popped"] = thieves.owner_log().size();
         r.extra["lost_races"] = thieves.lost_races();
-        ctx_.reporter().report(std::move(r), n_);
+        ctx_.reporter().report(std::move(r), steal_n_);
     }
 
     BenchContext& ctx_;
-    std::size_t n_;
+    const std::string strategy_;
+    const Fences fences_;
+    const std::size_t n_, steal_n_;
 };
+
+void run_deque(BenchContext& ctx, const DequeOptions& o) {
+    DequeBench<scheduler::SymmetricFences>{ctx, "chase-lev", {}, o.items, o.items}.run();
+#if SETTEE_BENCH_HAS_PROCESS_BARRIER
+    if (scheduler::detail::process_barrier_available())
+        DequeBench<scheduler::detail::PoolFences>{ctx, "chase-lev-asym", scheduler::detail::PoolFences{true}, o.items,
+                                                  std::min(o.items, o.asym_steal_items)}
+            .run();
+    else
+        ctx.reporter().note("no process-wide barrier here (membarrier): chase-lev-asym rows left out");
+#endif
+}
 
 }  // namespace
 
@@ -273,7 +312,11 @@ void register_deque(CLI::App& app, BenchContext& ctx) {
     sub->add_option("-n,--items", opts->items, "Items pushed per repetition")
         ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 30))
         ->capture_default_str();
-    ctx.add_command(sub, [&ctx, opts] { DequeBench{ctx, *opts}.run(); });
+    sub->add_option("--asym-steal-items", opts->asym_steal_items,
+                    "Items per steal/mixed repetition with asymmetric fences (each steal is a system call)")
+        ->check(CLI::Range(std::size_t{1}, std::size_t{1} << 30))
+        ->capture_default_str();
+    ctx.add_command(sub, [&ctx, opts] { run_deque(ctx, *opts); });
 }
 
 }  // namespace settee::bench

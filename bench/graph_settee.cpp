@@ -4,14 +4,19 @@
 // graph task, emitted in id order, with an explicit edge (precede) per dependency and, for the
 // coarse strategy, a cluster key per task (consecutive runs of a topological order, which keeps
 // the cluster graph acyclic). The time from the first emit to the end of compile() is the
-// build_ns_per_task field (graph_workload.hpp: time_builds). The compiled graph then replays on each selected executor: every
+// build_ns_per_task field (graph_workload.hpp: time_builds). The same graph is also built from
+// data annotations (each task writes its own element of a buffer and reads its predecessors'),
+// timed only, once per graph up to --annotation-build-max-tasks: build_annotations_ns_per_task, the
+// cost of dependency inference. The compiled graph then replays on each selected executor: every
 // graph strategy on the first executor strategy (work stealing by default), the strategies of
 // --other-executor-graph-strategy (fine by default) on the others. With --trace, one traced replay
 // per configuration is written as Chrome Trace Event JSON (scripts/plot_trace.py draws it), and
 // tasks carry their role (root, fork, join, inner, sink) as category.
 #ifdef SETTEE_BENCH_HAS_RUNTIME
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <iostream>
@@ -33,6 +38,9 @@ void add_settee_options(CLI::App& sub, SetteeOptions& options) {
         ->capture_default_str();
     sub.add_option("--cluster-tasks", options.cluster_tasks, "Tasks per cluster of the coarse strategy")
         ->check(CLI::Range(1u, 1u << 30))
+        ->capture_default_str();
+    sub.add_option("--annotation-build-max-tasks", options.annotation_build_max_tasks,
+                   "Also time building each graph from data annotations up to this size")
         ->capture_default_str();
     sub.add_option("--trace", options.trace_dir,
                    "Folder (must exist) for one Chrome trace per settee configuration, written after its "
@@ -102,11 +110,31 @@ void run_settee(const RunSpec& spec) {
         out = builder.compile();
         return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
     };
+    // The same dependencies stated as data accesses, emitted in a topological order: task t
+    // writes element t of one buffer and reads the elements of its predecessors, so inference
+    // has to find exactly the synthetic edges. Timed only (the replayed graph is the one above).
+    const auto build_annotated = [&](runtime::CompiledGraph& out) {
+        const auto t0 = std::chrono::steady_clock::now();
+        runtime::Graph builder("synthetic");
+        builder.reserve(g.size(), g.size() + g.edge_count(), 0);
+        const runtime::DataHandle x = builder.buffer("x", g.size());
+        for (const std::uint32_t t : spec.gc->order) {
+            runtime::TaskBuilder task = builder.emit("task", [b, t] { (*b)(t); }).cluster(cluster[t]);
+            for (const std::uint32_t p : g.predecessors(t)) task.read(x.sub(p, p + 1));
+            task.write(x.sub(t, t + 1));
+        }
+        out = builder.compile();
+        return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
+    };
     runtime::CompiledGraph compiled, spare;
     fresh_heap();
     const double cold = build(compiled);
     const BuildTiming build_time =
         time_builds(cold, [&] { return build(spare); }, [&] { spare = runtime::CompiledGraph(); });
+    if (!spec.gc->annotated_build && g.size() <= spec.settee->annotation_build_max_tasks)
+        spec.gc->annotated_build =
+            time_builds(-1.0, [&] { return build_annotated(spare); }, [&] { spare = runtime::CompiledGraph(); });
+    const auto per_task = [&](double ns) { return std::round(ns / std::max<double>(1, g.size()) * 1000.0) / 1000.0; };
 
     bool first_executor = true;
     for (const scheduler::Strategy es : ctx.strategies()) {
@@ -127,12 +155,16 @@ void run_settee(const RunSpec& spec) {
                     return 0;
                 });
             });
-            report(one, "settee", label, std::move(timing), build_time,
-                   Json{{"graph_strategy", runtime::to_string(gs)},
-                        {"executor", scheduler::to_string(es)},
-                        {"root", ctx.root_direct() ? "direct" : "task"},
-                        {"compiled_edges", compiled.edge_count()},
-                        {"levels", compiled.stats().levels}});
+            Json extra{{"graph_strategy", runtime::to_string(gs)},
+                       {"executor", scheduler::to_string(es)},
+                       {"root", ctx.root_direct() ? "direct" : "task"}};
+            if (spec.gc->annotated_build) {
+                extra["build_annotations_ns_per_task"] = per_task(spec.gc->annotated_build->median_ns);
+                extra["build_annotations_min_ns_per_task"] = per_task(spec.gc->annotated_build->min_ns);
+            }
+            extra["compiled_edges"] = compiled.edge_count();
+            extra["levels"] = compiled.stats().levels;
+            report(one, "settee", label, std::move(timing), build_time, std::move(extra));
             if (!spec.settee->trace_dir.empty()) write_trace(one, compiled, *exec, gs, es);
         }
     }

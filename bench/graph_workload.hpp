@@ -23,6 +23,7 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -76,6 +77,16 @@ private:
     std::uint32_t replays_done_ = 0;
 };
 
+/// Build time of a graph. The graph that is replayed is built first, after fresh_heap() (as an
+/// application builds its graph once); that build is `cold_ns` (it pays for first-touch page
+/// faults). Then a spare copy is built once untimed and three times timed, destroyed in between:
+/// `median_ns` and `min_ns` of those are the warm build cost.
+struct BuildTiming {
+    double median_ns = -1;  ///< < 0: nothing was built
+    double min_ns = -1;
+    double cold_ns = -1;
+};
+
 /// One benchmark instance: the graph, a topological order, and how often to replay it per
 /// timed repetition (small graphs are replayed several times so a repetition is not dominated
 /// by the clock and the first wake-up).
@@ -87,6 +98,9 @@ struct GraphCase {
     /// ...but fewer when that many replays would take longer than this (slow peers).
     double rep_budget_ns = 20e6;
     const runtime::BusyWork* work = nullptr;
+    /// The settee runner's annotation build timing, measured once per graph (it does not depend
+    /// on the thread count).
+    mutable std::optional<BuildTiming> annotated_build;
 };
 
 /// Per-replay wall times (each repetition's time divided by its replays) and their results.
@@ -95,15 +109,6 @@ struct ReplayTiming {
     unsigned replays_per_rep = 1;
 };
 
-/// Build time of a graph. The graph that is replayed is built first, after fresh_heap() (as an
-/// application builds its graph once); that build is `cold_ns` (it pays for first-touch page
-/// faults). Then a spare copy is built once untimed and three times timed, destroyed in between:
-/// `median_ns` and `min_ns` of those are the warm build cost.
-struct BuildTiming {
-    double median_ns = -1;  ///< < 0: nothing was built
-    double min_ns = -1;
-    double cold_ns = -1;
-};
 
 /// Makes the heap predictable for the whole graph subcommand (glibc: every allocation from the
 /// main heap, no automatic trimming), so that a freed graph's memory stays mapped and a rebuild
@@ -117,10 +122,15 @@ void configure_heap() noexcept;
 void fresh_heap() noexcept;
 
 /// See BuildTiming. `build_spare()` builds the spare copy and returns its build time in ns,
-/// `destroy_spare()` destroys it. Fewer timed builds when one takes longer than half a second.
+/// `destroy_spare()` destroys it. Fewer timed builds when one takes longer than half a second (none
+/// after the first when that one does).
 template <class Build, class Destroy>
 BuildTiming time_builds(double cold_ns, Build&& build_spare, Destroy&& destroy_spare) {
-    (void)build_spare();
+    const double first = build_spare();
+    if (first > 5e8) {  // too slow to repeat: the first build is all there is
+        destroy_spare();
+        return {first, first, cold_ns};
+    }
     std::vector<double> ns;
     for (int i = 0; i < 3; ++i) {
         destroy_spare();
@@ -140,6 +150,8 @@ struct SetteeOptions {
     std::vector<std::string> other_executor_strategies{"fine"};
     /// Tasks per cluster for the coarse strategy (consecutive runs of a topological order).
     std::uint32_t cluster_tasks = 64;
+    /// Graphs larger than this are not also built from annotations (that build is timed only).
+    std::uint32_t annotation_build_max_tasks = 200000;
     /// If not empty: a folder where one traced replay of each settee configuration is written
     /// as Chrome Trace Event JSON (after the timed repetitions; not timed).
     std::string trace_dir;

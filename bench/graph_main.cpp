@@ -12,8 +12,9 @@
 // minimum, `build_cold_ns_per_task` the first build of the process's copy: graph_workload.hpp). Every repetition is validated (graph_workload.hpp).
 //
 // Default sizes are 1e3, 1e4, 1e5 and 1e6 tasks, but the 1e6 size only runs for the shapes whose
-// replays are cheap on every peer (chain, fanout, wavefront): on the others OpenMP with two
-// threads costs microseconds per task and a million-task graph alone would take minutes. Name
+// replays are cheap on every peer (chain, fanout, wavefront): the default run then takes about
+// two and a half minutes on the 2-core machine, and 1e6 tasks of the other five shapes would add
+// about five more (OpenMP and oneTBB cost hundreds of ns to microseconds per task there). Name
 // sizes with --tasks to run any of them on any shape.
 #include "bench_common.hpp"
 

@@ -22,6 +22,7 @@
 // a repetition times the root's fork and join (arena.execute / parallel region for the peers)
 // and everything spawned beneath it. The configurations of one workload and thread count run
 // their repetitions round-robin (run_contenders), so outside load hits them alike.
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <functional>
@@ -370,10 +371,23 @@ private:
                                         s == scheduler::Strategy::serial ? 1 : threads, tasks, expected);
                 c.run = [this, exec, body = b.settee(*exec)] { return run_root(ctx_, *exec, body); };
                 c.annotate = [this, exec](Record& r) {
-                    std::uint64_t steals = 0;
-                    for (const auto& ws : exec->worker_stats()) steals += ws.steals;
+                    // Per repetition (warm-up included): steals, and how often and how long the
+                    // background workers slept (worker 0 is the calling thread's slot).
+                    std::uint64_t steals = 0, parks = 0, idle_ns = 0;
+                    const auto stats = exec->worker_stats();
+                    for (std::size_t w = 0; w < stats.size(); ++w) {
+                        steals += stats[w].steals;
+                        if (w == 0) continue;
+                        parks += stats[w].parks;
+                        idle_ns += stats[w].idle_ns;
+                    }
+                    const std::uint64_t runs = r.timing.rep_ns.size() + 1;
                     r.extra["root"] = ctx_.options().root;
-                    r.extra["steals_per_rep"] = steals / (r.timing.rep_ns.size() + 1);
+                    r.extra["steals_per_rep"] = steals / runs;
+                    if (stats.size() > 1) {
+                        r.extra["worker_parks_per_rep"] = parks / runs;
+                        r.extra["worker_idle_ms_per_rep"] = std::round(static_cast<double>(idle_ns) / runs / 1e3) / 1e3;
+                    }
                 };
                 add(std::move(c));
             }

@@ -38,13 +38,7 @@ namespace graph {
 
 Checker::Checker(const runtime::SyntheticGraph& graph, const runtime::BusyWork& work)
     : graph_(graph), work_(work), count_(new std::atomic<std::uint32_t>[graph.size()]) {
-    reset();
-}
-
-void Checker::reset() noexcept {
     for (std::uint32_t t = 0; t < graph_.size(); ++t) count_[t].store(0, std::memory_order_relaxed);
-    violations_.store(0, std::memory_order_relaxed);
-    replays_done_ = 0;
 }
 
 TaskBody Checker::body() noexcept {
@@ -91,49 +85,84 @@ void fresh_heap() noexcept {
 #endif
 }
 
-void check_or_abort(const RunSpec& spec, unsigned replays, const char* who) {
-    if (spec.checker->finish_rep(replays, who) != spec.gc->graph.size()) std::abort();
+void check_or_abort(const GraphCase& gc, Checker& checker, unsigned replays, const char* who) {
+    if (checker.finish_rep(replays, who) != gc.graph.size()) std::abort();
 }
 
-void report(const RunSpec& spec, const std::string& runtime_name, const std::string& strategy, ReplayTiming replayed,
-            BuildTiming build, Json extra) {
-    Timing& timing = replayed.timing;
-    const runtime::SyntheticGraph& g = spec.gc->graph;
-    Record r;
-    r.bench = "graph";
-    r.runtime = runtime_name;
-    r.strategy = strategy;
-    r.threads = spec.threads;
-    r.tasks = g.size();
-    std::vector<double> sorted = timing.rep_ns;
-    std::sort(sorted.begin(), sorted.end());
-    const double median = sorted.empty() ? 0.0
-                          : sorted.size() % 2 ? sorted[sorted.size() / 2]
-                                              : 0.5 * (sorted[sorted.size() / 2 - 1] + sorted[sorted.size() / 2]);
-    r.timing = std::move(timing);
-    r.extra["shape"] = runtime::to_string(g.shape);
-    r.extra["edges"] = g.edge_count();
-    r.extra["cost"] = g.cost.to_string();
-    r.extra["seed"] = g.seed;
-    r.extra["replays_per_rep"] = replayed.replays_per_rep;
-    r.extra["replays_per_s"] = median > 0 ? std::round(1e9 / median * 10.0) / 10.0 : 0.0;
-    const auto per_task = [&](double ns) { return std::round(ns / std::max<double>(1, g.size()) * 1000.0) / 1000.0; };
-    if (build.median_ns >= 0) {
-        r.extra["build_ns_per_task"] = per_task(build.median_ns);
-        r.extra["build_min_ns_per_task"] = per_task(build.min_ns);
-        r.extra["build_cold_ns_per_task"] = per_task(build.cold_ns);
+namespace {
+
+double median_of(std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+}  // namespace
+
+void add_contender(const RunSpec& spec, ContenderSpec cs, std::vector<Contender>& out) {
+    const GraphCase& gc = *spec.gc;
+    const runtime::SyntheticGraph& g = gc.graph;
+    const std::string who = cs.runtime + " " + cs.strategy + " T=" + std::to_string(cs.threads);
+
+    // Size the repetitions from the faster of two replays (the first may start threads).
+    double replay_ns = 0;
+    for (int i = 0; i < 2; ++i) {
+        const auto t0 = std::chrono::steady_clock::now();
+        cs.replay();
+        const double ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
+        replay_ns = i == 0 ? ns : std::min(replay_ns, ns);
     }
-    for (const auto& [key, value] : extra.items()) r.extra[key] = value;
-    spec.ctx->reporter().report(std::move(r), g.size());
+    check_or_abort(gc, *cs.checker, 2, who.c_str());
+    const double fit = gc.rep_budget_ns / std::max(replay_ns, 1.0);
+    const unsigned k = std::max(1u, std::min(gc.max_replays_per_rep, static_cast<unsigned>(std::min(fit, 1e9))));
+
+    Contender c;
+    c.record.bench = "graph";
+    c.record.runtime = cs.runtime;
+    c.record.strategy = cs.strategy;
+    c.record.threads = cs.threads;
+    c.record.tasks = g.size();
+    c.expected = g.size();
+    c.run = [replay = cs.replay, k] {
+        for (unsigned i = 0; i < k; ++i) replay();
+        return std::uint64_t{0};
+    };
+    c.finish = [checker = cs.checker, k, who] { return checker->finish_rep(k, who.c_str()); };
+    c.annotate = [&gc, k, build = cs.build, extra = std::move(cs.extra), after = std::move(cs.after)](Record& r) {
+        const runtime::SyntheticGraph& graph = gc.graph;
+        for (double& ns : r.timing.rep_ns) ns /= k;
+        const double median = median_of(r.timing.rep_ns);
+        const auto per_task = [&](double ns) {
+            return std::round(ns / std::max<double>(1, graph.size()) * 1000.0) / 1000.0;
+        };
+        r.extra["shape"] = runtime::to_string(graph.shape);
+        r.extra["edges"] = graph.edge_count();
+        r.extra["cost"] = graph.cost.to_string();
+        r.extra["seed"] = graph.seed;
+        r.extra["replays_per_rep"] = k;
+        r.extra["replays_per_s"] = median > 0 ? std::round(1e9 / median * 10.0) / 10.0 : 0.0;
+        if (build.median_ns >= 0) {
+            r.extra["build_ns_per_task"] = per_task(build.median_ns);
+            r.extra["build_min_ns_per_task"] = per_task(build.min_ns);
+            r.extra["build_cold_ns_per_task"] = per_task(build.cold_ns);
+        }
+        for (const auto& [key, value] : extra.items()) r.extra[key] = value;
+        if (after) after(r);
+    };
+    out.push_back(std::move(c));
 }
 
-void run_serial(const RunSpec& spec) {
-    const TaskBody body = spec.checker->body();
-    const std::vector<std::uint32_t>& order = spec.gc->order;
-    ReplayTiming t = time_replays(spec, "serial", [&] {
-        for (const std::uint32_t task : order) body(task);
-    });
-    report(spec, "serial", "topo-loop", std::move(t), {});
+void add_serial(const RunSpec& spec, std::vector<Contender>& out) {
+    ContenderSpec cs;
+    cs.runtime = "serial";
+    cs.strategy = "topo-loop";
+    cs.threads = 1;
+    cs.checker = std::make_shared<Checker>(spec.gc->graph, *spec.gc->work);
+    cs.replay = [body = cs.checker->body(), order = &spec.gc->order] {
+        for (const std::uint32_t task : *order) body(task);
+    };
+    add_contender(spec, std::move(cs), out);
 }
 
 namespace {
@@ -175,35 +204,21 @@ void run_graph(BenchContext& ctx, const GraphOptions& opt, bool tasks_given) {
             gc.max_replays_per_rep = std::max<unsigned>(1, opt.min_tasks_per_rep / gc.graph.size());
             gc.rep_budget_ns = opt.rep_budget_ms * 1e6;
             gc.work = &work;
-            Checker checker(gc.graph, work);
 
             for (const unsigned t : threads) {
-                RunSpec spec{&ctx, &opt.settee, &gc, &checker, t, ctx.options().reps};
-                const std::string what =
-                    std::string(runtime::to_string(shape)) + " " + std::to_string(gc.graph.size()) + " tasks, " +
-                    std::to_string(t) + " threads";
-                if (ctx.wants("serial") && t == threads.front()) {
-                    ctx.progress("serial " + what);
-                    RunSpec one = spec;
-                    one.threads = 1;
-                    run_serial(one);
-                }
-                if (ctx.wants("settee")) {
-                    ctx.progress("settee " + what);
-                    run_settee(spec);
-                }
+                const RunSpec spec{&ctx, &opt.settee, &gc, t};
+                ctx.progress(std::string(runtime::to_string(shape)) + " " + std::to_string(gc.graph.size()) +
+                             " tasks, " + std::to_string(t) + " threads: building");
+                std::vector<Contender> contenders;
+                if (ctx.wants("serial") && t == threads.front()) add_serial(spec, contenders);
+                if (ctx.wants("settee")) add_settee(spec, contenders);
 #ifdef SETTEE_BENCH_HAS_TBB
-                if (ctx.wants("tbb")) {
-                    ctx.progress("tbb " + what);
-                    run_tbb(spec);
-                }
+                if (ctx.wants("tbb")) add_tbb(spec, contenders);
 #endif
 #ifdef SETTEE_BENCH_HAS_OMP
-                if (ctx.wants("omp")) {
-                    ctx.progress("omp " + what);
-                    run_omp(spec);
-                }
+                if (ctx.wants("omp")) add_omp(spec, contenders);
 #endif
+                run_contenders(ctx, contenders);
             }
         }
     }

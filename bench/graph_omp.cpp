@@ -7,6 +7,7 @@
 #if defined(SETTEE_BENCH_HAS_OMP) && defined(SETTEE_BENCH_HAS_RUNTIME)
 
 #include <memory>
+#include <vector>
 
 #include <omp.h>
 
@@ -14,29 +15,37 @@
 
 namespace settee::bench::graph {
 
-void run_omp(const RunSpec& spec) {
+void add_omp(const RunSpec& spec, std::vector<Contender>& out) {
     const runtime::SyntheticGraph& g = spec.gc->graph;
-    const TaskBody body = spec.checker->body();
-    const std::uint32_t* const pred_begin = g.pred_begin.data();
-    const std::uint32_t* const preds = g.preds.data();
-    const std::vector<std::uint32_t>& order = spec.gc->order;
-    const int threads = static_cast<int>(spec.threads);
+    ContenderSpec cs;
+    cs.runtime = "omp";
+    cs.strategy = "task-depend";
+    cs.threads = spec.threads;
+    cs.checker = std::make_shared<Checker>(g, *spec.gc->work);
+    cs.extra = Json{{"omp_impl", kOmpImpl}};
     // Dependence objects: only their addresses matter.
-    const std::unique_ptr<char[]> dep_storage(new char[g.size()]);
-    char* const dep = dep_storage.get();
-
+    const std::shared_ptr<char[]> dep_storage(new char[g.size()]);
     omp_set_dynamic(0);
-    ReplayTiming timing = time_replays(spec, "omp depend", [&] {
-#pragma omp parallel num_threads(threads)
+    cs.replay = [&g, order = &spec.gc->order, body = cs.checker->body(), dep_storage,
+                 threads = static_cast<int>(spec.threads)] {
+        // Locals, not captures, in the OpenMP constructs' data-sharing clauses.
+        const std::uint32_t* const pred_begin = g.pred_begin.data();
+        const std::uint32_t* const preds = g.preds.data();
+        char* const dep = dep_storage.get();
+        (void)dep;  // used only in depend clauses, which g++ 12 does not count as a use
+        const TaskBody run_task = body;
+        const std::vector<std::uint32_t>& topo = *order;
+        const int team = threads;
+#pragma omp parallel num_threads(team)
 #pragma omp single
-        for (const std::uint32_t t : order) {
+        for (const std::uint32_t t : topo) {
             const std::uint32_t* const p = preds + pred_begin[t];
             const int np = static_cast<int>(pred_begin[t + 1] - pred_begin[t]);
 #pragma omp task firstprivate(t) depend(iterator(k = 0 : np), in : dep[p[k]]) depend(out : dep[t])
-            body(t);
+            run_task(t);
         }
-    });
-    report(spec, "omp", "task-depend", std::move(timing), {}, Json{{"omp_impl", kOmpImpl}});
+    };
+    add_contender(spec, std::move(cs), out);
 }
 
 }  // namespace settee::bench::graph

@@ -9,7 +9,9 @@
 // timed only, once per graph up to --annotation-build-max-tasks: build_annotations_ns_per_task, the
 // cost of dependency inference. The compiled graph then replays on each selected executor: every
 // graph strategy on the first executor strategy (work stealing by default), the strategies of
-// --other-executor-graph-strategy (fine by default) on the others. With --trace, one traced replay
+// --other-executor-graph-strategy (fine by default) on the others; each (graph strategy,
+// executor) is one contender with its own counters, all replaying the one compiled graph (the
+// closures call the body of whichever contender is replaying). With --trace, one traced replay
 // per configuration is written as Chrome Trace Event JSON (scripts/plot_trace.py draws it), and
 // tasks carry their role (root, fork, join, inner, sink) as category.
 #ifdef SETTEE_BENCH_HAS_RUNTIME
@@ -58,32 +60,40 @@ const char* role(const runtime::SyntheticGraph& g, std::uint32_t t) {
     return g.successors(t).size() > 1 ? "fork" : "inner";
 }
 
-/// One traced replay of `compiled`, written as Chrome Trace Event JSON to the --trace folder.
-void write_trace(const RunSpec& spec, runtime::CompiledGraph& compiled, scheduler::Executor& exec,
-                 runtime::Strategy gs, scheduler::Strategy es) {
+/// Everything the settee contenders of one (shape, size, threads) share: the compiled graph,
+/// whose task closures call `current` (the running contender's body, set before each replay),
+/// and one executor per selected executor strategy.
+struct SetteeState {
+    TaskBody current;
+    runtime::CompiledGraph compiled;
+    std::vector<std::shared_ptr<scheduler::Executor>> executors;
+};
+
+/// One traced replay, written as Chrome Trace Event JSON to the --trace folder.
+void write_trace(const RunSpec& spec, SetteeState& st, Checker& checker, scheduler::Executor& exec,
+                 runtime::Strategy gs, scheduler::Strategy es, unsigned threads) {
     const runtime::SyntheticGraph& g = spec.gc->graph;
     runtime::RunOptions options;
     options.strategy = gs;
     options.trace = true;
-    compiled.set_tracing(true);
-    compiled.run(exec, options);
-    check_or_abort(spec, 1, "settee traced run");
+    st.compiled.set_tracing(true);
+    st.current = checker.body();
+    st.compiled.run(exec, options);
+    check_or_abort(*spec.gc, checker, 1, "settee traced run");
     const std::string path = spec.settee->trace_dir + "/graph_" + runtime::to_string(g.shape) + "_" +
                              std::to_string(g.size()) + "_" + runtime::to_string(gs) + "_" + scheduler::to_string(es) +
-                             "_t" + std::to_string(spec.threads) + ".json";
+                             "_t" + std::to_string(threads) + ".json";
     std::ofstream out(path);
-    compiled.write_chrome_trace(out);
+    st.compiled.write_chrome_trace(out);
     if (!out) std::cerr << "settee-bench graph: could not write " << path << '\n';
-    compiled.set_tracing(false);
+    st.compiled.set_tracing(false);
 }
 
 }  // namespace
 
-void run_settee(const RunSpec& spec) {
+void add_settee(const RunSpec& spec, std::vector<Contender>& out) {
     const runtime::SyntheticGraph& g = spec.gc->graph;
     BenchContext& ctx = *spec.ctx;
-    const TaskBody body = spec.checker->body();
-    const TaskBody* const b = &body;
     const std::vector<std::uint32_t> cluster = runtime::contiguous_clusters(g, spec.settee->cluster_tasks);
 
     std::vector<runtime::Strategy> first, others;
@@ -95,9 +105,11 @@ void run_settee(const RunSpec& spec) {
         std::exit(2);
     }
 
+    const auto st = std::make_shared<SetteeState>();
+    const TaskBody* const b = &st->current;
     // With --trace, tasks carry their role in the graph as trace category (part of the build).
     const bool categories = !spec.settee->trace_dir.empty();
-    const auto build = [&](runtime::CompiledGraph& out) {
+    const auto build = [&](runtime::CompiledGraph& into) {
         const auto t0 = std::chrono::steady_clock::now();
         runtime::Graph builder("synthetic");
         builder.reserve(g.size(), 0, g.edge_count());
@@ -107,13 +119,13 @@ void run_settee(const RunSpec& spec) {
         }
         for (std::uint32_t t = 0; t < g.size(); ++t)
             for (const std::uint32_t s : g.successors(t)) builder.precede(runtime::TaskId{t}, runtime::TaskId{s});
-        out = builder.compile();
+        into = builder.compile();
         return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
     };
     // The same dependencies stated as data accesses, emitted in a topological order: task t
     // writes element t of one buffer and reads the elements of its predecessors, so inference
     // has to find exactly the synthetic edges. Timed only (the replayed graph is the one above).
-    const auto build_annotated = [&](runtime::CompiledGraph& out) {
+    const auto build_annotated = [&](runtime::CompiledGraph& into) {
         const auto t0 = std::chrono::steady_clock::now();
         runtime::Graph builder("synthetic");
         builder.reserve(g.size(), g.size() + g.edge_count(), 0);
@@ -123,12 +135,12 @@ void run_settee(const RunSpec& spec) {
             for (const std::uint32_t p : g.predecessors(t)) task.read(x.sub(p, p + 1));
             task.write(x.sub(t, t + 1));
         }
-        out = builder.compile();
+        into = builder.compile();
         return std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
     };
-    runtime::CompiledGraph compiled, spare;
+    runtime::CompiledGraph spare;
     fresh_heap();
-    const double cold = build(compiled);
+    const double cold = build(st->compiled);
     const BuildTiming build_time =
         time_builds(cold, [&] { return build(spare); }, [&] { spare = runtime::CompiledGraph(); });
     if (!spec.gc->annotated_build && g.size() <= spec.settee->annotation_build_max_tasks)
@@ -143,29 +155,37 @@ void run_settee(const RunSpec& spec) {
         first_executor = false;
         if (graph_strategies.empty()) continue;
         const unsigned threads = es == scheduler::Strategy::serial ? 1 : spec.threads;
-        const auto exec = ctx.make_executor(es, threads);
-        RunSpec one = spec;
-        one.threads = threads;
+        const std::shared_ptr<scheduler::Executor> exec = ctx.make_executor(es, threads);
+        st->executors.push_back(exec);
         for (const runtime::Strategy gs : graph_strategies) {
-            compiled.prepare(gs, exec->concurrency());
-            const std::string label = std::string(runtime::to_string(gs)) + "/" + scheduler::to_string(es);
-            ReplayTiming timing = time_replays(one, label.c_str(), [&] {
+            st->compiled.prepare(gs, exec->concurrency());
+            ContenderSpec cs;
+            cs.runtime = "settee";
+            cs.strategy = std::string(runtime::to_string(gs)) + "/" + scheduler::to_string(es);
+            cs.threads = threads;
+            cs.checker = std::make_shared<Checker>(g, *spec.gc->work);
+            cs.replay = [&ctx, st, exec, gs, body = cs.checker->body()] {
+                st->current = body;
                 run_root(ctx, *exec, [&] {
-                    compiled.run(*exec, gs);
+                    st->compiled.run(*exec, gs);
                     return 0;
                 });
-            });
-            Json extra{{"graph_strategy", runtime::to_string(gs)},
-                       {"executor", scheduler::to_string(es)},
-                       {"root", ctx.root_direct() ? "direct" : "task"}};
+            };
+            cs.build = build_time;
+            cs.extra = Json{{"graph_strategy", runtime::to_string(gs)},
+                            {"executor", scheduler::to_string(es)},
+                            {"root", ctx.root_direct() ? "direct" : "task"}};
             if (spec.gc->annotated_build) {
-                extra["build_annotations_ns_per_task"] = per_task(spec.gc->annotated_build->median_ns);
-                extra["build_annotations_min_ns_per_task"] = per_task(spec.gc->annotated_build->min_ns);
+                cs.extra["build_annotations_ns_per_task"] = per_task(spec.gc->annotated_build->median_ns);
+                cs.extra["build_annotations_min_ns_per_task"] = per_task(spec.gc->annotated_build->min_ns);
             }
-            extra["compiled_edges"] = compiled.edge_count();
-            extra["levels"] = compiled.stats().levels;
-            report(one, "settee", label, std::move(timing), build_time, std::move(extra));
-            if (!spec.settee->trace_dir.empty()) write_trace(one, compiled, *exec, gs, es);
+            cs.extra["compiled_edges"] = st->compiled.edge_count();
+            cs.extra["levels"] = st->compiled.stats().levels;
+            if (!spec.settee->trace_dir.empty())
+                cs.after = [spec, st, exec, gs, es, threads, checker = cs.checker](Record&) {
+                    write_trace(spec, *st, *checker, *exec, gs, es, threads);
+                };
+            add_contender(spec, std::move(cs), out);
         }
     }
 }

@@ -16,12 +16,19 @@
 // that would turn every task into a cross-core cache-line transfer. The counters are relaxed
 // atomics so that a broken runtime is a detected failure, not undefined behaviour; the runtimes'
 // own synchronisation provides the happens-before that makes the values meaningful.
+//
+// Every configuration (a runtime with a strategy at a thread count) becomes a Contender of the
+// harness (bench_common.hpp) with its own Checker; the contenders of one (shape, size, threads)
+// are built together and their repetitions run round-robin (run_contenders), so load from
+// outside hits them alike. A repetition replays the graph k times (small graphs: enough replays
+// to cover --min-tasks-per-rep tasks, within --rep-budget-ms); the reported times are per replay.
 #pragma once
 
 #include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -53,20 +60,17 @@ struct TaskBody {
     }
 };
 
-/// Per-configuration state: one counter per task, reset between configurations.
+/// Per-configuration state: one counter per task. Main thread only, between replays.
 class Checker {
 public:
-    explicit Checker(const runtime::SyntheticGraph& graph, const runtime::BusyWork& work);
-
-    /// Zeroes the counters (before each runtime/strategy/thread-count configuration).
-    void reset() noexcept;
+    Checker(const runtime::SyntheticGraph& graph, const runtime::BusyWork& work);
 
     /// The body to run on every task.
     [[nodiscard]] TaskBody body() noexcept;
 
-    /// After a repetition of `replays` replays: checks every count and the violation counter.
-    /// Returns the task count when everything is right; otherwise prints the first bad task to
-    /// stderr and returns a value with the top bit set (the Reporter then aborts).
+    /// After `replays` more replays: checks every count and the violation counter. Returns the
+    /// task count when everything is right; otherwise prints the first bad task to stderr and
+    /// returns a value with the top bit set (the Reporter then aborts).
     std::uint64_t finish_rep(unsigned replays, const char* who);
 
 private:
@@ -87,9 +91,7 @@ struct BuildTiming {
     double cold_ns = -1;
 };
 
-/// One benchmark instance: the graph, a topological order, and how often to replay it per
-/// timed repetition (small graphs are replayed several times so a repetition is not dominated
-/// by the clock and the first wake-up).
+/// One benchmark instance: the graph, a topological order, and how the repetitions are sized.
 struct GraphCase {
     runtime::SyntheticGraph graph;
     std::vector<std::uint32_t> order;
@@ -103,12 +105,31 @@ struct GraphCase {
     mutable std::optional<BuildTiming> annotated_build;
 };
 
-/// Per-replay wall times (each repetition's time divided by its replays) and their results.
-struct ReplayTiming {
-    Timing timing;
-    unsigned replays_per_rep = 1;
+/// Options of the settee runner (graph_settee.cpp).
+struct SetteeOptions {
+    /// Graph strategies to run on the first selected executor strategy.
+    std::vector<std::string> graph_strategies{"fine", "coarse", "static", "affinity"};
+    /// Graph strategies to run on the other executor strategies.
+    std::vector<std::string> other_executor_strategies{"fine"};
+    /// Tasks per cluster for the coarse strategy (consecutive runs of a topological order).
+    std::uint32_t cluster_tasks = 64;
+    /// Graphs larger than this are not also built from annotations (that build is timed only).
+    std::uint32_t annotation_build_max_tasks = 200000;
+    /// If not empty: a folder where one traced replay of each settee configuration is written
+    /// as Chrome Trace Event JSON (after the timed repetitions; not timed).
+    std::string trace_dir;
 };
 
+/// Adds the settee runner's options to the graph subcommand.
+void add_settee_options(CLI::App& sub, SetteeOptions& options);
+
+/// The (shape, size, thread count) the contenders being built are for.
+struct RunSpec {
+    BenchContext* ctx = nullptr;
+    const SetteeOptions* settee = nullptr;
+    const GraphCase* gc = nullptr;
+    unsigned threads = 1;
+};
 
 /// Makes the heap predictable for the whole graph subcommand (glibc: every allocation from the
 /// main heap, no automatic trimming), so that a freed graph's memory stays mapped and a rebuild
@@ -142,80 +163,38 @@ BuildTiming time_builds(double cold_ns, Build&& build_spare, Destroy&& destroy_s
     return {ns[ns.size() / 2], ns.front(), cold_ns};
 }
 
-/// Options of the settee runner (graph_settee.cpp).
-struct SetteeOptions {
-    /// Graph strategies to run on the first selected executor strategy.
-    std::vector<std::string> graph_strategies{"fine", "coarse", "static", "affinity"};
-    /// Graph strategies to run on the other executor strategies.
-    std::vector<std::string> other_executor_strategies{"fine"};
-    /// Tasks per cluster for the coarse strategy (consecutive runs of a topological order).
-    std::uint32_t cluster_tasks = 64;
-    /// Graphs larger than this are not also built from annotations (that build is timed only).
-    std::uint32_t annotation_build_max_tasks = 200000;
-    /// If not empty: a folder where one traced replay of each settee configuration is written
-    /// as Chrome Trace Event JSON (after the timed repetitions; not timed).
-    std::string trace_dir;
-};
-
-/// Adds the settee runner's options to the graph subcommand.
-void add_settee_options(CLI::App& sub, SetteeOptions& options);
-
-/// One configuration to run and report.
-struct RunSpec {
-    BenchContext* ctx = nullptr;
-    const SetteeOptions* settee = nullptr;
-    const GraphCase* gc = nullptr;
-    Checker* checker = nullptr;
+/// What a runner hands to add_contender for one configuration.
+struct ContenderSpec {
+    std::string runtime;   ///< settee, tbb, omp, serial
+    std::string strategy;  ///< the construct or strategy label
     unsigned threads = 1;
-    unsigned reps = 1;
+    std::shared_ptr<Checker> checker;  ///< the configuration's own counters
+    /// One replay of the graph (capturing whatever resources it needs by shared_ptr).
+    std::function<void()> replay;
+    BuildTiming build;     ///< how long building took (median_ns < 0: no build step)
+    Json extra = Json::object();
+    /// Called once after the timed repetitions, before the record is reported (traces).
+    std::function<void(Record&)> after;
 };
 
-/// Fills the standard parts of a record (bench, shape, sizes, per-replay timing) and reports it.
-/// `build.median_ns` < 0: nothing is built ahead of the replays (no build_ns_per_task field).
-void report(const RunSpec& spec, const std::string& runtime, const std::string& strategy, ReplayTiming timing,
-            BuildTiming build, Json extra = Json::object());
+/// Sizes the configuration's repetitions (two untimed, validated replays: the faster one decides
+/// how many replays a repetition holds), then appends its Contender to `out`. The contender
+/// reports per-replay times and the graph fields (shape, edges, cost, seed, replays_per_rep,
+/// replays_per_s, build_*).
+void add_contender(const RunSpec& spec, ContenderSpec cs, std::vector<Contender>& out);
 
-/// Calls the Checker after `replays` replays done outside measure(); aborts on a failure (the
-/// Checker has printed what went wrong).
-void check_or_abort(const RunSpec& spec, unsigned replays, const char* who);
+/// Runs `replays` more replays' worth of checks on `checker` outside the timed repetitions
+/// (traced runs); aborts on a failure (the Checker has printed what went wrong).
+void check_or_abort(const GraphCase& gc, Checker& checker, unsigned replays, const char* who);
 
-/// Times `replay()` (one replay of the graph): two replays to size the repetitions, then
-/// measure()'s warm-up and spec.reps timed repetitions of k replays each, validated by the
-/// Checker after each.
-template <class Replay>
-ReplayTiming time_replays(const RunSpec& spec, const char* who, Replay&& replay) {
-    spec.checker->reset();
-    // The faster of two replays sizes the repetitions (the first may start threads).
-    double replay_ns = 0;
-    for (int i = 0; i < 2; ++i) {
-        const auto t0 = std::chrono::steady_clock::now();
-        replay();
-        const double ns = std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
-        replay_ns = i == 0 ? ns : std::min(replay_ns, ns);
-    }
-    check_or_abort(spec, 2, who);
-    const double fit = spec.gc->rep_budget_ns / std::max(replay_ns, 1.0);
-    const unsigned k = std::max(1u, std::min(spec.gc->max_replays_per_rep, static_cast<unsigned>(std::min(fit, 1e9))));
-    ReplayTiming out;
-    out.replays_per_rep = k;
-    out.timing = measure(
-        spec.reps, [] {},
-        [&] {
-            for (unsigned i = 0; i < k; ++i) replay();
-        },
-        [&] { return spec.checker->finish_rep(k, who); });
-    for (double& ns : out.timing.rep_ns) ns /= k;
-    return out;
-}
-
-// ---- the runtimes (one file each) ----
-void run_serial(const RunSpec& spec);    // graph_main.cpp
-void run_settee(const RunSpec& spec);    // graph_settee.cpp: every selected strategy
+// ---- the runtimes (one file each): each appends its configurations to `out` ----
+void add_serial(const RunSpec& spec, std::vector<Contender>& out);  // graph_main.cpp
+void add_settee(const RunSpec& spec, std::vector<Contender>& out);  // graph_settee.cpp: every selected strategy
 #ifdef SETTEE_BENCH_HAS_TBB
-void run_tbb(const RunSpec& spec);       // graph_tbb.cpp
+void add_tbb(const RunSpec& spec, std::vector<Contender>& out);  // graph_tbb.cpp
 #endif
 #ifdef SETTEE_BENCH_HAS_OMP
-void run_omp(const RunSpec& spec);       // graph_omp.cpp
+void add_omp(const RunSpec& spec, std::vector<Contender>& out);  // graph_omp.cpp
 #endif
 
 }  // namespace settee::bench::graph

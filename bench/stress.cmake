@@ -1,5 +1,6 @@
-# bench/stress.cmake — settee-stress, the runtime's stress tester (bench/settee_stress.cpp), and
-# its short ctest. Included by bench/CMakeLists.txt after CLI11 was found.
+# bench/stress.cmake — settee-stress, the runtime's stress tester (bench/settee_stress.cpp), its
+# short ctest, and the smoke ctest of `settee-bench graph`. Included by bench/CMakeLists.txt after
+# CLI11 was found and the settee-bench target exists.
 #
 #   build/bin/settee-stress --seconds S [--seed X] [--threads T] [--iterations N]
 #
@@ -21,4 +22,14 @@ endif()
 if(SETTEE_BUILD_TESTS)
   add_test(NAME settee-stress-short COMMAND settee-stress --seconds 20)
   set_tests_properties(settee-stress-short PROPERTIES LABELS "stress-short" TIMEOUT 120)
+endif()
+
+# The graph subcommand's smoke run (it lives here, beside the other runtime-level check): every
+# shape at a few hundred tasks on every runtime and strategy at 1, 2 and 4 threads, each replay
+# validated (exactly once, after its predecessors); a wrong result aborts settee-bench.
+if(SETTEE_BUILD_TESTS)
+  add_test(NAME settee-bench-graph-smoke
+           COMMAND settee-bench graph --tasks 300 --min-tasks-per-rep 300 --reps 1 --threads 1,2,4 --json
+                   --budget 0)
+  set_tests_properties(settee-bench-graph-smoke PROPERTIES LABELS "bench" TIMEOUT 120)
 endif()

@@ -221,9 +221,11 @@ void Reporter::finish() {
 namespace {
 double run_once(Contender& c) {
     if (c.prepare) c.prepare();
+    if (c.before) c.before();
     const auto t0 = std::chrono::steady_clock::now();
     std::uint64_t result = c.run();
     const auto t1 = std::chrono::steady_clock::now();
+    if (c.after) c.after();
     if (c.finish) result = c.finish();
     c.record.timing.results.push_back(result);
     return std::chrono::duration<double, std::nano>(t1 - t0).count();

@@ -139,6 +139,7 @@ struct Contender {
     std::function<void()> prepare;          ///< untimed, before each run; may be empty
     std::function<std::uint64_t()> run;     ///< timed; returns the result unless `finish` is set
     std::function<std::uint64_t()> finish;  ///< untimed, after each run: the result; may be empty
+    std::function<void()> before, after;    ///< untimed, right around each run (counters); may be empty
     std::function<void(Record&)> annotate;  ///< after the last repetition: add extras; may be empty
 };
 

@@ -370,24 +370,35 @@ private:
                 Contender c = contender(bench, "settee", scheduler::to_string(s),
                                         s == scheduler::Strategy::serial ? 1 : threads, tasks, expected);
                 c.run = [this, exec, body = b.settee(*exec)] { return run_root(ctx_, *exec, body); };
-                c.annotate = [this, exec](Record& r) {
-                    // Per repetition (warm-up included): steals, and how often and how long the
-                    // background workers slept (worker 0 is the calling thread's slot).
-                    std::uint64_t steals = 0, parks = 0, idle_ns = 0;
+                // Scheduler counters over the runs (warm-up included), taken right around each
+                // run so the pauses between repetitions do not count: steals, and how often the
+                // background workers went to sleep during a run (slot 0 is the calling thread's).
+                struct Counters {
+                    std::uint64_t steals = 0, parks = 0;
+                };
+                auto total = std::make_shared<Counters>(), mark = std::make_shared<Counters>();
+                const auto read = [exec] {
+                    Counters k;
                     const auto stats = exec->worker_stats();
                     for (std::size_t w = 0; w < stats.size(); ++w) {
-                        steals += stats[w].steals;
+                        k.steals += stats[w].steals;
                         if (w == 0) continue;
-                        parks += stats[w].parks;
-                        idle_ns += stats[w].idle_ns;
+                        k.parks += stats[w].parks;
                     }
-                    const std::uint64_t runs = r.timing.rep_ns.size() + 1;
+                    return k;
+                };
+                c.before = [read, mark] { *mark = read(); };
+                c.after = [read, mark, total] {
+                    const Counters now = read();
+                    total->steals += now.steals - mark->steals;
+                    total->parks += now.parks - mark->parks;
+                };
+                c.annotate = [this, total, threads](Record& r) {
+                    const double runs = static_cast<double>(r.timing.rep_ns.size() + 1);
+                    const auto round1 = [](double v) { return std::round(v * 10) / 10; };
                     r.extra["root"] = ctx_.options().root;
-                    r.extra["steals_per_rep"] = steals / runs;
-                    if (stats.size() > 1) {
-                        r.extra["worker_parks_per_rep"] = parks / runs;
-                        r.extra["worker_idle_ms_per_rep"] = std::round(static_cast<double>(idle_ns) / runs / 1e3) / 1e3;
-                    }
+                    r.extra["steals_per_rep"] = round1(static_cast<double>(total->steals) / runs);
+                    if (threads > 1) r.extra["worker_parks_per_rep"] = round1(static_cast<double>(total->parks) / runs);
                 };
                 add(std::move(c));
             }

@@ -300,6 +300,12 @@ void BenchContext::add_common_options(CLI::App& app) {
         ->delimiter(',')
         ->check(CLI::IsMember({"settee", "tbb", "omp", "serial"}))
         ->capture_default_str();
+    app.add_option("--fences", options_.fences,
+                   "Work-stealing deque fences, comma-separated: asym (the default executor: fence-free "
+                   "pops, a process-wide barrier per steal) and/or sym (a fence in every pop and steal)")
+        ->delimiter(',')
+        ->check(CLI::IsMember({"asym", "sym"}))
+        ->capture_default_str();
     app.add_option("--root", options_.root,
                    "How the settee root runs: task (forked and joined from the main thread) or direct "
                    "(called on the main thread)")
@@ -346,12 +352,28 @@ bool BenchContext::wants(std::string_view runtime) const {
     return std::find(options_.runtimes.begin(), options_.runtimes.end(), runtime) != options_.runtimes.end();
 }
 
-std::unique_ptr<scheduler::Executor> BenchContext::make_executor(scheduler::Strategy strategy,
-                                                                 unsigned threads) const {
+std::unique_ptr<scheduler::Executor> BenchContext::make_executor(scheduler::Strategy strategy, unsigned threads,
+                                                                 bool asymmetric_fences) const {
     scheduler::Options o;
     o.strategy = strategy;
     o.threads = threads;
+    o.asymmetric_fences = asymmetric_fences;
     return scheduler::make_executor(o);
+}
+
+std::vector<BenchContext::SetteeConfig> BenchContext::settee_configs() const {
+    std::vector<SetteeConfig> out;
+    for (const scheduler::Strategy s : strategies_) {
+        const bool stealing =
+            s == scheduler::Strategy::work_stealing || s == scheduler::Strategy::work_stealing_locality;
+        if (!stealing) {
+            out.push_back({s, true, scheduler::to_string(s)});
+            continue;
+        }
+        for (const std::string& f : options_.fences)
+            out.push_back({s, f == "asym", std::string(scheduler::to_string(s)) + (f == "asym" ? "" : "/sym-fences")});
+    }
+    return out;
 }
 
 bool BenchContext::skip_serial_strategy(scheduler::Strategy s, unsigned threads) const {

@@ -186,6 +186,7 @@ struct CommonOptions {
     double budget_s = 10;                  ///< cap on one configuration's timed repetitions; 0: none
     std::vector<std::string> strategies;   ///< settee strategies; default all four
     std::vector<std::string> runtimes;     ///< settee, tbb, omp, serial; default all
+    std::vector<std::string> fences{"asym"};  ///< work-stealing deque fences to run: asym, sym
     std::string root = "task";             ///< how the settee root runs: "task" or "direct"
     bool sequential = false;               ///< run_contenders: no interleaving
     bool table = false;
@@ -220,8 +221,19 @@ public:
     [[nodiscard]] const std::vector<scheduler::Strategy>& strategies() const noexcept { return strategies_; }
 
     /// A settee executor for one configuration (`threads` counts the calling thread's slot).
-    [[nodiscard]] std::unique_ptr<scheduler::Executor> make_executor(scheduler::Strategy strategy,
-                                                                     unsigned threads) const;
+    /// `asymmetric_fences`: Options::asymmetric_fences (work stealing only).
+    [[nodiscard]] std::unique_ptr<scheduler::Executor> make_executor(scheduler::Strategy strategy, unsigned threads,
+                                                                     bool asymmetric_fences = true) const;
+
+    /// The settee configurations --strategy and --fences select: each strategy once, and the
+    /// work-stealing ones once per --fences value. `name` is the row's strategy field: the
+    /// strategy's name, with "/sym-fences" appended for symmetric fences.
+    struct SetteeConfig {
+        scheduler::Strategy strategy;
+        bool asymmetric_fences;
+        std::string name;
+    };
+    [[nodiscard]] std::vector<SetteeConfig> settee_configs() const;
 
     /// Whether the serial strategy is worth running at `threads` (it ignores the count: only once,
     /// at the smallest requested count).

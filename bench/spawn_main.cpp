@@ -363,18 +363,19 @@ private:
             add(std::move(c));
         }
         if (ctx_.wants("settee")) {
-            for (const scheduler::Strategy s : ctx_.strategies()) {
+            for (const auto& cfg : ctx_.settee_configs()) {
+                const scheduler::Strategy s = cfg.strategy;
                 if (ctx_.skip_serial_strategy(s, threads)) continue;
-                std::shared_ptr<scheduler::Executor> exec = ctx_.make_executor(s, threads);
+                std::shared_ptr<scheduler::Executor> exec = ctx_.make_executor(s, threads, cfg.asymmetric_fences);
                 exec->reset_stats();
-                Contender c = contender(bench, "settee", scheduler::to_string(s),
-                                        s == scheduler::Strategy::serial ? 1 : threads, tasks, expected);
+                Contender c = contender(bench, "settee", cfg.name, s == scheduler::Strategy::serial ? 1 : threads,
+                                        tasks, expected);
                 c.run = [this, exec, body = b.settee(*exec)] { return run_root(ctx_, *exec, body); };
                 // Scheduler counters over the runs (warm-up included), taken right around each
                 // run so the pauses between repetitions do not count: steals, and how often the
                 // background workers went to sleep during a run (slot 0 is the calling thread's).
                 struct Counters {
-                    std::uint64_t steals = 0, parks = 0;
+                    std::uint64_t steals = 0, attempts = 0, parks = 0;
                 };
                 auto total = std::make_shared<Counters>(), mark = std::make_shared<Counters>();
                 const auto read = [exec] {
@@ -382,6 +383,7 @@ private:
                     const auto stats = exec->worker_stats();
                     for (std::size_t w = 0; w < stats.size(); ++w) {
                         k.steals += stats[w].steals;
+                        k.attempts += stats[w].steal_attempts;
                         if (w == 0) continue;
                         k.parks += stats[w].parks;
                     }
@@ -391,6 +393,7 @@ private:
                 c.after = [read, mark, total] {
                     const Counters now = read();
                     total->steals += now.steals - mark->steals;
+                    total->attempts += now.attempts - mark->attempts;
                     total->parks += now.parks - mark->parks;
                 };
                 c.annotate = [this, total, threads](Record& r) {
@@ -398,6 +401,7 @@ private:
                     const auto round1 = [](double v) { return std::round(v * 10) / 10; };
                     r.extra["root"] = ctx_.options().root;
                     r.extra["steals_per_rep"] = round1(static_cast<double>(total->steals) / runs);
+                    r.extra["steal_attempts_per_rep"] = round1(static_cast<double>(total->attempts) / runs);
                     if (threads > 1) r.extra["worker_parks_per_rep"] = round1(static_cast<double>(total->parks) / runs);
                 };
                 add(std::move(c));

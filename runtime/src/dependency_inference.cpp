@@ -7,8 +7,304 @@
 
 namespace settee::runtime::detail {
 
-DependencyInference::DependencyInference(std::uint32_t tasks, std::uint32_t buffers)
-    : segments_(buffers), stamp_(tasks, std::numeric_limits<std::uint32_t>::max()) {}
+DependencyInference::DependencyInference(std::uint32_t tasks, std::uint32_t buffers, std::size_t accesses_hint)
+    : trees_(buffers), stamp_(tasks, std::numeric_limits<std::uint32_t>::max()) {
+    // Reserving only maps address space: pages are touched as the pools fill.
+    nodes_.reserve(accesses_hint);
+    edges_.reserve(accesses_hint);
+    leaves_.reserve(accesses_hint / (kLeaf / 2) + buffers);
+}
+
+// ---- the segment tree ------------------------------------------------------------------------
+
+std::int32_t DependencyInference::new_leaf() {
+    if (!free_leaves_.empty()) {
+        const std::int32_t k = free_leaves_.back();
+        free_leaves_.pop_back();
+        Leaf& l = leaves_[static_cast<std::size_t>(k)];
+        l.n = 0;
+        l.prev = l.next = l.parent = -1;
+        return k;
+    }
+    leaves_.emplace_back();
+    return static_cast<std::int32_t>(leaves_.size() - 1);
+}
+
+std::int32_t DependencyInference::new_inner() {
+    if (!free_inners_.empty()) {
+        const std::int32_t k = free_inners_.back();
+        free_inners_.pop_back();
+        Inner& in = inners_[static_cast<std::size_t>(k)];
+        in.n = 0;
+        in.parent = -1;
+        return k;
+    }
+    inners_.emplace_back();
+    return static_cast<std::int32_t>(inners_.size() - 1);
+}
+
+namespace {
+template <class Node>
+std::int32_t child_index(const Node& in, std::int32_t child) {
+    std::int32_t c = 0;
+    while (in.child[c] != child) ++c;
+    return c;
+}
+}  // namespace
+
+DependencyInference::Cursor DependencyInference::lookup(Tree& t, std::uint64_t x) {
+    if (t.root < 0) return {};
+    const auto in_leaf = [&](std::int32_t k) {
+        const Leaf& l = leaves_[static_cast<std::size_t>(k)];
+        const auto idx = static_cast<std::int32_t>(
+            std::partition_point(l.seg, l.seg + l.n, [x](const Segment& s) { return s.end <= x; }) - l.seg);
+        ++work_count_;
+        t.finger = k;
+        if (idx == l.n && l.next >= 0) return Cursor{l.next, 0};
+        return Cursor{k, idx};
+    };
+    // The finger answers when x is within its leaf, or just past it and before the next leaf's
+    // first segment ends (segments of earlier leaves all end at or before this leaf's first begin).
+    if (t.finger >= 0) {
+        const Leaf& l = leaves_[static_cast<std::size_t>(t.finger)];
+        if (l.seg[0].begin <= x) {
+            if (x < l.seg[l.n - 1].end) return in_leaf(t.finger);
+            if (l.next < 0) return {t.finger, l.n};
+            if (leaves_[static_cast<std::size_t>(l.next)].seg[0].end > x) {
+                t.finger = l.next;
+                return {l.next, 0};
+            }
+        }
+    }
+    std::int32_t node = t.root;
+    bool leaf = t.root_is_leaf;
+    while (!leaf) {
+        const Inner& in = inners_[static_cast<std::size_t>(node)];
+        // The last child whose smallest begin is <= x (the first child when none is).
+        const auto c = std::upper_bound(in.key + 1, in.key + in.n, x) - (in.key + 1);
+        ++work_count_;
+        leaf = in.leaf_children;
+        node = in.child[c];
+    }
+    return in_leaf(node);
+}
+
+DependencyInference::Cursor DependencyInference::next(Cursor c) const noexcept {
+    const Leaf& l = leaves_[static_cast<std::size_t>(c.leaf)];
+    ++c.idx;
+    if (c.idx >= l.n && l.next >= 0) return {l.next, 0};
+    return c;
+}
+
+void DependencyInference::fix_key(std::int32_t node, bool is_leaf, std::uint64_t key) {
+    for (std::int32_t p = parent_of(node, is_leaf); p >= 0;) {
+        Inner& in = inners_[static_cast<std::size_t>(p)];
+        const std::int32_t c = child_index(in, node);
+        work_count_ += 1;
+        in.key[c] = key;
+        if (c != 0) return;
+        node = p;
+        p = in.parent;
+    }
+}
+
+void DependencyInference::set(Cursor c, const Segment& s) {
+    Segment& d = seg(c);
+    const bool new_first = c.idx == 0 && d.begin != s.begin;
+    d = s;
+    ++work_count_;
+    if (new_first) fix_key(c.leaf, true, s.begin);
+}
+
+void DependencyInference::insert_child(Tree& t, std::int32_t parent, std::int32_t after, std::int32_t child,
+                                       std::uint64_t key) {
+    auto put = [&](std::int32_t p, std::int32_t pos) {
+        Inner& in = inners_[static_cast<std::size_t>(p)];
+        std::copy_backward(in.key + pos, in.key + in.n, in.key + in.n + 1);
+        std::copy_backward(in.child + pos, in.child + in.n, in.child + in.n + 1);
+        work_count_ += static_cast<std::uint64_t>(in.n - pos) + 1;
+        in.key[pos] = key;
+        in.child[pos] = child;
+        ++in.n;
+        parent_of(child, in.leaf_children) = p;
+    };
+    std::int32_t pos = child_index(inners_[static_cast<std::size_t>(parent)], after) + 1;
+    if (inners_[static_cast<std::size_t>(parent)].n < kInner) {
+        put(parent, pos);
+        return;
+    }
+    // Split: the upper half (or, when appending at the end, nothing) moves to a new sibling.
+    const std::int32_t q = new_inner();
+    Inner& a = inners_[static_cast<std::size_t>(parent)];
+    Inner& b = inners_[static_cast<std::size_t>(q)];
+    const std::int32_t h = pos == kInner ? kInner : kInner / 2;
+    b.leaf_children = a.leaf_children;
+    b.n = a.n - h;
+    std::copy(a.key + h, a.key + a.n, b.key);
+    std::copy(a.child + h, a.child + a.n, b.child);
+    for (std::int32_t k = 0; k < b.n; ++k) parent_of(b.child[k], b.leaf_children) = q;
+    work_count_ += static_cast<std::uint64_t>(b.n);
+    a.n = h;
+    if (pos >= h)
+        put(q, pos - h);
+    else
+        put(parent, pos);
+    const std::uint64_t qkey = inners_[static_cast<std::size_t>(q)].key[0];
+    const std::int32_t grand = inners_[static_cast<std::size_t>(parent)].parent;
+    if (grand >= 0) {
+        insert_child(t, grand, parent, q, qkey);
+    } else {
+        const std::int32_t r = new_inner();
+        Inner& root = inners_[static_cast<std::size_t>(r)];
+        root.leaf_children = false;
+        root.n = 2;
+        root.key[0] = inners_[static_cast<std::size_t>(parent)].key[0];
+        root.child[0] = parent;
+        root.key[1] = qkey;
+        root.child[1] = q;
+        inners_[static_cast<std::size_t>(parent)].parent = r;
+        inners_[static_cast<std::size_t>(q)].parent = r;
+        t.root = r;
+        t.root_is_leaf = false;
+    }
+}
+
+void DependencyInference::remove_child(Tree& t, std::int32_t parent, std::int32_t child) {
+    Inner& in = inners_[static_cast<std::size_t>(parent)];
+    const std::int32_t c = child_index(in, child);
+    std::copy(in.key + c + 1, in.key + in.n, in.key + c);
+    std::copy(in.child + c + 1, in.child + in.n, in.child + c);
+    work_count_ += static_cast<std::uint64_t>(in.n - c);
+    --in.n;
+    if (in.n == 0) {
+        if (in.parent < 0)
+            t.root = -1;
+        else
+            remove_child(t, in.parent, parent);
+        free_inners_.push_back(parent);
+        return;
+    }
+    if (c == 0) fix_key(parent, false, in.key[0]);
+    if (in.parent < 0 && in.n == 1) {
+        // A root with one child: the child becomes the root.
+        t.root = in.child[0];
+        t.root_is_leaf = in.leaf_children;
+        parent_of(t.root, t.root_is_leaf) = -1;
+        free_inners_.push_back(parent);
+    }
+}
+
+DependencyInference::Cursor DependencyInference::insert(Tree& t, Cursor c, const Segment& s) {
+    if (t.root < 0) {
+        const std::int32_t k = new_leaf();
+        Leaf& l = leaves_[static_cast<std::size_t>(k)];
+        l.seg[0] = s;
+        l.n = 1;
+        t.root = t.last = t.finger = k;
+        t.root_is_leaf = true;
+        ++work_count_;
+        return {k, 0};
+    }
+    std::int32_t target = c.leaf;
+    std::int32_t i = c.idx;
+    std::int32_t right = -1;
+    if (leaves_[static_cast<std::size_t>(target)].n == kLeaf) {
+        // Split: the upper half (or, when appending at the very end, nothing) moves to a new
+        // right sibling, linked into the parent once it holds its first segment.
+        right = new_leaf();
+        Leaf& l = leaves_[static_cast<std::size_t>(c.leaf)];
+        Leaf& r = leaves_[static_cast<std::size_t>(right)];
+        const std::int32_t h = i == kLeaf ? kLeaf : kLeaf / 2;
+        std::copy(l.seg + h, l.seg + l.n, r.seg);
+        r.n = l.n - h;
+        l.n = h;
+        work_count_ += static_cast<std::uint64_t>(r.n);
+        r.prev = c.leaf;
+        r.next = l.next;
+        if (l.next >= 0)
+            leaves_[static_cast<std::size_t>(l.next)].prev = right;
+        else
+            t.last = right;
+        l.next = right;
+        if (i >= h) {
+            target = right;
+            i -= h;
+        }
+    }
+    Leaf& l = leaves_[static_cast<std::size_t>(target)];
+    std::copy_backward(l.seg + i, l.seg + l.n, l.seg + l.n + 1);
+    work_count_ += static_cast<std::uint64_t>(l.n - i) + 1;
+    l.seg[i] = s;
+    ++l.n;
+    if (i == 0) fix_key(target, true, s.begin);  // no-op for a right sibling not linked yet
+    if (right >= 0) {
+        const std::uint64_t key = leaves_[static_cast<std::size_t>(right)].seg[0].begin;
+        const std::int32_t p = leaves_[static_cast<std::size_t>(c.leaf)].parent;
+        if (p >= 0) {
+            insert_child(t, p, c.leaf, right, key);
+        } else {
+            const std::int32_t root = new_inner();
+            Inner& in = inners_[static_cast<std::size_t>(root)];
+            in.leaf_children = true;
+            in.n = 2;
+            in.key[0] = leaves_[static_cast<std::size_t>(c.leaf)].seg[0].begin;
+            in.child[0] = c.leaf;
+            in.key[1] = key;
+            in.child[1] = right;
+            leaves_[static_cast<std::size_t>(c.leaf)].parent = root;
+            leaves_[static_cast<std::size_t>(right)].parent = root;
+            t.root = root;
+            t.root_is_leaf = false;
+        }
+    }
+    return {target, i};
+}
+
+DependencyInference::Cursor DependencyInference::erase(Tree& t, Cursor c) {
+    Leaf& l = leaves_[static_cast<std::size_t>(c.leaf)];
+    std::copy(l.seg + c.idx + 1, l.seg + l.n, l.seg + c.idx);
+    work_count_ += static_cast<std::uint64_t>(l.n - c.idx);
+    --l.n;
+    if (l.n == 0) {
+        const std::int32_t prev = l.prev, next = l.next;
+        if (prev >= 0) leaves_[static_cast<std::size_t>(prev)].next = next;
+        if (next >= 0)
+            leaves_[static_cast<std::size_t>(next)].prev = prev;
+        else
+            t.last = prev;
+        if (t.finger == c.leaf) t.finger = -1;
+        if (l.parent < 0)
+            t.root = -1;
+        else
+            remove_child(t, l.parent, c.leaf);
+        free_leaves_.push_back(c.leaf);
+        if (next >= 0) return {next, 0};
+        if (prev >= 0) return {prev, leaves_[static_cast<std::size_t>(prev)].n};
+        return {};
+    }
+    if (c.idx == 0) fix_key(c.leaf, true, l.seg[0].begin);
+    if (c.idx == l.n && l.next >= 0) return {l.next, 0};
+    return c;
+}
+
+std::vector<std::pair<std::uint64_t, std::uint64_t>> DependencyInference::segments(std::uint32_t buffer) const {
+    std::vector<std::pair<std::uint64_t, std::uint64_t>> out;
+    const Tree& t = trees_[buffer];
+    if (t.root < 0) return out;
+    std::int32_t node = t.root;
+    for (bool leaf = t.root_is_leaf; !leaf;) {
+        const Inner& in = inners_[static_cast<std::size_t>(node)];
+        leaf = in.leaf_children;
+        node = in.child[0];
+    }
+    for (; node >= 0; node = leaves_[static_cast<std::size_t>(node)].next) {
+        const Leaf& l = leaves_[static_cast<std::size_t>(node)];
+        for (std::int32_t k = 0; k < l.n; ++k) out.emplace_back(l.seg[k].begin, l.seg[k].end);
+    }
+    return out;
+}
+
+// ---- the rules -------------------------------------------------------------------------------
 
 void DependencyInference::depend_on_list(std::int32_t head) {
     for (std::int32_t k = head; k >= 0; k = nodes_[static_cast<std::size_t>(k)].next)
@@ -54,33 +350,45 @@ void DependencyInference::access(std::uint32_t buffer, std::uint64_t begin, std:
                       : (a == Access::accumulate && o == AccumulateOrder::relaxed) ? Kind::relaxed
                                                                                    : Kind::write;
     ConsMemo readers_memo, frontier_memo;
-    std::vector<Segment>& v = segments_[buffer];
+    Tree& t = trees_[buffer];
 
-    // Fast path: the whole range is exactly one existing segment (whole-buffer handles).
-    auto first = std::partition_point(v.begin(), v.end(), [&](const Segment& s) { return s.end <= begin; });
-    if (first != v.end() && first->begin == begin && first->end == end) {
-        apply(*first, kind, readers_memo, frontier_memo);
-        return;
+    // Fast path: the whole range is exactly one existing segment (whole-buffer handles, and
+    // elements accessed again).
+    const Cursor first = lookup(t, begin);
+    if (!at_end(first)) {
+        Segment& s = seg(first);
+        if (s.begin == begin && s.end == end) {
+            apply(s, kind, readers_memo, frontier_memo);
+            return;
+        }
     }
 
-    // General case: rebuild the overlapped run of segments (plus one neighbour on each side, for
-    // merging) as pieces split at begin and end, gaps filled with untouched segments.
-    std::size_t i = static_cast<std::size_t>(first - v.begin());
-    std::size_t j = i;
-    while (j < v.size() && v[j].begin < end) ++j;
-    const std::size_t lo = i > 0 ? i - 1 : i;
-    const std::size_t hi = j < v.size() ? j + 1 : j;
-
+    // General case: the overlapped run of segments, plus one neighbour on each side (for
+    // merging), becomes pieces split at begin and end, gaps filled with untouched segments.
     work_.clear();
     inside_.clear();
     auto push = [&](const Segment& s, bool inside) {
         work_.push_back(s);
         inside_.push_back(inside ? 1 : 0);
     };
-    if (lo < i) push(v[lo], false);
+    Cursor start = first;
+    std::size_t old_len = 0;
+    if (first.leaf >= 0) {
+        if (first.idx > 0) {
+            start.idx = first.idx - 1;
+        } else if (const std::int32_t p = leaves_[static_cast<std::size_t>(first.leaf)].prev; p >= 0) {
+            start = {p, leaves_[static_cast<std::size_t>(p)].n - 1};
+        }
+        if (start.leaf != first.leaf || start.idx != first.idx) {
+            push(seg(start), false);
+            ++old_len;
+        }
+    }
     std::uint64_t pos = begin;
-    for (std::size_t k = i; k < j; ++k) {
-        Segment s = v[k];
+    Cursor k = first;
+    for (; !at_end(k) && seg(k).begin < end; k = next(k)) {
+        Segment s = seg(k);
+        ++old_len;
         if (s.begin < begin) {
             Segment left = s;
             left.end = begin;
@@ -111,33 +419,34 @@ void DependencyInference::access(std::uint32_t buffer, std::uint64_t begin, std:
         gap.end = end;
         push(gap, true);
     }
-    if (j < hi) push(v[j], false);
+    if (!at_end(k)) {
+        push(seg(k), false);
+        ++old_len;
+    }
+    work_count_ += work_.size();
 
-    for (std::size_t k = 0; k < work_.size(); ++k)
-        if (inside_[k]) apply(work_[k], kind, readers_memo, frontier_memo);
+    for (std::size_t p = 0; p < work_.size(); ++p)
+        if (inside_[p]) apply(work_[p], kind, readers_memo, frontier_memo);
 
     // Merge adjacent pieces with identical state.
     std::size_t out = 0;
-    for (std::size_t k = 1; k < work_.size(); ++k) {
-        if (work_[out].end == work_[k].begin && work_[out].same_state(work_[k]))
-            work_[out].end = work_[k].end;
+    for (std::size_t p = 1; p < work_.size(); ++p) {
+        if (work_[out].end == work_[p].begin && work_[out].same_state(work_[p]))
+            work_[out].end = work_[p].end;
         else
-            work_[++out] = work_[k];
+            work_[++out] = work_[p];
     }
     work_.resize(out + 1);
 
-    // Splice: v[lo, hi) becomes work_.
-    const std::size_t old_len = hi - lo;
-    if (work_.size() <= old_len) {
-        std::copy(work_.begin(), work_.end(), v.begin() + static_cast<std::ptrdiff_t>(lo));
-        v.erase(v.begin() + static_cast<std::ptrdiff_t>(lo + work_.size()),
-                v.begin() + static_cast<std::ptrdiff_t>(hi));
-    } else {
-        std::copy(work_.begin(), work_.begin() + static_cast<std::ptrdiff_t>(old_len),
-                  v.begin() + static_cast<std::ptrdiff_t>(lo));
-        v.insert(v.begin() + static_cast<std::ptrdiff_t>(hi), work_.begin() + static_cast<std::ptrdiff_t>(old_len),
-                 work_.end());
+    // Write back: the old run from `start` is overwritten, then the surplus inserted or erased.
+    Cursor w = start;
+    const std::size_t common = std::min(old_len, work_.size());
+    for (std::size_t p = 0; p < common; ++p) {
+        set(w, work_[p]);
+        w = next(w);
     }
+    for (std::size_t p = common; p < work_.size(); ++p) w = next(insert(t, w, work_[p]));
+    for (std::size_t p = work_.size(); p < old_len; ++p) w = erase(t, w);
 }
 
 void DependencyInference::unite(std::uint32_t a, std::uint32_t b) {

@@ -9,7 +9,7 @@
 // ordering between non-conflicting tasks beyond what transitivity implies, and cost about the
 // number of annotations, not their square.
 //
-// State. Per buffer, a sorted vector of disjoint segments covering the ranges touched so far.
+// State. Per buffer, an ordered set of disjoint segments covering the ranges touched so far.
 // Each segment holds three persistent singly linked lists (heads into one node pool, so a
 // segment split copies three integers, and lists are shared between the two halves):
 //
@@ -34,11 +34,36 @@
 // these edges, so reachability equals the transitive closure of conflicts (checked against a
 // brute-force reference in tests/runtime/inference_test.cpp).
 //
-// Cost. An access costs a binary search plus the segments it overlaps; adjacent pieces whose
-// lists end up identical are merged again (list nodes created for one access are shared across
-// its pieces, so equal states have equal heads). Edges into T are deduplicated with a stamp per
-// predecessor. Reading the frontier of a large relaxed group costs its size, per reader: those
-// edges are all needed.
+// The segment set. A B+-tree per buffer, its nodes from two pools shared by all buffers (vector
+// slots with free lists: no allocation per access once the pools have grown):
+//
+//   inner  [k0 | k1 | k2]        key = smallest segment begin of the child (k0 unused in search)
+//          /      |     \
+//   leaf [s s s]<->[s s]<->[s s s s]   up to kLeaf segments, sorted; leaves doubly linked
+//
+// Every edit is positional (a cursor = leaf + index): set a segment, insert before a cursor,
+// erase at a cursor. Keys are only for the descent; when a leaf's first segment changes, the
+// new begin is written up the parent chain while the node is its parent's first child. A full
+// leaf splits in half (or, when appending at the very end, starts a new leaf, so ascending
+// streams fill leaves completely); a full inner node splits likewise. An emptied node is
+// unlinked from its parent and returned to its pool; a root with one child is replaced by the
+// child. Underfull nodes are not merged: depth stays within log of the largest size the tree
+// ever had, which is what the compile of one graph needs.
+//
+// Access. A lookup first tries the buffer's finger (the leaf of its last lookup: ascending and
+// local streams stay there), then descends. An access whose range is exactly one segment edits
+// it in place. Otherwise the run of overlapped segments, plus one neighbour on each side, is
+// rebuilt as pieces split at begin and end (gaps become untouched pieces), the rule is applied
+// to the pieces inside, adjacent pieces with identical state are merged (list nodes created for
+// one access are shared across its pieces, so equal states have equal heads), and the run is
+// written back: overwritten in place, then the surplus inserted or erased.
+//
+// Cost. O(log S + k) per access for S segments in the buffer and k segments overlapped, each
+// leaf edit moving at most kLeaf segments; work() counts segments visited and moved, so tests
+// check the bound without timing. The k term is inherent: a read of a range fragmented into k
+// versions must look at each. Edges into T are deduplicated with a stamp per predecessor.
+// Reading the frontier of a large relaxed group costs its size, per reader: those edges are all
+// needed.
 //
 // Relaxed groups also feed a union-find over tasks: members of one group, and transitively of
 // groups sharing a member, form one exclusion class (a token at run time; an emission-order
@@ -57,7 +82,8 @@ class DependencyInference {
 public:
     using Edge = std::pair<std::uint32_t, std::uint32_t>;  // (pred, succ)
 
-    DependencyInference(std::uint32_t tasks, std::uint32_t buffers);
+    /// `accesses_hint`: expected number of accesses (sizes the pools up front; 0 if unknown).
+    DependencyInference(std::uint32_t tasks, std::uint32_t buffers, std::size_t accesses_hint = 0);
 
     /// Starts task t's accesses. Tasks come in strictly increasing order.
     void begin_task(std::uint32_t t) noexcept {
@@ -74,8 +100,16 @@ public:
     /// Representative of t's exclusion class (t itself when alone). Only if has_exclusion().
     [[nodiscard]] std::uint32_t find(std::uint32_t t) noexcept;
 
+    /// Segments and tree nodes visited or moved so far (for tests of the cost bound).
+    [[nodiscard]] std::uint64_t work() const noexcept { return work_count_; }
+    /// Segments currently held for `buffer`, in order, as (begin, end) (for tests).
+    [[nodiscard]] std::vector<std::pair<std::uint64_t, std::uint64_t>> segments(std::uint32_t buffer) const;
+
 private:
     enum class Kind : std::uint8_t { read, write, relaxed };
+
+    static constexpr std::int32_t kLeaf = 32;
+    static constexpr std::int32_t kInner = 32;
 
     struct Segment {
         std::uint64_t begin = 0;
@@ -89,6 +123,31 @@ private:
             return frontier == o.frontier && readers == o.readers && acc_base == o.acc_base && open == o.open;
         }
     };
+    struct Leaf {
+        Segment seg[kLeaf];
+        std::int32_t n = 0;
+        std::int32_t prev = -1;
+        std::int32_t next = -1;
+        std::int32_t parent = -1;  ///< inner node, -1 for the root
+    };
+    struct Inner {
+        std::uint64_t key[kInner];
+        std::int32_t child[kInner];
+        std::int32_t n = 0;
+        std::int32_t parent = -1;
+        bool leaf_children = true;
+    };
+    struct Tree {
+        std::int32_t root = -1;
+        bool root_is_leaf = true;
+        std::int32_t last = -1;    ///< last leaf
+        std::int32_t finger = -1;  ///< leaf of the last lookup
+    };
+    /// A position: segment idx of leaf; idx == n only in the last leaf (the end).
+    struct Cursor {
+        std::int32_t leaf = -1;
+        std::int32_t idx = 0;
+    };
     struct ListNode {
         std::uint32_t task;
         std::int32_t next;
@@ -99,6 +158,26 @@ private:
         std::int32_t old_head = -2;
         std::int32_t new_head = -1;
     };
+
+    // Tree primitives (dependency_inference.cpp).
+    Cursor lookup(Tree& t, std::uint64_t x);
+    [[nodiscard]] bool at_end(Cursor c) const noexcept {
+        return c.leaf < 0 || c.idx == leaves_[static_cast<std::size_t>(c.leaf)].n;
+    }
+    Segment& seg(Cursor c) noexcept { return leaves_[static_cast<std::size_t>(c.leaf)].seg[c.idx]; }
+    Cursor next(Cursor c) const noexcept;
+    void set(Cursor c, const Segment& s);
+    Cursor insert(Tree& t, Cursor c, const Segment& s);
+    Cursor erase(Tree& t, Cursor c);
+    std::int32_t new_leaf();
+    std::int32_t new_inner();
+    void fix_key(std::int32_t node, bool is_leaf, std::uint64_t key);
+    void insert_child(Tree& t, std::int32_t parent, std::int32_t after, std::int32_t child, std::uint64_t key);
+    void remove_child(Tree& t, std::int32_t parent, std::int32_t child);
+    std::int32_t& parent_of(std::int32_t node, bool is_leaf) noexcept {
+        return is_leaf ? leaves_[static_cast<std::size_t>(node)].parent
+                       : inners_[static_cast<std::size_t>(node)].parent;
+    }
 
     void apply(Segment& s, Kind kind, ConsMemo& readers_memo, ConsMemo& frontier_memo);
     void depend_on_list(std::int32_t head);
@@ -125,13 +204,18 @@ private:
     }
     void unite(std::uint32_t a, std::uint32_t b);
 
-    std::vector<std::vector<Segment>> segments_;
+    std::vector<Tree> trees_;
+    std::vector<Leaf> leaves_;
+    std::vector<Inner> inners_;
+    std::vector<std::int32_t> free_leaves_;
+    std::vector<std::int32_t> free_inners_;
     std::vector<ListNode> nodes_;
     std::vector<std::uint32_t> stamp_;
     std::vector<std::uint32_t> parent_;
     std::vector<Edge> edges_;
     std::vector<Segment> work_;
     std::vector<std::uint8_t> inside_;
+    std::uint64_t work_count_ = 0;
     std::uint32_t current_ = 0;
     std::int32_t single_ = -1;
 };

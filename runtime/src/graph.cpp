@@ -208,7 +208,7 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     EdgeList inferred;
     std::vector<std::uint32_t> exclusion_rep;
     if (!g.accesses.empty()) {
-        detail::DependencyInference inference(n, static_cast<std::uint32_t>(g.buffers.size()));
+        detail::DependencyInference inference(n, static_cast<std::uint32_t>(g.buffers.size()), g.accesses.size());
         std::uint32_t current = kNone;
         for (const detail::BuildAccess& a : g.accesses) {
             if (a.task != current) {

@@ -5,10 +5,14 @@
 // and no extra order (lost parallelism).
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <cstdint>
+#include <numeric>
 #include <random>
 #include <vector>
 
+// The inference itself, for its segment and work counters (the library is static).
+#include "../../runtime/src/dependency_inference.hpp"
 #include "settee/runtime/graph.hpp"
 
 using namespace settee::runtime;
@@ -275,4 +279,173 @@ TEST_CASE("explicit edges against emission order are honoured", "[inference]") {
     CHECK(pos[b.value] < pos[c.value]);
     CHECK(pos[c.value] < pos[a.value]);
     CHECK(cg.level(a) == 2);
+}
+
+// ---- many sub-ranges of one buffer ----------------------------------------------------------
+
+namespace {
+
+/// A stream over one large buffer, fragmented into thousands of segments: mostly short ranges,
+/// some nested around a centre (lengths growing geometrically), a few whole-buffer accesses
+/// that collapse the fragments again; every access kind.
+Stream fragmenting_stream(std::mt19937_64& rng, std::uint32_t tasks, std::uint64_t size) {
+    Stream s;
+    s.tasks = tasks;
+    s.buffer_sizes = {size, 64};
+    s.accesses.resize(tasks);
+    std::uniform_int_distribution<std::uint64_t> pos(0, size - 1);
+    std::uniform_int_distribution<int> shape(0, 99), kind(0, 4), n_acc(1, 3), len_exp(0, 10);
+    for (std::uint32_t t = 0; t < tasks; ++t) {
+        const int k = n_acc(rng);
+        for (int a = 0; a < k; ++a) {
+            Acc acc{};
+            acc.buffer = 0;
+            const int sh = shape(rng);
+            if (sh < 1) {
+                acc.begin = 0;
+                acc.end = size;
+            } else if (sh < 5) {
+                acc.buffer = 1;  // a second, small buffer interleaved
+                acc.begin = pos(rng) % 64;
+                acc.end = acc.begin + 1 + pos(rng) % (64 - acc.begin);
+            } else if (sh < 25) {
+                const std::uint64_t c = pos(rng);
+                const std::uint64_t half = std::uint64_t{1} << len_exp(rng);
+                acc.begin = c > half ? c - half : 0;
+                acc.end = std::min(size, c + half);
+            } else {
+                acc.begin = pos(rng);
+                acc.end = std::min(size, acc.begin + 1 + pos(rng) % 4);
+            }
+            switch (kind(rng)) {
+                case 0: acc.access = Access::read; break;
+                case 1: acc.access = Access::write; break;
+                case 2: acc.access = Access::read_write; break;
+                case 3: acc.access = Access::accumulate; break;
+                default:
+                    acc.access = Access::accumulate;
+                    acc.order = AccumulateOrder::relaxed;
+            }
+            s.accesses[t].push_back(acc);
+        }
+    }
+    return s;
+}
+
+using settee::runtime::detail::DependencyInference;
+
+/// Runs a stream through the inference directly (accesses in task order).
+void run_direct(DependencyInference& inf, const Stream& s) {
+    for (std::uint32_t t = 0; t < s.tasks; ++t) {
+        inf.begin_task(t);
+        for (const Acc& a : s.accesses[t]) inf.access(a.buffer, a.begin, a.end, a.access, a.order);
+    }
+}
+
+/// The held segments are sorted, disjoint, and cover exactly the positions touched so far.
+void check_segments(const DependencyInference& inf, const Stream& s, std::uint32_t buffer) {
+    std::vector<std::uint8_t> touched(s.buffer_sizes[buffer], 0);
+    for (const auto& task : s.accesses)
+        for (const Acc& a : task)
+            if (a.buffer == buffer) std::fill(touched.begin() + a.begin, touched.begin() + a.end, 1);
+    std::vector<std::uint8_t> covered(s.buffer_sizes[buffer], 0);
+    const auto segs = inf.segments(buffer);
+    for (std::size_t k = 0; k < segs.size(); ++k) {
+        REQUIRE(segs[k].first < segs[k].second);
+        if (k > 0) REQUIRE(segs[k - 1].second <= segs[k].first);
+        std::fill(covered.begin() + segs[k].first, covered.begin() + segs[k].second, 1);
+    }
+    REQUIRE(covered == touched);
+}
+
+}  // namespace
+
+TEST_CASE("inference is exact with thousands of overlapping and nested sub-ranges of one buffer",
+          "[inference]") {
+    std::mt19937_64 rng(0xfa9);
+    for (int round = 0; round < 3; ++round) {
+        const Stream s = fragmenting_stream(rng, 2500, 4000 + 3000 * static_cast<std::uint64_t>(round));
+        INFO("round " << round);
+        const CompiledGraph c = compile_stream(s, round != 1, round == 2);
+        check_csr(c);
+        check_equal(s, c);
+
+        DependencyInference inf(s.tasks, 2);
+        run_direct(inf, s);
+        check_segments(inf, s, 0);
+        check_segments(inf, s, 1);
+    }
+}
+
+TEST_CASE("inference: a write of the whole buffer collapses its fragments into one segment", "[inference]") {
+    // Fragment one buffer into 5000 element segments in a scrambled order, write it whole, then
+    // fragment it again: the tree shrinks to one leaf and grows back.
+    constexpr std::uint32_t kN = 5000;
+    std::vector<std::uint32_t> order(kN);
+    std::iota(order.begin(), order.end(), 0u);
+    std::shuffle(order.begin(), order.end(), std::mt19937_64(7));
+    Stream s;
+    s.tasks = 2 * kN + 2;
+    s.buffer_sizes = {kN};
+    s.accesses.resize(s.tasks);
+    for (std::uint32_t k = 0; k < kN; ++k)
+        s.accesses[k].push_back({0, order[k], order[k] + 1, Access::write, AccumulateOrder::deterministic});
+    s.accesses[kN].push_back({0, 0, kN, Access::write, AccumulateOrder::deterministic});
+    for (std::uint32_t k = 0; k < kN; ++k)
+        s.accesses[kN + 1 + k].push_back(
+            {0, order[kN - 1 - k], order[kN - 1 - k] + 1, Access::read, AccumulateOrder::deterministic});
+    s.accesses[2 * kN + 1].push_back({0, 0, kN, Access::read_write, AccumulateOrder::deterministic});
+
+    DependencyInference inf(s.tasks, 1);
+    for (std::uint32_t t = 0; t < s.tasks; ++t) {
+        inf.begin_task(t);
+        for (const Acc& a : s.accesses[t]) inf.access(a.buffer, a.begin, a.end, a.access, a.order);
+        if (t == kN - 1) CHECK(inf.segments(0).size() == kN);  // every element its own version
+        if (t == kN) CHECK(inf.segments(0).size() == 1);
+        if (t == 2 * kN) CHECK(inf.segments(0).size() == kN);  // each element read by another task
+        if (t == 2 * kN + 1) CHECK(inf.segments(0).size() == 1);
+    }
+    // Exactly the needed edges: every element writer -> the whole write; it -> every reader;
+    // every reader -> the final read_write.
+    CHECK(inf.edges().size() == 3 * std::size_t{kN});
+    const CompiledGraph c = compile_stream(s, true, false);
+    check_csr(c);
+    CHECK(c.edge_count() == 3 * std::size_t{kN});
+}
+
+TEST_CASE("inference cost per access grows like log S, not like S", "[inference]") {
+    // The work counter counts segments and tree slots visited or moved. A flat sorted array
+    // would move about S/2 segments per insertion (work per access growing 16x from n to 16 n);
+    // a balanced tree grows by the log factor only.
+    const auto work_per_access = [](std::uint32_t n, int pattern) {
+        std::mt19937_64 rng(n + 17u * static_cast<unsigned>(pattern));
+        std::vector<std::uint32_t> order(n);
+        std::iota(order.begin(), order.end(), 0u);
+        if (pattern == 0) std::shuffle(order.begin(), order.end(), rng);  // random positions
+        // pattern 1: ascending (the wavefront benchmark's emission order); 2: descending
+        if (pattern == 2) std::reverse(order.begin(), order.end());
+        DependencyInference inf(n, 1);
+        std::uint64_t accesses = 0;
+        for (std::uint32_t k = 0; k < n; ++k) {
+            inf.begin_task(k);
+            const std::uint32_t x = order[k];
+            // Read two earlier elements (as the benchmark's predecessors), write its own.
+            for (const std::uint32_t p : {order[k / 2], order[k - std::min<std::uint32_t>(k, 3)]}) {
+                if (p == x) continue;
+                inf.access(0, p, p + 1, Access::read, AccumulateOrder::deterministic);
+                ++accesses;
+            }
+            inf.access(0, x, x + 1, Access::write, AccumulateOrder::deterministic);
+            ++accesses;
+        }
+        REQUIRE(inf.segments(0).size() == n);
+        return static_cast<double>(inf.work()) / static_cast<double>(accesses);
+    };
+    for (int pattern = 0; pattern < 3; ++pattern) {
+        const double small = work_per_access(2000, pattern);
+        const double large = work_per_access(32000, pattern);
+        INFO("pattern " << pattern << ": work per access " << small << " at 2000, " << large << " at 32000");
+        CHECK(large < 1.5 * small);
+        CHECK(large < 30.0);
+    }
 }

@@ -9,25 +9,40 @@ namespace settee::runtime::detail {
 
 DependencyInference::DependencyInference(std::uint32_t tasks, std::uint32_t buffers, std::size_t accesses_hint)
     : trees_(buffers), stamp_(tasks, std::numeric_limits<std::uint32_t>::max()) {
+    for (std::uint32_t b = 0; b < buffers; ++b) trees_[b].id = static_cast<std::int32_t>(b);
     // Reserving only maps address space: pages are touched as the pools fill.
     nodes_.reserve(accesses_hint);
     edges_.reserve(accesses_hint);
     leaves_.reserve(accesses_hint / (kLeaf / 2) + buffers);
 }
 
+void DependencyInference::plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses) {
+    // Below a few leaves' worth the descent is as cheap as the hint check.
+    if (accesses < 2 * kLeaf) return;
+    Tree& t = trees_[buffer];
+    // At most about two entries per access: the table stays proportional to the annotations.
+    unsigned shift = 0;
+    while ((size >> shift) > 2 * accesses) ++shift;
+    t.shift = shift;
+    t.hint.assign(static_cast<std::size_t>(((size - 1) >> shift) + 1), -1);
+}
+
 // ---- the segment tree ------------------------------------------------------------------------
 
-std::int32_t DependencyInference::new_leaf() {
+std::int32_t DependencyInference::new_leaf(std::int32_t owner) {
+    std::int32_t k;
     if (!free_leaves_.empty()) {
-        const std::int32_t k = free_leaves_.back();
+        k = free_leaves_.back();
         free_leaves_.pop_back();
-        Leaf& l = leaves_[static_cast<std::size_t>(k)];
-        l.n = 0;
-        l.prev = l.next = l.parent = -1;
-        return k;
+    } else {
+        leaves_.emplace_back();
+        k = static_cast<std::int32_t>(leaves_.size() - 1);
     }
-    leaves_.emplace_back();
-    return static_cast<std::int32_t>(leaves_.size() - 1);
+    Leaf& l = leaves_[static_cast<std::size_t>(k)];
+    l.n = 0;
+    l.prev = l.next = l.parent = -1;
+    l.owner = owner;
+    return k;
 }
 
 std::int32_t DependencyInference::new_inner() {
@@ -54,39 +69,73 @@ std::int32_t child_index(const Node& in, std::int32_t child) {
 
 DependencyInference::Cursor DependencyInference::lookup(Tree& t, std::uint64_t x) {
     if (t.root < 0) return {};
+    std::int32_t* const hint = t.hint.empty() ? nullptr : &t.hint[static_cast<std::size_t>(x >> t.shift)];
     const auto in_leaf = [&](std::int32_t k) {
         const Leaf& l = leaves_[static_cast<std::size_t>(k)];
-        const auto idx = static_cast<std::int32_t>(
-            std::partition_point(l.seg, l.seg + l.n, [x](const Segment& s) { return s.end <= x; }) - l.seg);
+        // Branch-free binary search for the first segment ending after x (n <= kLeaf).
+        const Segment* base = l.seg;
+        for (std::int32_t len = l.n; len > 1;) {
+            const std::int32_t half = len / 2;
+            base = base[half - 1].end <= x ? base + half : base;
+            len -= half;
+        }
+        auto idx = static_cast<std::int32_t>(base - l.seg);
+        idx += (idx < l.n && base->end <= x) ? 1 : 0;
         ++work_count_;
         t.finger = k;
+        if (hint) *hint = k;
         if (idx == l.n && l.next >= 0) return Cursor{l.next, 0};
         return Cursor{k, idx};
     };
-    // The finger answers when x is within its leaf, or just past it and before the next leaf's
-    // first segment ends (segments of earlier leaves all end at or before this leaf's first begin).
-    if (t.finger >= 0) {
-        const Leaf& l = leaves_[static_cast<std::size_t>(t.finger)];
-        if (l.seg[0].begin <= x) {
-            if (x < l.seg[l.n - 1].end) return in_leaf(t.finger);
-            if (l.next < 0) return {t.finger, l.n};
-            if (leaves_[static_cast<std::size_t>(l.next)].seg[0].end > x) {
-                t.finger = l.next;
-                return {l.next, 0};
-            }
+    // A leaf of this tree answers when x is within it, or just past it and before the next
+    // leaf's first segment ends (segments of earlier leaves all end at or before this leaf's
+    // first begin).
+    for (const std::int32_t f : {hint ? *hint : -1, t.finger, t.last}) {
+        if (f < 0) continue;
+        const Leaf& l = leaves_[static_cast<std::size_t>(f)];
+        if (l.owner != t.id || l.seg[0].begin > x) continue;
+        if (x < l.seg[l.n - 1].end) return in_leaf(f);
+        if (l.next < 0) {
+            t.finger = f;
+            return {f, l.n};
+        }
+        if (leaves_[static_cast<std::size_t>(l.next)].seg[0].end > x) {
+            t.finger = l.next;
+            return {l.next, 0};
         }
     }
     std::int32_t node = t.root;
     bool leaf = t.root_is_leaf;
     while (!leaf) {
         const Inner& in = inners_[static_cast<std::size_t>(node)];
-        // The last child whose smallest begin is <= x (the first child when none is).
-        const auto c = std::upper_bound(in.key + 1, in.key + in.n, x) - (in.key + 1);
+        // The last child whose smallest begin is <= x (the first child when none is): the
+        // number of keys 1..n-1 that are <= x, branch-free.
+        const std::uint64_t* base = in.key + 1;
+        std::int32_t len = in.n - 1;
+        while (len > 1) {
+            const std::int32_t half = len / 2;
+            base = base[half - 1] <= x ? base + half : base;
+            len -= half;
+        }
+        auto c = static_cast<std::int32_t>(base - (in.key + 1));
+        c += (len == 1 && *base <= x) ? 1 : 0;
         ++work_count_;
         leaf = in.leaf_children;
         node = in.child[c];
     }
     return in_leaf(node);
+}
+
+bool DependencyInference::prev(Cursor& c) const noexcept {
+    if (c.leaf < 0) return false;
+    if (c.idx > 0) {
+        --c.idx;
+        return true;
+    }
+    const std::int32_t p = leaves_[static_cast<std::size_t>(c.leaf)].prev;
+    if (p < 0) return false;
+    c = {p, leaves_[static_cast<std::size_t>(p)].n - 1};
+    return true;
 }
 
 DependencyInference::Cursor DependencyInference::next(Cursor c) const noexcept {
@@ -196,7 +245,7 @@ void DependencyInference::remove_child(Tree& t, std::int32_t parent, std::int32_
 
 DependencyInference::Cursor DependencyInference::insert(Tree& t, Cursor c, const Segment& s) {
     if (t.root < 0) {
-        const std::int32_t k = new_leaf();
+        const std::int32_t k = new_leaf(t.id);
         Leaf& l = leaves_[static_cast<std::size_t>(k)];
         l.seg[0] = s;
         l.n = 1;
@@ -211,7 +260,7 @@ DependencyInference::Cursor DependencyInference::insert(Tree& t, Cursor c, const
     if (leaves_[static_cast<std::size_t>(target)].n == kLeaf) {
         // Split: the upper half (or, when appending at the very end, nothing) moves to a new
         // right sibling, linked into the parent once it holds its first segment.
-        right = new_leaf();
+        right = new_leaf(t.id);
         Leaf& l = leaves_[static_cast<std::size_t>(c.leaf)];
         Leaf& r = leaves_[static_cast<std::size_t>(right)];
         const std::int32_t h = i == kLeaf ? kLeaf : kLeaf / 2;
@@ -277,6 +326,7 @@ DependencyInference::Cursor DependencyInference::erase(Tree& t, Cursor c) {
             t.root = -1;
         else
             remove_child(t, l.parent, c.leaf);
+        l.owner = -1;  // a hint may still name it
         free_leaves_.push_back(c.leaf);
         if (next >= 0) return {next, 0};
         if (prev >= 0) return {prev, leaves_[static_cast<std::size_t>(prev)].n};
@@ -355,12 +405,39 @@ void DependencyInference::access(std::uint32_t buffer, std::uint64_t begin, std:
     // Fast path: the whole range is exactly one existing segment (whole-buffer handles, and
     // elements accessed again).
     const Cursor first = lookup(t, begin);
-    if (!at_end(first)) {
+    const bool past = at_end(first);
+    if (!past) {
         Segment& s = seg(first);
         if (s.begin == begin && s.end == end) {
             apply(s, kind, readers_memo, frontier_memo);
             return;
         }
+    }
+    Cursor before = first;
+    const bool has_before = prev(before);
+
+    // Fast path: the range is untouched so far (a new element): one new segment, merged into a
+    // neighbour when the states agree (the same task writing adjacent ranges).
+    if (past || seg(first).begin >= end) {
+        Segment s;
+        s.begin = begin;
+        s.end = end;
+        apply(s, kind, readers_memo, frontier_memo);
+        ++work_count_;
+        const bool join_before = has_before && seg(before).end == begin && seg(before).same_state(s);
+        const bool join_after = !past && seg(first).begin == end && seg(first).same_state(s);
+        if (join_before && join_after) {
+            seg(before).end = seg(first).end;  // an end is not a key
+            erase(t, first);
+        } else if (join_before) {
+            seg(before).end = end;
+        } else if (join_after) {
+            s.end = seg(first).end;
+            set(first, s);
+        } else {
+            insert(t, first, s);
+        }
+        return;
     }
 
     // General case: the overlapped run of segments, plus one neighbour on each side (for
@@ -373,16 +450,10 @@ void DependencyInference::access(std::uint32_t buffer, std::uint64_t begin, std:
     };
     Cursor start = first;
     std::size_t old_len = 0;
-    if (first.leaf >= 0) {
-        if (first.idx > 0) {
-            start.idx = first.idx - 1;
-        } else if (const std::int32_t p = leaves_[static_cast<std::size_t>(first.leaf)].prev; p >= 0) {
-            start = {p, leaves_[static_cast<std::size_t>(p)].n - 1};
-        }
-        if (start.leaf != first.leaf || start.idx != first.idx) {
-            push(seg(start), false);
-            ++old_len;
-        }
+    if (has_before) {
+        start = before;
+        push(seg(start), false);
+        ++old_len;
     }
     std::uint64_t pos = begin;
     Cursor k = first;

@@ -38,7 +38,7 @@
 // slots with free lists: no allocation per access once the pools have grown):
 //
 //   inner  [k0 | k1 | k2]        key = smallest segment begin of the child (k0 unused in search)
-//          /      |     \
+//          /      |     \     (k1, k2 separate the children)
 //   leaf [s s s]<->[s s]<->[s s s s]   up to kLeaf segments, sorted; leaves doubly linked
 //
 // Every edit is positional (a cursor = leaf + index): set a segment, insert before a cursor,
@@ -50,13 +50,18 @@
 // child. Underfull nodes are not merged: depth stays within log of the largest size the tree
 // ever had, which is what the compile of one graph needs.
 //
-// Access. A lookup first tries the buffer's finger (the leaf of its last lookup: ascending and
-// local streams stay there), then descends. An access whose range is exactly one segment edits
-// it in place. Otherwise the run of overlapped segments, plus one neighbour on each side, is
-// rebuilt as pieces split at begin and end (gaps become untouched pieces), the rule is applied
-// to the pieces inside, adjacent pieces with identical state are merged (list nodes created for
-// one access are shared across its pieces, so equal states have equal heads), and the run is
-// written back: overwritten in place, then the surplus inserted or erased.
+// Access. A lookup first tries a few candidate leaves, each checked against its own bounds
+// (a stale candidate only costs the check): the buffer's hint for the position's block (a
+// table sized by plan_buffer, updated by every lookup: repeated and nearby positions hit it
+// whatever the order), its finger (the leaf of the last lookup) and its last leaf (appending
+// streams); only then does it descend. An access whose range is
+// exactly one segment edits it in place; one whose range is untouched so far becomes one new
+// segment (or extends a neighbour of identical state). Otherwise the run of overlapped
+// segments, plus one neighbour on each side, is rebuilt as pieces split at begin and end (gaps
+// become untouched pieces), the rule is applied to the pieces inside, adjacent pieces with
+// identical state are merged (list nodes created for one access are shared across its pieces,
+// so equal states have equal heads), and the run is written back: overwritten in place, then
+// the surplus inserted or erased.
 //
 // Cost. O(log S + k) per access for S segments in the buffer and k segments overlapped, each
 // leaf edit moving at most kLeaf segments; work() counts segments visited and moved, so tests
@@ -85,6 +90,10 @@ public:
     /// `accesses_hint`: expected number of accesses (sizes the pools up front; 0 if unknown).
     DependencyInference(std::uint32_t tasks, std::uint32_t buffers, std::size_t accesses_hint = 0);
 
+    /// Optional, before the first access of `buffer`: its size and how many accesses it will
+    /// get, which sizes a table of lookup hints (positions -> leaf) for buffers accessed often.
+    void plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses);
+
     /// Starts task t's accesses. Tasks come in strictly increasing order.
     void begin_task(std::uint32_t t) noexcept {
         current_ = t;
@@ -109,7 +118,7 @@ private:
     enum class Kind : std::uint8_t { read, write, relaxed };
 
     static constexpr std::int32_t kLeaf = 32;
-    static constexpr std::int32_t kInner = 32;
+    static constexpr std::int32_t kInner = 64;
 
     struct Segment {
         std::uint64_t begin = 0;
@@ -129,6 +138,7 @@ private:
         std::int32_t prev = -1;
         std::int32_t next = -1;
         std::int32_t parent = -1;  ///< inner node, -1 for the root
+        std::int32_t owner = -1;   ///< buffer of the tree holding it, -1 when free
     };
     struct Inner {
         std::uint64_t key[kInner];
@@ -142,6 +152,9 @@ private:
         bool root_is_leaf = true;
         std::int32_t last = -1;    ///< last leaf
         std::int32_t finger = -1;  ///< leaf of the last lookup
+        std::int32_t id = 0;       ///< the buffer
+        unsigned shift = 0;        ///< hint[x >> shift]: a leaf a lookup of that block last found
+        std::vector<std::int32_t> hint;
     };
     /// A position: segment idx of leaf; idx == n only in the last leaf (the end).
     struct Cursor {
@@ -166,10 +179,12 @@ private:
     }
     Segment& seg(Cursor c) noexcept { return leaves_[static_cast<std::size_t>(c.leaf)].seg[c.idx]; }
     Cursor next(Cursor c) const noexcept;
+    /// Moves c to the segment before it; false (c unchanged) when there is none.
+    bool prev(Cursor& c) const noexcept;
     void set(Cursor c, const Segment& s);
     Cursor insert(Tree& t, Cursor c, const Segment& s);
     Cursor erase(Tree& t, Cursor c);
-    std::int32_t new_leaf();
+    std::int32_t new_leaf(std::int32_t owner);
     std::int32_t new_inner();
     void fix_key(std::int32_t node, bool is_leaf, std::uint64_t key);
     void insert_child(Tree& t, std::int32_t parent, std::int32_t after, std::int32_t child, std::uint64_t key);

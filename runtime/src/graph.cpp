@@ -209,6 +209,12 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     std::vector<std::uint32_t> exclusion_rep;
     if (!g.accesses.empty()) {
         detail::DependencyInference inference(n, static_cast<std::uint32_t>(g.buffers.size()), g.accesses.size());
+        {
+            std::vector<std::size_t> per_buffer(g.buffers.size(), 0);
+            for (const detail::BuildAccess& a : g.accesses) ++per_buffer[a.buffer];
+            for (std::uint32_t b = 0; b < per_buffer.size(); ++b)
+                inference.plan_buffer(b, g.buffers[b].size, per_buffer[b]);
+        }
         std::uint32_t current = kNone;
         for (const detail::BuildAccess& a : g.accesses) {
             if (a.task != current) {

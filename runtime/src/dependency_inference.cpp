@@ -16,10 +16,15 @@ DependencyInference::DependencyInference(std::uint32_t tasks, std::uint32_t buff
     leaves_.reserve(accesses_hint / (kLeaf / 2) + buffers);
 }
 
-void DependencyInference::plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses) {
-    // Below a few leaves' worth the descent is as cheap as the hint check.
+void DependencyInference::plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses,
+                                      bool elements_only) {
+    // Below a few leaves' worth the tree is as cheap as either table.
     if (accesses < 2 * kLeaf) return;
     Tree& t = trees_[buffer];
+    if (elements_only && size <= 8 * static_cast<std::uint64_t>(accesses)) {
+        t.elements.resize(static_cast<std::size_t>(size));
+        return;
+    }
     // At most about two entries per access: the table stays proportional to the annotations.
     unsigned shift = 0;
     while ((size >> shift) > 2 * accesses) ++shift;
@@ -340,6 +345,8 @@ DependencyInference::Cursor DependencyInference::erase(Tree& t, Cursor c) {
 std::vector<std::pair<std::uint64_t, std::uint64_t>> DependencyInference::segments(std::uint32_t buffer) const {
     std::vector<std::pair<std::uint64_t, std::uint64_t>> out;
     const Tree& t = trees_[buffer];
+    for (std::size_t x = 0; x < t.elements.size(); ++x)
+        if (t.elements[x].frontier >= 0 || t.elements[x].readers >= 0) out.emplace_back(x, x + 1);
     if (t.root < 0) return out;
     std::int32_t node = t.root;
     for (bool leaf = t.root_is_leaf; !leaf;) {
@@ -361,7 +368,8 @@ void DependencyInference::depend_on_list(std::int32_t head) {
         depend_on(nodes_[static_cast<std::size_t>(k)].task);
 }
 
-void DependencyInference::apply(Segment& s, Kind kind, ConsMemo& readers_memo, ConsMemo& frontier_memo) {
+template <class State>
+void DependencyInference::apply(State& s, Kind kind, ConsMemo& readers_memo, ConsMemo& frontier_memo) {
     switch (kind) {
         case Kind::read:
             depend_on_list(s.frontier);
@@ -401,6 +409,12 @@ void DependencyInference::access(std::uint32_t buffer, std::uint64_t begin, std:
                                                                                    : Kind::write;
     ConsMemo readers_memo, frontier_memo;
     Tree& t = trees_[buffer];
+    if (!t.elements.empty()) {
+        for (std::uint64_t x = begin; x < end; ++x)
+            apply(t.elements[static_cast<std::size_t>(x)], kind, readers_memo, frontier_memo);
+        work_count_ += end - begin;
+        return;
+    }
 
     // Fast path: the whole range is exactly one existing segment (whole-buffer handles, and
     // elements accessed again).

@@ -70,6 +70,12 @@
 // Reading the frontier of a large relaxed group costs its size, per reader: those edges are all
 // needed.
 //
+// Element buffers. A buffer whose every access is one element (per-object state, the
+// benchmark's "task t writes x[t]") needs no segments at all: each element is its own
+// independent segment for ever, so plan_buffer gives it an array of states indexed by position
+// (when the buffer is at most 8 times its access count, which bounds the memory) and an access
+// costs the rule alone. An access of more elements there still works, one element at a time.
+//
 // Relaxed groups also feed a union-find over tasks: members of one group, and transitively of
 // groups sharing a member, form one exclusion class (a token at run time; an emission-order
 // chain for strategies that do not use tokens).
@@ -90,9 +96,11 @@ public:
     /// `accesses_hint`: expected number of accesses (sizes the pools up front; 0 if unknown).
     DependencyInference(std::uint32_t tasks, std::uint32_t buffers, std::size_t accesses_hint = 0);
 
-    /// Optional, before the first access of `buffer`: its size and how many accesses it will
-    /// get, which sizes a table of lookup hints (positions -> leaf) for buffers accessed often.
-    void plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses);
+    /// Optional, before the first access of `buffer`: its size, how many accesses it will get
+    /// and whether each of them is one element. Sizes a table of lookup hints (positions ->
+    /// leaf) for buffers accessed often, or, for element-only buffers not much larger than
+    /// their access count, replaces the tree by one state per element.
+    void plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses, bool elements_only);
 
     /// Starts task t's accesses. Tasks come in strictly increasing order.
     void begin_task(std::uint32_t t) noexcept {
@@ -120,6 +128,13 @@ private:
     static constexpr std::int32_t kLeaf = 32;
     static constexpr std::int32_t kInner = 64;
 
+    /// The state of one element of a buffer kept per element (same fields as Segment).
+    struct ElementState {
+        std::int32_t frontier = -1;
+        std::int32_t readers = -1;
+        std::int32_t acc_base = -1;
+        bool open = false;
+    };
     struct Segment {
         std::uint64_t begin = 0;
         std::uint64_t end = 0;
@@ -155,6 +170,7 @@ private:
         std::int32_t id = 0;       ///< the buffer
         unsigned shift = 0;        ///< hint[x >> shift]: a leaf a lookup of that block last found
         std::vector<std::int32_t> hint;
+        std::vector<ElementState> elements;  ///< non-empty: per-element mode, no tree
     };
     /// A position: segment idx of leaf; idx == n only in the last leaf (the end).
     struct Cursor {
@@ -194,7 +210,8 @@ private:
                        : inners_[static_cast<std::size_t>(node)].parent;
     }
 
-    void apply(Segment& s, Kind kind, ConsMemo& readers_memo, ConsMemo& frontier_memo);
+    template <class State>
+    void apply(State& s, Kind kind, ConsMemo& readers_memo, ConsMemo& frontier_memo);
     void depend_on_list(std::int32_t head);
     void depend_on(std::uint32_t p) {
         if (p != current_ && stamp_[p] != current_) {

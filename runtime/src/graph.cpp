@@ -210,10 +210,15 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     if (!g.accesses.empty()) {
         detail::DependencyInference inference(n, static_cast<std::uint32_t>(g.buffers.size()), g.accesses.size());
         {
+            // Per buffer: how many accesses, and whether all are single elements.
             std::vector<std::size_t> per_buffer(g.buffers.size(), 0);
-            for (const detail::BuildAccess& a : g.accesses) ++per_buffer[a.buffer];
+            std::vector<std::uint8_t> elements_only(g.buffers.size(), 1);
+            for (const detail::BuildAccess& a : g.accesses) {
+                ++per_buffer[a.buffer];
+                elements_only[a.buffer] &= a.end - a.begin == 1 ? 1 : 0;
+            }
             for (std::uint32_t b = 0; b < per_buffer.size(); ++b)
-                inference.plan_buffer(b, g.buffers[b].size, per_buffer[b]);
+                inference.plan_buffer(b, g.buffers[b].size, per_buffer[b], elements_only[b] != 0);
         }
         std::uint32_t current = kNone;
         for (const detail::BuildAccess& a : g.accesses) {

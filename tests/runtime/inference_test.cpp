@@ -449,3 +449,55 @@ TEST_CASE("inference cost per access grows like log S, not like S", "[inference]
         CHECK(large < 30.0);
     }
 }
+
+TEST_CASE("inference: element-only buffers kept per element give the tree's edges", "[inference]") {
+    std::mt19937_64 rng(0xe1e);
+    for (int round = 0; round < 4; ++round) {
+        // Every access is one element (of a buffer at most 8x its access count), all kinds.
+        const std::uint64_t size = round == 3 ? 4000 : 300;
+        Stream s;
+        s.tasks = 1200;
+        s.buffer_sizes = {size};
+        s.accesses.resize(s.tasks);
+        std::uniform_int_distribution<std::uint64_t> pos(0, size - 1);
+        std::uniform_int_distribution<int> kind(0, 4), n_acc(1, 4);
+        for (std::uint32_t t = 0; t < s.tasks; ++t)
+            for (int a = n_acc(rng); a > 0; --a) {
+                Acc acc{0, pos(rng), 0, Access::read, AccumulateOrder::deterministic};
+                acc.end = acc.begin + 1;
+                const int k = kind(rng);
+                acc.access = k == 0 ? Access::read : k == 1 ? Access::write : k == 2 ? Access::read_write
+                                                                                        : Access::accumulate;
+                if (k == 4) acc.order = AccumulateOrder::relaxed;
+                s.accesses[t].push_back(acc);
+            }
+        if (round == 2) {
+            // A range of several elements in a buffer planned as element-only: handled element
+            // by element, still exact.
+            s.accesses[600].push_back({0, 10, 200, Access::read_write, AccumulateOrder::deterministic});
+            s.accesses[900].push_back({0, 0, size, Access::read, AccumulateOrder::deterministic});
+        }
+        std::size_t accesses = 0;
+        for (const auto& task : s.accesses) accesses += task.size();
+        INFO("round " << round);
+
+        DependencyInference tree(s.tasks, 1);
+        run_direct(tree, s);
+        DependencyInference elements(s.tasks, 1);
+        elements.plan_buffer(0, size, accesses, true);
+        run_direct(elements, s);
+        CHECK(elements.edges() == tree.edges());
+        check_segments(elements, s, 0);
+        // Per element there is no search: the work is one per element accessed.
+        if (round == 2)
+            CHECK(elements.work() == accesses - 2 + 190 + size);
+        else
+            CHECK(elements.work() == accesses);
+
+        if (round != 2) {  // through compile() (which plans element-only buffers itself)
+            const CompiledGraph c = compile_stream(s, true, false);
+            check_csr(c);
+            check_equal(s, c);
+        }
+    }
+}

@@ -115,20 +115,37 @@ struct DagPlan {
 struct ListRunner : scheduler::Job {
     ListPlan* plan = nullptr;
     std::uint32_t list = 0;
-    std::uint32_t cursor = 0;
-    bool arrived = false;  ///< the runner took its arrival token of tasks[cursor] and parked
+    std::uint32_t cursor = 0;  ///< position (index into the plan's position arrays)
+    bool arrived = false;      ///< the runner took its arrival token of position cursor and parked
 };
 
+/// A counted cross-list edge, by position: the consumer at position `pos` runs on list `list`.
+struct CrossEdge {
+    std::uint32_t pos = 0;
+    std::uint32_t list = 0;
+};
+
+/// Static partition. Everything a runner touches per task is indexed by position (list w holds
+/// positions list_off[w] .. list_off[w + 1], in its execution order), so a runner streams
+/// through its arrays; only counted cross-list edges touch another list's memory.
 struct ListPlan {
     RunState* run = nullptr;
     CompiledData* graph = nullptr;
     unsigned workers = 0;
-    std::vector<std::uint32_t> list_off, tasks;  ///< list w: tasks[list_off[w] .. list_off[w + 1])
-    std::vector<std::uint32_t> owner;            ///< list of each task
-    /// Cross-list predecessors + 1 (the runner's arrival) for tasks that have any, else 0.
+    std::vector<std::uint32_t> list_off;  ///< per list, its first position
+    std::vector<std::uint32_t> tasks;     ///< task at each position
+    std::vector<TaskFn> fns;              ///< closure of the task at each position
+    std::vector<std::uint32_t> owner;     ///< list of each task (by task id: static_mapping())
+    /// Per position: counted cross-list predecessors + 1 (the runner's arrival) for positions
+    /// that have any, else 0.
     std::vector<std::int32_t> init;
-    std::unique_ptr<std::int32_t[]> pending;     ///< accessed with atomic_ref
-    std::vector<std::uint32_t> cross_off, cross; ///< successors on other lists
+    std::unique_ptr<std::int32_t[]> pending;  ///< per position, accessed with atomic_ref
+    /// Per position, its counted cross-list successors. Edges implied by an earlier counted edge
+    /// (same producer list, no earlier producer position, earlier consumer position) are left
+    /// out: see plans.cpp.
+    std::vector<std::uint32_t> cross_off;
+    std::vector<CrossEdge> cross;
+    std::size_t raw_cross_edges = 0;  ///< cross-list edges before leaving the implied ones out
     std::vector<ListRunner> runners;
     std::uint32_t nonempty = 0;
 };

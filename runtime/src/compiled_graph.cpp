@@ -228,6 +228,11 @@ std::span<const std::uint32_t> CompiledGraph::static_mapping(unsigned workers) {
     return d_->static_plan(workers).owner;
 }
 
+StaticPartitionStats CompiledGraph::static_partition_stats(unsigned workers) {
+    const detail::ListPlan& p = d_->static_plan(workers);
+    return {p.nonempty, p.raw_cross_edges, p.cross.size()};
+}
+
 int CompiledGraph::last_worker(TaskId t) const {
     check_task(*d_, t);
     return d_->ran_on.empty() ? -1 : d_->ran_on[t.value];

@@ -16,10 +16,20 @@
 // (earliest task first, as in ETF/HEFT), given each worker's finish time and its predecessors'
 // finish times, where a predecessor on another worker counts `comm` later: an edge between
 // workers costs cache-line transfers at run time (machine-facts: ~0.3 us a round trip), so the
-// schedule keeps dependent tasks together unless that costs more than half a mean task.
+// schedule keeps dependent tasks together unless that costs more than two mean tasks. (Half a
+// mean task, as before, let the two lists alternate: on 1e5-task random and wavefront DAGs half
+// of all edges crossed; with two, a fifth to a quarter do, and half as many are counted.)
 // Ties go to the worker of the latest predecessor, then the lowest index. Each worker's list
 // keeps the assignment order, which is a topological order of the whole graph: the argument
 // against deadlock in replay.cpp rests on it.
+//
+// The plan is then renumbered by position (list after list, each in execution order) and only
+// the cross-list edges a run must count are kept: an edge b:q -> a:k (producer position q on
+// list b, consumer position k on list a) is implied when an earlier position of list a already
+// waits for a position q' >= q of list b, because list b runs q before q' and list a runs that
+// earlier position before k. So per consumer position at most one counted edge per producer
+// list remains, and only when it raises the producer position list a has waited for. On random
+// DAGs most cross edges point far back and are implied.
 //
 // Both plans also order each relaxed-accumulate exclusion class as a chain (they have no
 // tokens).
@@ -347,7 +357,7 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
     std::vector<double> m1(n, kNever), m2(n, kNever), free_at(workers, 0.0);
     std::vector<std::uint32_t> o1(n, kNone), owner(n, 0);
     std::vector<std::vector<std::uint32_t>> lists(workers);
-    const double comm = n == 0 ? 0 : 0.5 * stats.work / n;
+    const double comm = n == 0 ? 0 : 2.0 * stats.work / n;
     for (std::uint32_t t = 0; t < n; ++t)
         if (indeg[t] == 0) ready.push(t);
     while (!ready.empty()) {
@@ -401,20 +411,66 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         p.nonempty += !lists[w].empty();
     }
     p.owner = std::move(owner);
+    std::vector<std::uint32_t> pos(n);
+    p.fns.resize(n);
+    for (std::uint32_t k = 0; k < n; ++k) {
+        pos[p.tasks[k]] = k;
+        p.fns[k] = tasks.fns[p.tasks[k]];
+    }
+
+    // Counted cross-list edges, by position. Consumer positions are visited in order (list by
+    // list, each in execution order); `seen[b]` is the latest position of producer list b that
+    // the consumer list already waited for. An edge from a position of b not after seen[b] is
+    // implied (that producer ran before the earlier producer, which ran before the consumer's
+    // earlier task), so it is left out; of a task's edges from one list only the latest counts.
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;  // (consumer, producer) positions
+    for (std::uint32_t t = 0; t < n; ++t)
+        for (std::uint32_t k = off[t]; k < off[t + 1]; ++k)
+            if (p.owner[out[k]] != p.owner[t]) edges.emplace_back(pos[out[k]], pos[t]);
+    p.raw_cross_edges = edges.size();
+    std::sort(edges.begin(), edges.end());
+    std::vector<std::uint32_t> list_of(n);
+    for (unsigned w = 0; w < workers; ++w)
+        for (std::uint32_t k = p.list_off[w]; k < p.list_off[w + 1]; ++k) list_of[k] = w;
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> kept;  // (producer, consumer) positions
+    std::vector<std::int64_t> seen(workers, -1), best(workers, -1);
+    unsigned consumer_list = workers;
+    for (std::size_t e = 0; e < edges.size();) {
+        const std::uint32_t c = edges[e].first;
+        if (list_of[c] != consumer_list) {
+            consumer_list = list_of[c];
+            std::fill(seen.begin(), seen.end(), -1);
+        }
+        std::size_t f = e;
+        for (; f < edges.size() && edges[f].first == c; ++f) {
+            const std::uint32_t b = list_of[edges[f].second];
+            best[b] = std::max<std::int64_t>(best[b], edges[f].second);
+        }
+        for (std::size_t g = e; g < f; ++g) {
+            const std::uint32_t b = list_of[edges[g].second];
+            if (best[b] < 0) continue;  // already handled for this consumer
+            if (best[b] > seen[b]) {
+                kept.emplace_back(static_cast<std::uint32_t>(best[b]), c);
+                seen[b] = best[b];
+            }
+            best[b] = -1;
+        }
+        e = f;
+    }
+    std::sort(kept.begin(), kept.end());
     p.init.assign(n, 0);
     p.cross_off.assign(n + 1, 0);
-    for (std::uint32_t t = 0; t < n; ++t) {
-        for (std::uint32_t k = off[t]; k < off[t + 1]; ++k)
-            if (p.owner[out[k]] != p.owner[t]) {
-                p.cross.push_back(out[k]);
-                ++p.init[out[k]];
-            }
-        p.cross_off[t + 1] = static_cast<std::uint32_t>(p.cross.size());
+    p.cross.reserve(kept.size());
+    for (const auto& [producer, consumer] : kept) {
+        ++p.cross_off[producer + 1];
+        ++p.init[consumer];
+        p.cross.push_back({consumer, list_of[consumer]});
     }
+    for (std::uint32_t k = 0; k < n; ++k) p.cross_off[k + 1] += p.cross_off[k];
     p.pending = std::make_unique<std::int32_t[]>(n);
-    for (std::uint32_t t = 0; t < n; ++t) {
-        if (p.init[t] != 0) ++p.init[t];  // + the runner's arrival
-        p.pending[t] = p.init[t];
+    for (std::uint32_t k = 0; k < n; ++k) {
+        if (p.init[k] != 0) ++p.init[k];  // + the runner's arrival
+        p.pending[k] = p.init[k];
     }
     p.runners.resize(workers);
     for (unsigned w = 0; w < workers; ++w) {

@@ -35,12 +35,23 @@
 // run; a node that finds it held parks on it and is submitted by the holder's release.
 //
 // ListPlan (static partition). One runner job per worker list runs the list in order. Only
-// cross-list edges are counted: a task with cross-list predecessors has counter = their number
-// + 1, the +1 being the runner's arrival. The runner decrements on arrival; if that does not
-// reach zero it parks (returns, cursor saved); the cross-list predecessor whose decrement
-// reaches zero resubmits the runner (submit_to its worker). Exactly one of them sees zero, so a
-// runner is never resumed twice or lost. Lists are in a global topological order (the list
-// scheduler's assignment order), so the earliest unrun task is always runnable: no deadlock.
+// cross-list edges are counted, and only those not implied by an earlier counted one (plans.cpp):
+// a position with counted predecessors has counter = their number + 1, the +1 being the runner's
+// arrival. Everything is indexed by position (execution order within the list), so the runner
+// streams through closures, counters and cross-edge offsets; tasks of the graph's own numbering
+// are looked up only for the task's context.
+//
+// On arrival the runner first polls the counter for a short bounded time (wait_cross): reading
+// 1 means every counted predecessor has decremented, and none will touch the counter again, so
+// the runner resets it and runs without any RMW of its own. Only when the poll times out does it
+// take its arrival token (fetch_sub); if that does not reach zero it parks (returns, cursor
+// saved) and the cross-list predecessor whose decrement reaches zero resubmits the runner
+// (submit_to its worker). The token is taken at most once per position and run, so exactly one
+// of the runner and the predecessors sees zero: a runner is never resumed twice or lost. The
+// poll only reads, so it cannot change who sees zero. Lists are in a global topological order
+// (the list scheduler's assignment order), so the earliest unrun task is always runnable: no
+// deadlock; the poll is bounded, so a runner whose producer is not even scheduled (more workers
+// than cores) gives its thread up after a few microseconds.
 //
 // Inline executors. An executor whose submit() runs the job at once (the serial one) would
 // turn every fan-out into recursion, deep enough to overflow on long ladders. So submissions
@@ -60,6 +71,9 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#if defined(_MSC_VER)
+#include <intrin.h>
+#endif
 
 #include "compiled_data.hpp"
 #include "settee/runtime/task_context.hpp"
@@ -82,6 +96,22 @@ namespace {
 thread_local bool t_releasing = false;
 thread_local bool t_draining = false;
 thread_local Job* t_deferred = nullptr;
+
+/// Pause hint inside spin loops.
+inline void cpu_relax() noexcept {
+#if defined(_MSC_VER) && (defined(_M_X64) || defined(_M_IX86))
+    _mm_pause();
+#elif defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#elif defined(__aarch64__)
+    asm volatile("yield" ::: "memory");
+#endif
+}
+
+/// How long a list runner polls a not-yet-released position before it parks (ns): a few
+/// park-and-resubmit round trips through an awake worker's mailbox, well below waking a
+/// sleeping worker (tens of us). See the design note.
+constexpr std::int64_t kCrossSpinNs = 5000;
 
 SETTEE_RUNTIME_NOINLINE bool releasing() noexcept { return t_releasing; }
 
@@ -158,8 +188,8 @@ SETTEE_RUNTIME_NOINLINE void execute_recorded(RunState& run, std::uint32_t t, in
     me = moved ? run.exec->current_worker() : worker;
 }
 
-/// Runs task t unless the run is cancelled. `me`: see execute_recorded.
-inline void execute_task(RunState& run, std::uint32_t t, int& me) noexcept {
+/// Runs task t, whose closure is f, unless the run is cancelled. `me`: see execute_recorded.
+inline void execute_task(RunState& run, std::uint32_t t, const TaskFn f, int& me) noexcept {
     // relaxed: a hint; a task that misses a concurrent cancellation simply runs.
     if (run.cancelled.load(std::memory_order_relaxed)) {
         if (run.trace) run.graph->trace[t].start_ns = -1;
@@ -169,13 +199,33 @@ inline void execute_task(RunState& run, std::uint32_t t, int& me) noexcept {
         execute_recorded(run, t, me);
         return;
     }
-    const TaskFn f = run.graph->tasks.fns[t];
     TaskContext ctx(run, t);
     try {
         f.invoke(f.payload, ctx);
     } catch (...) {
         run.fail(std::current_exception());
     }
+}
+
+inline void execute_task(RunState& run, std::uint32_t t, int& me) noexcept {
+    execute_task(run, t, run.graph->tasks.fns[t], me);
+}
+
+/// Spins briefly until only the runner's arrival token is left on a list position's counter
+/// (every counted cross-list predecessor has finished). True: the position is released, with
+/// no RMW of the runner; false: still waiting, the caller takes its token and may park.
+bool wait_cross(std::atomic_ref<std::int32_t> counter) noexcept {
+    // acquire: reading 1 reads the value the last predecessor's fetch_sub wrote, so it
+    // synchronises with every predecessor's release (their RMWs form one release sequence).
+    if (counter.load(std::memory_order_acquire) == 1) return true;
+    const std::int64_t deadline = now_ns() + kCrossSpinNs;
+    do {
+        for (int i = 0; i < 16; ++i) {
+            cpu_relax();
+            if (counter.load(std::memory_order_acquire) == 1) return true;  // acquire: as above
+        }
+    } while (now_ns() < deadline);
+    return false;
 }
 
 /// Submits released node s, to its previous worker under affinity.
@@ -337,34 +387,36 @@ void list_runner_job(Job& job) noexcept {
     RunState& run = *p.run;
     const std::uint32_t end = p.list_off[r.list + 1];
     const std::uint32_t* const tasks = p.tasks.data();
+    const TaskFn* const fns = p.fns.data();
+    const std::int32_t* const init = p.init.data();
+    std::int32_t* const pending = p.pending.get();
+    const std::uint32_t* const cross_off = p.cross_off.data();
+    const CrossEdge* const cross = p.cross.data();
     int me = -2;
     for (std::uint32_t k = r.cursor; k < end; ++k) {
-        const std::uint32_t t = tasks[k];
-        const std::int32_t init = p.init[t];
-        if (init != 0) {
-            std::atomic_ref<std::int32_t> pending(p.pending[t]);
-            if (!r.arrived) {
+        if (init[k] != 0) {
+            std::atomic_ref<std::int32_t> counter(pending[k]);
+            if (!r.arrived && !wait_cross(counter)) {
                 r.arrived = true;
                 r.cursor = k;
                 // acq_rel: releases cursor/arrived to the predecessor that will resubmit us,
                 // acquires the writes of the predecessors that already finished.
-                if (pending.fetch_sub(1, std::memory_order_acq_rel) != 1) {
+                if (counter.fetch_sub(1, std::memory_order_acq_rel) != 1) {
                     drain_deferred();
                     return;  // parked: the last cross-list predecessor resubmits this runner
                 }
             }
             r.arrived = false;
-            // relaxed: t is released; nobody else touches its counter again in this run.
-            pending.store(init, std::memory_order_relaxed);
+            // relaxed: position k is released; nobody else touches its counter again in this run.
+            counter.store(init[k], std::memory_order_relaxed);
         }
-        execute_task(run, t, me);
-        for (std::uint32_t x = p.cross_off[t]; x < p.cross_off[t + 1]; ++x) {
-            const std::uint32_t s = p.cross[x];
-            // acq_rel: as in run_from; reaching zero means s's runner has arrived and parked.
-            if (std::atomic_ref<std::int32_t>(p.pending[s]).fetch_sub(1, std::memory_order_acq_rel) == 1) {
-                const std::uint32_t w = p.owner[s];
-                submit_released_to(*run.exec, p.runners[w], w % run.exec->concurrency());
-            }
+        execute_task(run, tasks[k], fns[k], me);
+        for (std::uint32_t x = cross_off[k]; x < cross_off[k + 1]; ++x) {
+            const CrossEdge c = cross[x];
+            // acq_rel: as in run_from; reaching zero means the consumer's runner has arrived
+            // and parked (it took its token instead of seeing 1 in wait_cross).
+            if (std::atomic_ref<std::int32_t>(pending[c.pos]).fetch_sub(1, std::memory_order_acq_rel) == 1)
+                submit_released_to(*run.exec, p.runners[c.list], c.list % run.workers);
         }
     }
     finish_units(run, 1);

@@ -4,10 +4,13 @@
 #include <catch2/catch.hpp>
 
 #include <atomic>
+#include <chrono>
 #include <cstdlib>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <thread>
+#include <utility>
 #include <vector>
 
 #include "settee/runtime/graph.hpp"
@@ -70,6 +73,88 @@ TEST_CASE("every task runs exactly once, after its predecessors, on every shape 
                     INFO(sg.describe() << " on " << cfg.describe() << " with " << to_string(s) << " rep " << rep);
                     check_run(sg, rec);
                 }
+        }
+    }
+}
+
+TEST_CASE("static partition: a runner that polls, parks and resumes runs each task once, in order",
+          "[concurrency][replay]") {
+    // Two chains a and b with rungs b_i -> a_{i+1}: on 2 workers they land on two lists, so a's
+    // runner waits for b at every step. b's tasks sleep far longer than the runner polls, so it
+    // parks and is resubmitted each time; with short b tasks it mostly finds them done.
+    constexpr std::uint32_t n = 24;
+    for (const int sleep_us : {0, 300}) {
+        Graph g("rungs");
+        Recorder rec(2 * n);
+        for (std::uint32_t i = 0; i < 2 * n; ++i)
+            g.emit("x", [&rec, i, sleep_us] {
+                rec.start[i] = rec.clock.fetch_add(1);
+                if (i >= n && sleep_us > 0) std::this_thread::sleep_for(std::chrono::microseconds(sleep_us));
+                rec.runs[i].fetch_add(1, std::memory_order_relaxed);  // relaxed: read after run() returns
+                rec.end[i] = rec.clock.fetch_add(1);
+            });
+        std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;
+        for (std::uint32_t i = 0; i + 1 < n; ++i) {
+            edges.emplace_back(i, i + 1);          // a chain
+            edges.emplace_back(n + i, n + i + 1);  // b chain
+            edges.emplace_back(n + i, i + 1);      // rung
+        }
+        for (const auto& [a, b] : edges) g.precede(TaskId{a}, TaskId{b});
+        CompiledGraph c = g.compile();
+        const auto m = c.static_mapping(2);
+        for (std::uint32_t i = 0; i < n; ++i) {
+            REQUIRE(m[i] == m[0]);
+            REQUIRE(m[n + i] == m[n]);
+        }
+        REQUIRE(m[0] != m[n]);
+        for (const ExecutorConfig& cfg : few_executor_configs()) {
+            auto exec = cfg.make();
+            for (int rep = 0; rep < 5; ++rep) {
+                for (auto& r : rec.runs) r.store(0, std::memory_order_relaxed);  // relaxed: published by run()
+                c.run(*exec, Strategy::static_partition);
+                INFO(cfg.describe() << " sleep " << sleep_us << " rep " << rep);
+                for (std::uint32_t t = 0; t < 2 * n; ++t) REQUIRE(rec.runs[t].load() == 1);
+                for (const auto& [a, b] : edges) REQUIRE(rec.end[a] < rec.start[b]);
+            }
+        }
+    }
+}
+
+TEST_CASE("static partition: leaving implied cross edges out keeps every order, under uneven task times",
+          "[concurrency][replay]") {
+    // Random and layered DAGs have many cross-list edges that point far back; most are not
+    // counted at run time. Uneven task durations vary which list runs ahead, so an edge left out
+    // wrongly would show as a successor starting before its predecessor ended.
+    for (const Shape shape : {Shape::random, Shape::layered, Shape::series_parallel}) {
+        const SyntheticGraph sg = make_synthetic_graph(shape, 600, 3);
+        Recorder rec(sg.size());
+        Graph g(to_string(shape));
+        for (std::uint32_t t = 0; t < sg.size(); ++t)
+            g.emit("t", [&rec, t] {
+                rec.start[t] = rec.clock.fetch_add(1);
+                // A few tasks spin for a while, at different places in each list.
+                if (t % 37 == 0)
+                    for (volatile int k = 0; k < 20000; k = k + 1) {
+                    }
+                rec.runs[t].fetch_add(1, std::memory_order_relaxed);  // relaxed: read after run() returns
+                rec.end[t] = rec.clock.fetch_add(1);
+            });
+        for (std::uint32_t t = 0; t < sg.size(); ++t)
+            for (const std::uint32_t s : sg.successors(t)) g.precede(TaskId{t}, TaskId{s});
+        CompiledGraph c = g.compile();
+        for (const unsigned w : {2u, 4u, 8u}) {
+            const StaticPartitionStats ps = c.static_partition_stats(w);
+            CHECK(ps.counted_edges <= ps.cross_edges);
+            CHECK(ps.counted_edges <= sg.size() * (ps.lists - 1));
+        }
+        for (const ExecutorConfig& cfg : all_executor_configs()) {
+            auto exec = cfg.make();
+            for (int rep = 0; rep < 3; ++rep) {
+                rec.reset();
+                c.run(*exec, Strategy::static_partition);
+                INFO(sg.describe() << " on " << cfg.describe() << " rep " << rep);
+                check_run(sg, rec);
+            }
         }
     }
 }

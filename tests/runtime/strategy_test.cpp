@@ -38,6 +38,42 @@ TEST_CASE("static partition: a chain stays on one worker, independent tasks are 
     CHECK(per == std::vector<int>{25, 25, 25, 25});
 }
 
+TEST_CASE("static partition: cross edges implied by an earlier one are not counted", "[strategy]") {
+    // Chains a_0..a_{n-1} and b_0..b_{n-1}, rungs b_i -> a_{i+1}, and b_0 -> a_j for j = 5, 10, ..
+    // (far enough apart that compile()'s one-hop reduction keeps them). With a and b on two lists
+    // each extra edge is implied by the rung into a_j (b_0 runs before b_{j-1}), so only the
+    // n - 1 rungs are counted.
+    constexpr std::uint32_t n = 30;
+    Graph g;
+    for (std::uint32_t i = 0; i < 2 * n; ++i) g.emit("x", [] {});
+    for (std::uint32_t i = 0; i + 1 < n; ++i) {
+        g.precede(TaskId{i}, TaskId{i + 1});
+        g.precede(TaskId{n + i}, TaskId{n + i + 1});
+        g.precede(TaskId{n + i}, TaskId{i + 1});
+    }
+    for (std::uint32_t j = 5; j < n; j += 5) g.precede(TaskId{n}, TaskId{j});
+    CompiledGraph c = g.compile();
+    const auto m = c.static_mapping(2);
+    for (std::uint32_t i = 0; i < n; ++i) {
+        REQUIRE(m[i] == m[0]);
+        REQUIRE(m[n + i] == m[n]);
+    }
+    REQUIRE(m[0] != m[n]);
+    std::size_t crossing = 0;  // from the compiled edges and the mapping
+    for (std::uint32_t t = 0; t < 2 * n; ++t)
+        for (const std::uint32_t s : c.successors(TaskId{t})) crossing += m[t] != m[s];
+    REQUIRE(crossing == (n - 1) + (n - 1) / 5);  // the rungs and the extras survived compile()
+    const StaticPartitionStats ps = c.static_partition_stats(2);
+    CHECK(ps.lists == 2);
+    CHECK(ps.cross_edges == crossing);
+    CHECK(ps.counted_edges == n - 1);
+    // One list: nothing crosses.
+    const StaticPartitionStats one = c.static_partition_stats(1);
+    CHECK(one.lists == 1);
+    CHECK(one.cross_edges == 0);
+    CHECK(one.counted_edges == 0);
+}
+
 TEST_CASE("static partition: the critical path goes first", "[strategy]") {
     // One long task and many short ones on 2 workers: list scheduling puts the long one alone.
     Graph g;

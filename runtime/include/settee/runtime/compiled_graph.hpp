@@ -86,6 +86,13 @@ struct RunStats {
     std::vector<WorkerRunStats> per_worker;  ///< empty when the executor gives no statistics
 };
 
+/// How well a static partition keeps work apart (CompiledGraph::static_partition_stats).
+struct StaticPartitionStats {
+    unsigned lists = 0;              ///< non-empty worker lists
+    std::size_t cross_edges = 0;     ///< edges between tasks on different lists
+    std::size_t counted_edges = 0;   ///< of those, the ones a run counts (the others are implied)
+};
+
 /// One access annotation as compiled (for DOT, tools and tests).
 struct AccessRecord {
     DataHandle handle;
@@ -154,6 +161,9 @@ public:
     /// The static partition for `workers` workers: the worker each task is mapped to (computed
     /// on first use for that count).
     [[nodiscard]] std::span<const std::uint32_t> static_mapping(unsigned workers);
+    /// Cross-list edges of that partition: all of them, and those a run synchronises on (one
+    /// atomic decrement each); computed on first use for that count, as static_mapping.
+    [[nodiscard]] StaticPartitionStats static_partition_stats(unsigned workers);
     /// The worker that ran t in the last run that recorded it (affinity, traced and stats runs),
     /// -1 when unknown or when it ran outside the pool.
     [[nodiscard]] int last_worker(TaskId t) const;

@@ -4,7 +4,9 @@
 // Compile pipeline (all passes linear in tasks + annotations + edges, except the reduction,
 // which looks through at most 64 predecessors per predecessor):
 //   1. order the accesses by task (a stable sort, only if they were annotated out of order),
-//      run DependencyInference over them -> inferred edges grouped by successor
+//      run DependencyInference over them -> inferred edges grouped by successor; the same pass
+//      fills the compiled access table (the annotations are streamed through memory once).
+//      Per-buffer access counts, kept while annotating, size the inference's lookup tables
 //   2. counting sort of inferred + explicit edges by successor -> predecessor CSR; explicit
 //      edges may repeat, so they are deduplicated with a stamp per predecessor
 //   3. topological order: emission order when every edge points forward (inferred edges
@@ -36,9 +38,11 @@ TaskBuilder& TaskBuilder::access(const DataHandle& h, Access a, AccumulateOrder 
     detail::GraphData& g = *graph_->d_;
     if (!h.valid() || h.buffer().value >= g.buffers.size())
         throw std::invalid_argument("TaskBuilder::access: handle of no buffer of graph '" + g.name + "'");
-    const detail::BufferInfo& b = g.buffers[h.buffer().value];
+    detail::BufferInfo& b = g.buffers[h.buffer().value];
     if (h.end() > b.size)
         throw std::out_of_range("TaskBuilder::access: range beyond the end of buffer '" + b.name + "'");
+    ++b.accesses;
+    b.elements_only = b.elements_only && h.end() - h.begin() == 1;
     if (!g.accesses.empty() && g.accesses.back().task > id_.value) g.accesses_sorted = false;
     g.accesses.push_back({id_.value, h.buffer().value, h.begin(), h.end(), a, order});
     return *this;
@@ -209,17 +213,12 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     std::vector<std::uint32_t> exclusion_rep;
     if (!g.accesses.empty()) {
         detail::DependencyInference inference(n, static_cast<std::uint32_t>(g.buffers.size()), g.accesses.size());
-        {
-            // Per buffer: how many accesses, and whether all are single elements.
-            std::vector<std::size_t> per_buffer(g.buffers.size(), 0);
-            std::vector<std::uint8_t> elements_only(g.buffers.size(), 1);
-            for (const detail::BuildAccess& a : g.accesses) {
-                ++per_buffer[a.buffer];
-                elements_only[a.buffer] &= a.end - a.begin == 1 ? 1 : 0;
-            }
-            for (std::uint32_t b = 0; b < per_buffer.size(); ++b)
-                inference.plan_buffer(b, g.buffers[b].size, per_buffer[b], elements_only[b] != 0);
-        }
+        for (std::uint32_t b = 0; b < g.buffers.size(); ++b)
+            inference.plan_buffer(b, g.buffers[b].size, g.buffers[b].accesses, g.buffers[b].elements_only);
+        // One pass over the accesses (tens of bytes each, so a pass is a stream through memory):
+        // inference, and the compiled access table with its per-task offsets.
+        c.access_off.assign(n + 1, 0);
+        c.accesses.reserve(g.accesses.size());
         std::uint32_t current = kNone;
         for (const detail::BuildAccess& a : g.accesses) {
             if (a.task != current) {
@@ -227,7 +226,10 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
                 inference.begin_task(current);
             }
             inference.access(a.buffer, a.begin, a.end, a.access, a.order);
+            ++c.access_off[a.task + 1];
+            c.accesses.push_back({DataHandle(BufferId{a.buffer}, a.begin, a.end), a.access, a.order});
         }
+        prefix_sum(c.access_off);
         inferred = std::move(inference.edges());
         if (inference.has_exclusion()) {
             exclusion_rep.resize(n);
@@ -383,14 +385,6 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     // Move the tables over.
     c.name = g.name;
     c.buffers = std::move(g.buffers);
-    if (!g.accesses.empty()) {
-        c.access_off.assign(n + 1, 0);
-        for (const detail::BuildAccess& a : g.accesses) ++c.access_off[a.task + 1];
-        prefix_sum(c.access_off);
-        c.accesses.reserve(g.accesses.size());
-        for (const detail::BuildAccess& a : g.accesses)
-            c.accesses.push_back({DataHandle(BufferId{a.buffer}, a.begin, a.end), a.access, a.order});
-    }
     c.cost = std::move(tasks_.cost);  // empty: every cost is 1
     c.tasks = std::move(tasks_);
     c.arena = std::move(arena_);

@@ -28,6 +28,8 @@ struct BuildAccess {
 struct BufferInfo {
     std::string name;
     std::uint64_t size = 0;
+    std::size_t accesses = 0;   ///< annotations of this buffer (sizes the inference's tables)
+    bool elements_only = true;  ///< every one of them is a single element
 };
 
 /// The builder's state besides the task columns and closures (which Graph holds inline).

@@ -23,6 +23,18 @@
 // keeps the assignment order, which is a topological order of the whole graph: the argument
 // against deadlock in replay.cpp rests on it.
 //
+// Critical-path list scheduling balances well but, with unit costs, fragments wide graphs:
+// ties between workers fall on neighbouring tasks, so on a 1e5-task wavefront half of all
+// edges crossed lists, each one an atomic decrement on another core and often a wait. So a
+// second partition is computed, the level split: tasks by level, each level ordered by the
+// mean position of its tasks' predecessors in their levels (the barycentre heuristic of
+// layered graph drawing: neighbours stay neighbours from level to level) and cut into equal-
+// cost runs, one per worker; the lists run level after level, a topological order again. It is
+// used when it needs fewer counted cross edges (below) and its simulated makespan (each edge
+// between lists `comm` late) is within 10% of the list schedule's. On the 1e5-task benchmark
+// DAGs with 2 workers counted edges go from 50695 to 630 (wavefront), 10116 to 525 (random),
+// 3694 to 3467 (layered); narrow or unevenly costed graphs keep the list schedule.
+//
 // The plan is then renumbered by position (list after list, each in execution order) and only
 // the cross-list edges a run must count are kept: an edge b:q -> a:k (producer position q on
 // list b, consumer position k on list a) is implied when an earlier position of list a already
@@ -238,6 +250,57 @@ bool build_quotient(std::uint32_t clusters, const std::vector<std::uint32_t>& cl
     return queue.size() == clusters;
 }
 
+/// The cross-list edges a run must count, as (producer, consumer) positions, where list w
+/// holds positions [sum of the sizes before w, + its size). Consumer positions are visited in
+/// order; `seen[b]` is the latest position of producer list b that the consumer's list already
+/// waited for. An edge from a position of b not after seen[b] is implied (that producer ran
+/// before the earlier producer, which ran before the consumer's earlier task), so it is left
+/// out; of a task's edges from one list only the latest counts.
+std::vector<std::pair<std::uint32_t, std::uint32_t>> counted_cross_edges(
+    const std::vector<std::vector<std::uint32_t>>& lists, const std::vector<std::uint32_t>& owner,
+    const std::vector<std::uint32_t>& off, const std::vector<std::uint32_t>& out) {
+    const auto n = static_cast<std::uint32_t>(owner.size());
+    const auto workers = static_cast<unsigned>(lists.size());
+    std::vector<std::uint32_t> pos(n), list_of(n);
+    std::uint32_t k = 0;
+    for (unsigned w = 0; w < workers; ++w)
+        for (const std::uint32_t t : lists[w]) {
+            list_of[k] = w;
+            pos[t] = k++;
+        }
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;  // (consumer, producer) positions
+    for (std::uint32_t t = 0; t < n; ++t)
+        for (std::uint32_t e = off[t]; e < off[t + 1]; ++e)
+            if (owner[out[e]] != owner[t]) edges.emplace_back(pos[out[e]], pos[t]);
+    std::sort(edges.begin(), edges.end());
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> kept;
+    std::vector<std::int64_t> seen(workers, -1), best(workers, -1);
+    unsigned consumer_list = workers;
+    for (std::size_t e = 0; e < edges.size();) {
+        const std::uint32_t c = edges[e].first;
+        if (list_of[c] != consumer_list) {
+            consumer_list = list_of[c];
+            std::fill(seen.begin(), seen.end(), -1);
+        }
+        std::size_t f = e;
+        for (; f < edges.size() && edges[f].first == c; ++f) {
+            const std::uint32_t b = list_of[edges[f].second];
+            best[b] = std::max<std::int64_t>(best[b], edges[f].second);
+        }
+        for (std::size_t g = e; g < f; ++g) {
+            const std::uint32_t b = list_of[edges[g].second];
+            if (best[b] < 0) continue;  // already handled for this consumer
+            if (best[b] > seen[b]) {
+                kept.emplace_back(static_cast<std::uint32_t>(best[b]), c);
+                seen[b] = best[b];
+            }
+            best[b] = -1;
+        }
+        e = f;
+    }
+    return kept;
+}
+
 }  // namespace
 
 DagPlan& CompiledData::coarse_plan() {
@@ -357,6 +420,8 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
     std::vector<double> m1(n, kNever), m2(n, kNever), free_at(workers, 0.0);
     std::vector<std::uint32_t> o1(n, kNone), owner(n, 0);
     std::vector<std::vector<std::uint32_t>> lists(workers);
+    std::vector<std::uint32_t> etf_order;
+    etf_order.reserve(n);
     const double comm = n == 0 ? 0 : 2.0 * stats.work / n;
     for (std::uint32_t t = 0; t < n; ++t)
         if (indeg[t] == 0) ready.push(t);
@@ -381,6 +446,7 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         free_at[best] = finish;
         owner[t] = best;
         lists[best].push_back(t);
+        etf_order.push_back(t);
         for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) {
             const std::uint32_t s = out[k];
             if (o1[s] == kNone) {
@@ -399,6 +465,80 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         }
     }
 
+    // The level split: levels over the ordering edges; each level ordered by the mean position
+    // of its tasks' predecessors in their own levels (the barycentre heuristic of layered graph
+    // drawing), then cut into `workers` runs of equal cost.
+    auto level_split = [&](std::vector<std::uint32_t>& order, std::vector<std::uint32_t>& own) {
+        std::vector<std::uint32_t> lv(n, 0);
+        std::uint32_t levels = 0;
+        for (const std::uint32_t t : topo) {
+            levels = std::max(levels, lv[t] + 1);
+            for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) lv[out[k]] = std::max(lv[out[k]], lv[t] + 1);
+        }
+        std::vector<std::uint32_t> lv_off(levels + 1, 0);
+        for (std::uint32_t t = 0; t < n; ++t) ++lv_off[lv[t] + 1];
+        for (std::uint32_t l = 0; l < levels; ++l) lv_off[l + 1] += lv_off[l];
+        order.resize(n);
+        {
+            std::vector<std::uint32_t> fill(lv_off.begin(), lv_off.end() - 1);
+            for (const std::uint32_t t : topo) order[fill[lv[t]]++] = t;
+        }
+        std::vector<double> sum(n, 0.0), key(n, 0.0);
+        std::vector<std::uint32_t> count(n, 0);
+        own.assign(n, 0);
+        for (std::uint32_t l = 0; l < levels; ++l) {
+            const std::uint32_t b = lv_off[l], e = lv_off[l + 1];
+            for (std::uint32_t i = b; i < e; ++i) {
+                const std::uint32_t t = order[i];
+                key[t] = count[t] != 0 ? sum[t] / count[t] : (i - b + 0.5) / (e - b);
+            }
+            std::stable_sort(order.begin() + b, order.begin() + e,
+                             [&](std::uint32_t x, std::uint32_t y) { return key[x] < key[y]; });
+            double total = 0;
+            for (std::uint32_t i = b; i < e; ++i) total += cost_of(order[i]);
+            double prefix = 0;
+            for (std::uint32_t i = b; i < e; ++i) {
+                const std::uint32_t t = order[i];
+                const double mid = total > 0 ? (prefix + 0.5 * cost_of(t)) / total : (i - b + 0.5) / (e - b);
+                prefix += cost_of(t);
+                own[t] = std::min(workers - 1, static_cast<unsigned>(mid * workers));
+                const double rank = (i - b + 0.5) / (e - b);
+                for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) {
+                    sum[out[k]] += rank;
+                    ++count[out[k]];
+                }
+            }
+        }
+    };
+    // Makespan of a partition run in `order` (topological, each list a subsequence of it), an
+    // edge between lists delaying its consumer by `comm`.
+    auto simulate = [&](const std::vector<std::uint32_t>& order, const std::vector<std::uint32_t>& own) {
+        std::vector<double> ready_at(n, 0.0), busy(workers, 0.0);
+        double span = 0;
+        for (const std::uint32_t t : order) {
+            const unsigned w = own[t];
+            const double finish = std::max(busy[w], ready_at[t]) + cost_of(t);
+            busy[w] = finish;
+            span = std::max(span, finish);
+            for (std::uint32_t k = off[t]; k < off[t + 1]; ++k)
+                ready_at[out[k]] = std::max(ready_at[out[k]], finish + (own[out[k]] != w ? comm : 0));
+        }
+        return span;
+    };
+    if (workers > 1) {
+        std::vector<std::uint32_t> lv_order, lv_owner;
+        level_split(lv_order, lv_owner);
+        std::vector<std::vector<std::uint32_t>> lv_lists(workers);
+        for (const std::uint32_t t : lv_order) lv_lists[lv_owner[t]].push_back(t);
+        const std::size_t etf_counted = counted_cross_edges(lists, owner, off, out).size();
+        const std::size_t lv_counted = counted_cross_edges(lv_lists, lv_owner, off, out).size();
+        if (lv_counted < etf_counted &&
+            simulate(lv_order, lv_owner) <= 1.1 * simulate(etf_order, owner)) {
+            lists = std::move(lv_lists);
+            owner = std::move(lv_owner);
+        }
+    }
+
     auto plan = std::make_unique<ListPlan>();
     ListPlan& p = *plan;
     p.run = &run;
@@ -411,52 +551,14 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         p.nonempty += !lists[w].empty();
     }
     p.owner = std::move(owner);
-    std::vector<std::uint32_t> pos(n);
     p.fns.resize(n);
-    for (std::uint32_t k = 0; k < n; ++k) {
-        pos[p.tasks[k]] = k;
-        p.fns[k] = tasks.fns[p.tasks[k]];
-    }
-
-    // Counted cross-list edges, by position. Consumer positions are visited in order (list by
-    // list, each in execution order); `seen[b]` is the latest position of producer list b that
-    // the consumer list already waited for. An edge from a position of b not after seen[b] is
-    // implied (that producer ran before the earlier producer, which ran before the consumer's
-    // earlier task), so it is left out; of a task's edges from one list only the latest counts.
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;  // (consumer, producer) positions
-    for (std::uint32_t t = 0; t < n; ++t)
-        for (std::uint32_t k = off[t]; k < off[t + 1]; ++k)
-            if (p.owner[out[k]] != p.owner[t]) edges.emplace_back(pos[out[k]], pos[t]);
-    p.raw_cross_edges = edges.size();
-    std::sort(edges.begin(), edges.end());
+    for (std::uint32_t k = 0; k < n; ++k) p.fns[k] = tasks.fns[p.tasks[k]];
     std::vector<std::uint32_t> list_of(n);
     for (unsigned w = 0; w < workers; ++w)
         for (std::uint32_t k = p.list_off[w]; k < p.list_off[w + 1]; ++k) list_of[k] = w;
-    std::vector<std::pair<std::uint32_t, std::uint32_t>> kept;  // (producer, consumer) positions
-    std::vector<std::int64_t> seen(workers, -1), best(workers, -1);
-    unsigned consumer_list = workers;
-    for (std::size_t e = 0; e < edges.size();) {
-        const std::uint32_t c = edges[e].first;
-        if (list_of[c] != consumer_list) {
-            consumer_list = list_of[c];
-            std::fill(seen.begin(), seen.end(), -1);
-        }
-        std::size_t f = e;
-        for (; f < edges.size() && edges[f].first == c; ++f) {
-            const std::uint32_t b = list_of[edges[f].second];
-            best[b] = std::max<std::int64_t>(best[b], edges[f].second);
-        }
-        for (std::size_t g = e; g < f; ++g) {
-            const std::uint32_t b = list_of[edges[g].second];
-            if (best[b] < 0) continue;  // already handled for this consumer
-            if (best[b] > seen[b]) {
-                kept.emplace_back(static_cast<std::uint32_t>(best[b]), c);
-                seen[b] = best[b];
-            }
-            best[b] = -1;
-        }
-        e = f;
-    }
+    for (std::uint32_t t = 0; t < n; ++t)
+        for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) p.raw_cross_edges += p.owner[out[k]] != p.owner[t];
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> kept = counted_cross_edges(lists, p.owner, off, out);
     std::sort(kept.begin(), kept.end());
     p.init.assign(n, 0);
     p.cross_off.assign(n + 1, 0);

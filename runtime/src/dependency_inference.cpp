@@ -13,7 +13,6 @@ DependencyInference::DependencyInference(std::uint32_t tasks, std::uint32_t buff
     // Reserving only maps address space: pages are touched as the pools fill.
     nodes_.reserve(accesses_hint);
     edges_.reserve(accesses_hint);
-    leaves_.reserve(accesses_hint / (kLeaf / 2) + buffers);
 }
 
 void DependencyInference::plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses,
@@ -25,6 +24,9 @@ void DependencyInference::plan_buffer(std::uint32_t buffer, std::uint64_t size, 
         t.elements.resize(static_cast<std::size_t>(size));
         return;
     }
+    // Leaves for about half-full leaves of one new segment per access (planned before any
+    // access, so growing the empty pool only costs an allocation).
+    leaves_.reserve(leaves_.capacity() + accesses / (kLeaf / 2));
     // At most about two entries per access: the table stays proportional to the annotations.
     unsigned shift = 0;
     while ((size >> shift) > 2 * accesses) ++shift;

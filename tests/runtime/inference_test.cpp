@@ -374,6 +374,17 @@ TEST_CASE("inference is exact with thousands of overlapping and nested sub-range
         run_direct(inf, s);
         check_segments(inf, s, 0);
         check_segments(inf, s, 1);
+
+        // With lookup hints (what compile() plans for often-accessed buffers): the same edges.
+        std::size_t accesses[2] = {0, 0};
+        for (const auto& task : s.accesses)
+            for (const Acc& a : task) ++accesses[a.buffer];
+        DependencyInference hinted(s.tasks, 2);
+        hinted.plan_buffer(0, s.buffer_sizes[0], accesses[0], false);
+        hinted.plan_buffer(1, s.buffer_sizes[1], accesses[1], false);
+        run_direct(hinted, s);
+        CHECK(hinted.edges() == inf.edges());
+        check_segments(hinted, s, 0);
     }
 }
 

@@ -33,7 +33,9 @@
 // used when it needs fewer counted cross edges (below) and its simulated makespan (each edge
 // between lists `comm` late) is within 10% of the list schedule's. On the 1e5-task benchmark
 // DAGs with 2 workers counted edges go from 50695 to 630 (wavefront), 10116 to 525 (random),
-// 3694 to 3467 (layered); narrow or unevenly costed graphs keep the list schedule.
+// 3694 to 3467 (layered); narrow or unevenly costed graphs keep the list schedule. Inside a
+// level each worker's tasks run in task order (they are independent), so memory indexed by
+// task is swept upwards; on one worker the plan is simply this level order.
 //
 // The plan is then renumbered by position (list after list, each in execution order) and only
 // the cross-list edges a run must count are kept: an edge b:q -> a:k (producer position q on
@@ -508,6 +510,11 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
                     ++count[out[k]];
                 }
             }
+            // Within a level tasks are independent: each worker's share runs in task order, so
+            // memory indexed by task (closures, the tasks' own data) is swept upwards.
+            std::sort(order.begin() + b, order.begin() + e, [&](std::uint32_t x, std::uint32_t y) {
+                return own[x] != own[y] ? own[x] < own[y] : x < y;
+            });
         }
     };
     // Makespan of a partition run in `order` (topological, each list a subsequence of it), an
@@ -525,7 +532,12 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         }
         return span;
     };
-    if (workers > 1) {
+    if (workers == 1) {
+        // Every topological order takes the same time on one worker: take the level order.
+        std::vector<std::uint32_t> lv_order;
+        level_split(lv_order, owner);
+        lists[0] = std::move(lv_order);
+    } else {
         std::vector<std::uint32_t> lv_order, lv_owner;
         level_split(lv_order, lv_owner);
         std::vector<std::vector<std::uint32_t>> lv_lists(workers);

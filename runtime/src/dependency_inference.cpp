@@ -4,11 +4,15 @@
 #include <algorithm>
 #include <limits>
 #include <numeric>
+#include <stdexcept>
 
 namespace settee::runtime::detail {
 
 DependencyInference::DependencyInference(std::uint32_t tasks, std::uint32_t buffers, std::size_t accesses_hint)
     : trees_(buffers), stamp_(tasks, std::numeric_limits<std::uint32_t>::max()) {
+    // One-task lists are encoded as -2 - task, which must stay above kNoHead.
+    if (tasks > static_cast<std::uint32_t>(std::numeric_limits<std::int32_t>::max()) - 2)
+        throw std::length_error("dependency inference: too many tasks");
     for (std::uint32_t b = 0; b < buffers; ++b) trees_[b].id = static_cast<std::int32_t>(b);
     // Reserving only maps address space: pages are touched as the pools fill.
     nodes_.reserve(accesses_hint);
@@ -348,7 +352,7 @@ std::vector<std::pair<std::uint64_t, std::uint64_t>> DependencyInference::segmen
     std::vector<std::pair<std::uint64_t, std::uint64_t>> out;
     const Tree& t = trees_[buffer];
     for (std::size_t x = 0; x < t.elements.size(); ++x)
-        if (t.elements[x].frontier >= 0 || t.elements[x].readers >= 0) out.emplace_back(x, x + 1);
+        if (t.elements[x].frontier != kNil || t.elements[x].readers != kNil) out.emplace_back(x, x + 1);
     if (t.root < 0) return out;
     std::int32_t node = t.root;
     for (bool leaf = t.root_is_leaf; !leaf;) {
@@ -366,8 +370,15 @@ std::vector<std::pair<std::uint64_t, std::uint64_t>> DependencyInference::segmen
 // ---- the rules -------------------------------------------------------------------------------
 
 void DependencyInference::depend_on_list(std::int32_t head) {
-    for (std::int32_t k = head; k >= 0; k = nodes_[static_cast<std::size_t>(k)].next)
-        depend_on(nodes_[static_cast<std::size_t>(k)].task);
+    for (std::int32_t k = head; k != kNil;) {
+        if (k < kNil) {  // a one-task list, inline
+            depend_on(solo_task(k));
+            return;
+        }
+        const ListNode& node = nodes_[static_cast<std::size_t>(k)];
+        depend_on(node.task);
+        k = node.next;
+    }
 }
 
 template <class State>
@@ -375,25 +386,25 @@ void DependencyInference::apply(State& s, Kind kind, ConsMemo& readers_memo, Con
     switch (kind) {
         case Kind::read:
             depend_on_list(s.frontier);
-            if (s.readers < 0 || nodes_[static_cast<std::size_t>(s.readers)].task != current_)
+            if (s.readers == kNil || head_task(s.readers) != current_)
                 s.readers = cons_memo(s.readers, readers_memo);
             return;
         case Kind::write:
-            depend_on_list(s.readers >= 0 ? s.readers : s.frontier);
+            depend_on_list(s.readers != kNil ? s.readers : s.frontier);
             s.frontier = single();
             s.readers = -1;
             s.acc_base = -1;
             s.open = false;
             return;
         case Kind::relaxed:
-            if (s.open && s.readers < 0) {
-                const std::uint32_t newest = nodes_[static_cast<std::size_t>(s.frontier)].task;
+            if (s.open && s.readers == kNil) {
+                const std::uint32_t newest = head_task(s.frontier);
                 if (newest == current_) return;  // this task already joined here
                 depend_on_list(s.acc_base);
                 unite(current_, newest);
                 s.frontier = cons_memo(s.frontier, frontier_memo);
             } else {
-                const std::int32_t base = s.readers >= 0 ? s.readers : s.frontier;
+                const std::int32_t base = s.readers != kNil ? s.readers : s.frontier;
                 depend_on_list(base);
                 s.acc_base = base;
                 s.frontier = single();

@@ -11,7 +11,8 @@
 //
 // State. Per buffer, an ordered set of disjoint segments covering the ranges touched so far.
 // Each segment holds three persistent singly linked lists (heads into one node pool, so a
-// segment split copies three integers, and lists are shared between the two halves):
+// segment split copies three integers, and lists are shared between the two halves; a list of
+// one task is held in the head itself, so writers and first readers allocate no node):
 //
 //   frontier  the last "write group": one writer, or the members of an open relaxed
 //             accumulate group
@@ -82,6 +83,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <utility>
 #include <vector>
 
@@ -103,10 +105,7 @@ public:
     void plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses, bool elements_only);
 
     /// Starts task t's accesses. Tasks come in strictly increasing order.
-    void begin_task(std::uint32_t t) noexcept {
-        current_ = t;
-        single_ = -1;
-    }
+    void begin_task(std::uint32_t t) noexcept { current_ = t; }
     /// One access of the current task.
     void access(std::uint32_t buffer, std::uint64_t begin, std::uint64_t end, Access a, AccumulateOrder o);
 
@@ -177,6 +176,16 @@ private:
         std::int32_t leaf = -1;
         std::int32_t idx = 0;
     };
+    /// List heads: kNil is the empty list, >= 0 a node of nodes_, and below kNil a list of one
+    /// task held inline (-2 - task): most lists (every writer, a first reader) need no node, and
+    /// reading them touches no node. kNoHead is never a head.
+    static constexpr std::int32_t kNil = -1;
+    static constexpr std::int32_t kNoHead = std::numeric_limits<std::int32_t>::min();
+    static constexpr std::int32_t solo(std::uint32_t task) noexcept { return -2 - static_cast<std::int32_t>(task); }
+    static constexpr std::uint32_t solo_task(std::int32_t head) noexcept { return static_cast<std::uint32_t>(-2 - head); }
+    [[nodiscard]] std::uint32_t head_task(std::int32_t head) const noexcept {
+        return head < kNil ? solo_task(head) : nodes_[static_cast<std::size_t>(head)].task;
+    }
     struct ListNode {
         std::uint32_t task;
         std::int32_t next;
@@ -184,7 +193,7 @@ private:
     /// Memo of the list cons'ed for the current access: pieces with the same old head share
     /// the new node, which keeps equal states equal.
     struct ConsMemo {
-        std::int32_t old_head = -2;
+        std::int32_t old_head = kNoHead;
         std::int32_t new_head = -1;
     };
 
@@ -220,6 +229,7 @@ private:
         }
     }
     std::int32_t cons(std::uint32_t task, std::int32_t next) {
+        if (next == kNil) return solo(task);
         nodes_.push_back({task, next});
         return static_cast<std::int32_t>(nodes_.size() - 1);
     }
@@ -230,10 +240,7 @@ private:
         }
         return memo.new_head;
     }
-    std::int32_t single() {
-        if (single_ < 0) single_ = cons(current_, -1);
-        return single_;
-    }
+    std::int32_t single() const noexcept { return solo(current_); }
     void unite(std::uint32_t a, std::uint32_t b);
 
     std::vector<Tree> trees_;
@@ -249,7 +256,6 @@ private:
     std::vector<std::uint8_t> inside_;
     std::uint64_t work_count_ = 0;
     std::uint32_t current_ = 0;
-    std::int32_t single_ = -1;
 };
 
 }  // namespace settee::runtime::detail

@@ -67,8 +67,8 @@
 // Cost. O(log S + k) per access for S segments in the buffer and k segments overlapped, each
 // leaf edit moving at most kLeaf segments; work() counts segments visited and moved, so tests
 // check the bound without timing. The k term is inherent: a read of a range fragmented into k
-// versions must look at each. Edges into T are deduplicated with a stamp per predecessor.
-// Reading the frontier of a large relaxed group costs its size, per reader: those edges are all
+// versions must look at each. Edges into T are deduplicated by scanning T's few edges so far,
+// then with a stamp per predecessor once T has more than a handful. Reading the frontier of a large relaxed group costs its size, per reader: those edges are all
 // needed.
 //
 // Element buffers. A buffer whose every access is one element (per-object state, the
@@ -105,7 +105,11 @@ public:
     void plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses, bool elements_only);
 
     /// Starts task t's accesses. Tasks come in strictly increasing order.
-    void begin_task(std::uint32_t t) noexcept { current_ = t; }
+    void begin_task(std::uint32_t t) noexcept {
+        current_ = t;
+        task_edges_ = edges_.size();
+        stamped_ = false;
+    }
     /// One access of the current task.
     void access(std::uint32_t buffer, std::uint64_t begin, std::uint64_t end, Access a, AccumulateOrder o);
 
@@ -222,8 +226,24 @@ private:
     template <class State>
     void apply(State& s, Kind kind, ConsMemo& readers_memo, ConsMemo& frontier_memo);
     void depend_on_list(std::int32_t head);
+    /// Adds p -> current once. The current task's first few edges are deduplicated by scanning
+    /// them (they are in cache; a stamp per predecessor is a random access into a task-sized
+    /// array); past kScan edges the stamps take over, set for the edges so far.
     void depend_on(std::uint32_t p) {
-        if (p != current_ && stamp_[p] != current_) {
+        if (p == current_) return;
+        static constexpr std::size_t kScan = 8;
+        if (!stamped_) {
+            const std::size_t count = edges_.size() - task_edges_;
+            if (count < kScan) {
+                for (std::size_t k = task_edges_; k < edges_.size(); ++k)
+                    if (edges_[k].first == p) return;
+                edges_.emplace_back(p, current_);
+                return;
+            }
+            for (std::size_t k = task_edges_; k < edges_.size(); ++k) stamp_[edges_[k].first] = current_;
+            stamped_ = true;
+        }
+        if (stamp_[p] != current_) {
             stamp_[p] = current_;
             edges_.emplace_back(p, current_);
         }
@@ -256,6 +276,8 @@ private:
     std::vector<std::uint8_t> inside_;
     std::uint64_t work_count_ = 0;
     std::uint32_t current_ = 0;
+    std::size_t task_edges_ = 0;  ///< first edge of the current task in edges_
+    bool stamped_ = false;        ///< the current task's edges are deduplicated by stamp_
 };
 
 }  // namespace settee::runtime::detail

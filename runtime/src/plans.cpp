@@ -34,8 +34,10 @@
 // between lists `comm` late) is within 10% of the list schedule's. On the 1e5-task benchmark
 // DAGs with 2 workers counted edges go from 50695 to 630 (wavefront), 10116 to 525 (random),
 // 3694 to 3467 (layered); narrow or unevenly costed graphs keep the list schedule. Inside a
-// level each worker's tasks run in task order (they are independent), so memory indexed by
-// task is swept upwards; on one worker the plan is simply this level order.
+// level (independent tasks) each worker first runs the tasks that feed another list, so the
+// consumers on the next level do not wait for the whole level (a cut through every level
+// otherwise makes the lists meet at each one), then the rest in task order, so memory indexed
+// by task is swept upwards. On one worker the plan is simply this level order.
 //
 // The plan is then renumbered by position (list after list, each in execution order) and only
 // the cross-list edges a run must count are kept: an edge b:q -> a:k (producer position q on
@@ -510,12 +512,20 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
                     ++count[out[k]];
                 }
             }
-            // Within a level tasks are independent: each worker's share runs in task order, so
-            // memory indexed by task (closures, the tasks' own data) is swept upwards.
-            std::sort(order.begin() + b, order.begin() + e, [&](std::uint32_t x, std::uint32_t y) {
-                return own[x] != own[y] ? own[x] < own[y] : x < y;
-            });
         }
+        // Within a level tasks are independent. Each worker's share runs its tasks that feed
+        // another list first, so a consumer on the next level finds them done even while that
+        // list is still on this level (without this, both lists meet at every level, in lock
+        // step); then in task order, so memory indexed by task is swept upwards.
+        std::vector<std::uint8_t> feeds(n, 0);
+        for (std::uint32_t t = 0; t < n; ++t)
+            for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) feeds[t] |= own[out[k]] != own[t];
+        for (std::uint32_t l = 0; l < levels; ++l)
+            std::sort(order.begin() + lv_off[l], order.begin() + lv_off[l + 1], [&](std::uint32_t x, std::uint32_t y) {
+                if (own[x] != own[y]) return own[x] < own[y];
+                if (feeds[x] != feeds[y]) return feeds[x] > feeds[y];
+                return x < y;
+            });
     };
     // Makespan of a partition run in `order` (topological, each list a subsequence of it), an
     // edge between lists delaying its consumer by `comm`.

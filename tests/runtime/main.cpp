@@ -6,6 +6,10 @@
 #include <cstdlib>
 #include <new>
 
+#if defined(_WIN32)
+#include <malloc.h>  // _aligned_malloc, _aligned_free
+#endif
+
 #include "allocation_counter.hpp"
 
 namespace {
@@ -13,11 +17,27 @@ namespace {
 std::atomic<bool> counting{false};
 std::atomic<std::uint64_t> allocations{0};
 
-void* allocate(std::size_t size, std::size_t align) {
+void count() noexcept {
     // relaxed: a counter read after the counted work is joined (the run's completion orders it).
     if (counting.load(std::memory_order_relaxed)) allocations.fetch_add(1, std::memory_order_relaxed);
+}
+
+// Two allocators, each freed by its own release: the plain operator new/delete pairs use
+// malloc/free, the align_val_t pairs the platform's aligned allocator, whatever the alignment
+// asked for. (On Windows memory from _aligned_malloc must go to _aligned_free, and malloc's to
+// free, so one path must never hand out the other's memory.)
+void* allocate(std::size_t size) noexcept {
+    count();
+    return std::malloc(size == 0 ? 1 : size);
+}
+
+void release(void* p) noexcept { std::free(p); }
+
+void* allocate_aligned(std::size_t size, std::size_t align) noexcept {
+    count();
     if (size == 0) size = 1;
-    if (align <= alignof(std::max_align_t)) return std::malloc(size);
+    // Both aligned allocators need at least pointer alignment; align_val_t may be any power of two.
+    if (align < sizeof(void*)) align = sizeof(void*);
 #if defined(_WIN32)
     return _aligned_malloc(size, align);
 #else
@@ -25,8 +45,6 @@ void* allocate(std::size_t size, std::size_t align) {
     return posix_memalign(&p, align, size) == 0 ? p : nullptr;
 #endif
 }
-
-void release(void* p) noexcept { std::free(p); }
 
 void release_aligned(void* p) noexcept {
 #if defined(_WIN32)
@@ -55,28 +73,28 @@ std::uint64_t stop_counting_allocations() noexcept {
 }  // namespace settee::runtime::test
 
 void* operator new(std::size_t size) {
-    if (void* p = allocate(size, alignof(std::max_align_t))) return p;
+    if (void* p = allocate(size)) return p;
     throw std::bad_alloc();
 }
 void* operator new[](std::size_t size) {
-    if (void* p = allocate(size, alignof(std::max_align_t))) return p;
+    if (void* p = allocate(size)) return p;
     throw std::bad_alloc();
 }
 void* operator new(std::size_t size, std::align_val_t align) {
-    if (void* p = allocate(size, static_cast<std::size_t>(align))) return p;
+    if (void* p = allocate_aligned(size, static_cast<std::size_t>(align))) return p;
     throw std::bad_alloc();
 }
 void* operator new[](std::size_t size, std::align_val_t align) {
-    if (void* p = allocate(size, static_cast<std::size_t>(align))) return p;
+    if (void* p = allocate_aligned(size, static_cast<std::size_t>(align))) return p;
     throw std::bad_alloc();
 }
-void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return allocate(size, alignof(std::max_align_t)); }
-void* operator new[](std::size_t size, const std::nothrow_t&) noexcept { return allocate(size, alignof(std::max_align_t)); }
+void* operator new(std::size_t size, const std::nothrow_t&) noexcept { return allocate(size); }
+void* operator new[](std::size_t size, const std::nothrow_t&) noexcept { return allocate(size); }
 void* operator new(std::size_t size, std::align_val_t align, const std::nothrow_t&) noexcept {
-    return allocate(size, static_cast<std::size_t>(align));
+    return allocate_aligned(size, static_cast<std::size_t>(align));
 }
 void* operator new[](std::size_t size, std::align_val_t align, const std::nothrow_t&) noexcept {
-    return allocate(size, static_cast<std::size_t>(align));
+    return allocate_aligned(size, static_cast<std::size_t>(align));
 }
 // The replacement operator new above allocates with malloc (or the aligned allocator), so free
 // (or its aligned counterpart) is the matching release; GCC cannot see through the replacement

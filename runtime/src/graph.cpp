@@ -42,7 +42,7 @@ TaskBuilder& TaskBuilder::access(const DataHandle& h, Access a, AccumulateOrder 
     if (h.end() > b.size)
         throw std::out_of_range("TaskBuilder::access: range beyond the end of buffer '" + b.name + "'");
     ++b.accesses;
-    b.elements_only = b.elements_only && h.end() - h.begin() == 1;
+    b.elements_only &= h.end() - h.begin() == 1;
     if (!g.accesses.empty() && g.accesses.back().task > id_.value) g.accesses_sorted = false;
     g.accesses.push_back({id_.value, h.buffer().value, h.begin(), h.end(), a, order});
     return *this;

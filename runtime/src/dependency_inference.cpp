@@ -9,7 +9,7 @@
 namespace settee::runtime::detail {
 
 DependencyInference::DependencyInference(std::uint32_t tasks, std::uint32_t buffers, std::size_t accesses_hint)
-    : trees_(buffers), stamp_(tasks, std::numeric_limits<std::uint32_t>::max()) {
+    : trees_(buffers), tasks_(tasks) {
     // One-task lists are encoded as -2 - task, which must stay above kNoHead.
     if (tasks > static_cast<std::uint32_t>(std::numeric_limits<std::int32_t>::max()) - 2)
         throw std::length_error("dependency inference: too many tasks");
@@ -549,7 +549,7 @@ void DependencyInference::access(std::uint32_t buffer, std::uint64_t begin, std:
 
 void DependencyInference::unite(std::uint32_t a, std::uint32_t b) {
     if (parent_.empty()) {
-        parent_.resize(stamp_.size());
+        parent_.resize(tasks_);
         std::iota(parent_.begin(), parent_.end(), 0u);
     }
     a = find(a);

@@ -240,6 +240,8 @@ private:
                 edges_.emplace_back(p, current_);
                 return;
             }
+            // Allocated by the first task that needs it (most graphs never do).
+            if (stamp_.empty()) stamp_.assign(tasks_, std::numeric_limits<std::uint32_t>::max());
             for (std::size_t k = task_edges_; k < edges_.size(); ++k) stamp_[edges_[k].first] = current_;
             stamped_ = true;
         }
@@ -269,6 +271,7 @@ private:
     std::vector<std::int32_t> free_leaves_;
     std::vector<std::int32_t> free_inners_;
     std::vector<ListNode> nodes_;
+    std::uint32_t tasks_ = 0;
     std::vector<std::uint32_t> stamp_;
     std::vector<std::uint32_t> parent_;
     std::vector<Edge> edges_;

@@ -13,3 +13,10 @@ else()
 endif()
 catch_discover_tests(settee-scheduler-tests
     PROPERTIES TIMEOUT 300 LABELS "scheduler;concurrency")
+# The hidden [.stress] cases run under the "stress" label (ctest --preset stress, and the release
+# phase of scripts/test), like the runtime's. Sized by SETTEE_STRESS_SCALE: unset, each is a CI
+# run of seconds; SETTEE_STRESS_SCALE=100 makes the same cases run for minutes by hand.
+catch_discover_tests(settee-scheduler-tests
+    TEST_SPEC "[.stress]"
+    TEST_PREFIX "scheduler.stress."
+    PROPERTIES TIMEOUT 600 LABELS "stress")

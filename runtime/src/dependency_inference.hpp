@@ -55,21 +55,26 @@
 // (a stale candidate only costs the check): the buffer's hint for the position's block (a
 // table sized by plan_buffer, updated by every lookup: repeated and nearby positions hit it
 // whatever the order), its finger (the leaf of the last lookup) and its last leaf (appending
-// streams); only then does it descend. An access whose range is
-// exactly one segment edits it in place; one whose range is untouched so far becomes one new
-// segment (or extends a neighbour of identical state). Otherwise the run of overlapped
-// segments, plus one neighbour on each side, is rebuilt as pieces split at begin and end (gaps
-// become untouched pieces), the rule is applied to the pieces inside, adjacent pieces with
-// identical state are merged (list nodes created for one access are shared across its pieces,
-// so equal states have equal heads), and the run is written back: overwritten in place, then
-// the surplus inserted or erased.
+// streams); only then does it descend. An access whose range is exactly one segment edits it
+// in place; one whose range is untouched so far becomes one new segment (or extends a
+// neighbour of identical state). Otherwise the run of overlapped segments, plus one neighbour
+// on each side, is rebuilt as pieces split at begin and end (gaps become untouched pieces),
+// the rule is applied to the pieces inside, adjacent pieces with identical state are merged
+// (list nodes created for one access are shared across its pieces, so equal states have equal
+// heads), and the run is written back: overwritten in place, then the surplus inserted or
+// erased.
 //
-// Cost. O(log S + k) per access for S segments in the buffer and k segments overlapped, each
-// leaf edit moving at most kLeaf segments; work() counts segments visited and moved, so tests
-// check the bound without timing. The k term is inherent: a read of a range fragmented into k
-// versions must look at each. Edges into T are deduplicated by scanning T's few edges so far,
-// then with a stamp per predecessor once T has more than a handful. Reading the frontier of a large relaxed group costs its size, per reader: those edges are all
-// needed.
+// Cost. A lookup is O(log S) for S segments in the buffer (O(1) when a candidate leaf holds
+// the position). A segment overwritten in place costs O(1); one inserted or erased costs one
+// leaf edit (at most kLeaf moves) and, once per kLeaf/2 insertions or so, a split or unlink up
+// the tree. An access adds at most two segments plus one per gap it fills, so a stream of A
+// accesses costs O((A + overlapped segments) log S): nothing linear in S per access.
+// work() counts segments and tree slots visited or moved, so tests check the bound without
+// timing. The overlapped term is inherent: a read of a range fragmented into k versions must
+// look at each.
+// Edges into T are deduplicated by scanning T's few edges so far, then with a stamp per
+// predecessor once T has more than a handful. Reading the frontier of a large relaxed group
+// costs its size, per reader: those edges are all needed.
 //
 // Element buffers. A buffer whose every access is one element (per-object state, the
 // benchmark's "task t writes x[t]") needs no segments at all: each element is its own
@@ -185,8 +190,12 @@ private:
     /// reading them touches no node. kNoHead is never a head.
     static constexpr std::int32_t kNil = -1;
     static constexpr std::int32_t kNoHead = std::numeric_limits<std::int32_t>::min();
-    static constexpr std::int32_t solo(std::uint32_t task) noexcept { return -2 - static_cast<std::int32_t>(task); }
-    static constexpr std::uint32_t solo_task(std::int32_t head) noexcept { return static_cast<std::uint32_t>(-2 - head); }
+    static constexpr std::int32_t solo(std::uint32_t task) noexcept {
+        return -2 - static_cast<std::int32_t>(task);
+    }
+    static constexpr std::uint32_t solo_task(std::int32_t head) noexcept {
+        return static_cast<std::uint32_t>(-2 - head);
+    }
     [[nodiscard]] std::uint32_t head_task(std::int32_t head) const noexcept {
         return head < kNil ? solo_task(head) : nodes_[static_cast<std::size_t>(head)].task;
     }

@@ -2,8 +2,8 @@
 #include "central_queue_executor.hpp"
 
 #include <cassert>
-#include <chrono>
 
+#include "idle_loop.hpp"
 #include "settee/scheduler/wait_counter.hpp"
 
 namespace settee::scheduler::detail {
@@ -11,12 +11,6 @@ namespace settee::scheduler::detail {
 namespace {
 thread_local int tls_central_worker = -1;
 thread_local const void* tls_central_owner = nullptr;
-
-std::uint64_t now_ns() noexcept {
-    return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                          std::chrono::steady_clock::now().time_since_epoch())
-                                          .count());
-}
 }  // namespace
 
 CentralQueueExecutor::CentralQueueExecutor(const Options& options)
@@ -89,29 +83,26 @@ int CentralQueueExecutor::current_worker() const noexcept {
 template <class Done>
 void CentralQueueExecutor::run_until(Done done, unsigned worker) noexcept {
     Counters& st = stats_[worker];
-    const std::uint64_t spin_ns = std::uint64_t{options_.spin_us} * 1000;
-    std::uint64_t idle_since = 0;
-    while (!done()) {
-        if (Job* job = pop_front()) {
-            st.jobs.store(st.jobs.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-            job->fn(*job);
-            idle_since = 0;
-            continue;
-        }
-        const std::uint64_t now = now_ns();
-        if (idle_since == 0) idle_since = now;
-        if (now - idle_since < spin_ns) continue;
-        const std::uint32_t epoch = idle_.prepare_wait();
-        if (done() || size_hint_.load(std::memory_order_relaxed) != 0) {
-            idle_.cancel_wait();
-            continue;
-        }
+    // The statistics counters have one writer (this worker), so a relaxed load + store suffices.
+    auto run_one = [&]() noexcept {
+        Job* job = pop_front();
+        if (job == nullptr) return false;
+        st.jobs.store(st.jobs.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+        job->fn(*job);
+        return true;
+    };
+    // relaxed: ordered after prepare_wait()'s fence; a submit's notify_one() fences after its
+    // size_hint_ store (idle_loop.hpp, event_count.hpp).
+    auto visible = [this]() noexcept { return size_hint_.load(std::memory_order_relaxed) != 0; };
+    auto on_park = [&]() noexcept {
         st.parks.store(st.parks.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-        idle_.commit_wait(epoch);
-        st.idle_ns.store(st.idle_ns.load(std::memory_order_relaxed) + (now_ns() - now),
-                         std::memory_order_relaxed);
-        idle_since = 0;
-    }
+    };
+    auto on_wake = [&](std::uint64_t slept_ns) noexcept {
+        st.idle_ns.store(st.idle_ns.load(std::memory_order_relaxed) + slept_ns, std::memory_order_relaxed);
+    };
+    // No relax step: the central queue rescans at once (as it always has).
+    spin_then_park(idle_, std::uint64_t{options_.spin_us} * 1000, done, run_one, []() noexcept {}, visible,
+                   on_park, on_wake);
 }
 
 std::vector<WorkerStats> CentralQueueExecutor::worker_stats() const {

@@ -7,8 +7,8 @@
 // is measured against: every submit and every take is a lock round trip on one shared cache
 // line. Threads and waiting follow the work-stealing pool: `threads - 1` background workers,
 // the thread inside wait() helps, idle threads spin for spin_us and then sleep on the event
-// count (event_count.hpp). Submissions always use the fenced notify: the lock release is not a
-// store-load barrier.
+// count (event_count.hpp; the loop itself is idle_loop.hpp). Submissions always use the fenced
+// notify: the lock release is not a store-load barrier.
 #pragma once
 
 #include <atomic>

@@ -2,8 +2,8 @@
 #include "work_stealing_pool.hpp"
 
 #include <cassert>
-#include <chrono>
 
+#include "idle_loop.hpp"
 #include "process_barrier.hpp"
 #include "settee/scheduler/wait_counter.hpp"
 
@@ -54,12 +54,6 @@ std::uint64_t splitmix(std::uint64_t& x) noexcept {
     z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
     z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
     return z ^ (z >> 31);
-}
-
-std::uint64_t now_ns() noexcept {
-    return static_cast<std::uint64_t>(std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                          std::chrono::steady_clock::now().time_since_epoch())
-                                          .count());
 }
 }  // namespace
 
@@ -337,31 +331,24 @@ bool WorkStealingPool::work_visible(const Slot& s) const noexcept {
 
 template <class Done>
 void WorkStealingPool::run_until(Done done) noexcept {
-    const std::uint64_t spin_ns = std::uint64_t{options_.spin_us} * 1000;
-    std::uint64_t idle_since = 0;
-    while (!done()) {
-        Slot& s = *current_slot();  // re-read: a fiber may have moved us to another thread
-        if (Job* job = find_work(s)) {
-            run_job(s, job);
-            idle_since = 0;
-            continue;
-        }
-        const std::uint64_t now = now_ns();
-        if (idle_since == 0) idle_since = now;
-        if (now - idle_since < spin_ns) {
-            for (int i = 0; i < 32; ++i) cpu_relax();
-            continue;
-        }
-        const std::uint32_t epoch = idle_.prepare_wait();
-        if (done() || work_visible(s)) {
-            idle_.cancel_wait();
-            continue;
-        }
-        bump(s.parks);
-        idle_.commit_wait(epoch);
-        bump(current_slot()->idle_ns, now_ns() - now);
-        idle_since = 0;
-    }
+    // The slot of the current scan: set by run_one() and used by the steps after a scan that
+    // found nothing (no fiber switch happens between them).
+    Slot* s = nullptr;
+    auto run_one = [&]() noexcept {
+        s = current_slot();  // re-read: a fiber may have moved us to another thread
+        Job* job = find_work(*s);
+        if (job == nullptr) return false;
+        run_job(*s, job);
+        return true;
+    };
+    auto relax = []() noexcept {
+        for (int i = 0; i < 32; ++i) cpu_relax();
+    };
+    auto visible = [&]() noexcept { return work_visible(*s); };
+    auto on_park = [&]() noexcept { bump(s->parks); };
+    auto on_wake = [](std::uint64_t slept_ns) noexcept { bump(current_slot()->idle_ns, slept_ns); };
+    spin_then_park(idle_, std::uint64_t{options_.spin_us} * 1000, done, run_one, relax, visible, on_park,
+                   on_wake);
 }
 
 // ---------------------------------------------------------------------------------------------

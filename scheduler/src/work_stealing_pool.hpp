@@ -18,9 +18,9 @@
 // random start within each distance class (ws-locality) — then other workers' mailboxes.
 //
 // Waiting is help-first: wait(counter) runs jobs until the counter is zero, spins for spin_us
-// when there is nothing to run, then sleeps on the event count (event_count.hpp has the
-// protocol and the argument why no wake-up is lost). Background workers run the same loop with
-// "stop requested and nothing left" as the exit condition.
+// when there is nothing to run, then sleeps on the event count (idle_loop.hpp is the loop;
+// event_count.hpp has the protocol and the argument why no wake-up is lost). Background
+// workers run the same loop with "stop requested and nothing left" as the exit condition.
 //
 // Fibers (fiber_context.hpp): each background worker runs its loop on a fiber. suspend() saves
 // the calling job's fiber, continues the worker on an idle fiber, and registers a resume job on

@@ -428,7 +428,7 @@ TEST_CASE("inference cost per access grows like log S, not like S", "[inference]
     // The work counter counts segments and tree slots visited or moved. A flat sorted array
     // would move about S/2 segments per insertion (work per access growing 16x from n to 16 n);
     // a balanced tree grows by the log factor only.
-    const auto work_per_access = [](std::uint32_t n, int pattern) {
+    const auto work_per_access = [](std::uint32_t n, int pattern, bool hinted) {
         std::mt19937_64 rng(n + 17u * static_cast<unsigned>(pattern));
         std::vector<std::uint32_t> order(n);
         std::iota(order.begin(), order.end(), 0u);
@@ -436,6 +436,7 @@ TEST_CASE("inference cost per access grows like log S, not like S", "[inference]
         // pattern 1: ascending (the wavefront benchmark's emission order); 2: descending
         if (pattern == 2) std::reverse(order.begin(), order.end());
         DependencyInference inf(n, 1);
+        if (hinted) inf.plan_buffer(0, n, 3 * std::size_t{n}, false);  // as compile() plans it
         std::uint64_t accesses = 0;
         for (std::uint32_t k = 0; k < n; ++k) {
             inf.begin_task(k);
@@ -452,13 +453,15 @@ TEST_CASE("inference cost per access grows like log S, not like S", "[inference]
         REQUIRE(inf.segments(0).size() == n);
         return static_cast<double>(inf.work()) / static_cast<double>(accesses);
     };
-    for (int pattern = 0; pattern < 3; ++pattern) {
-        const double small = work_per_access(2000, pattern);
-        const double large = work_per_access(32000, pattern);
-        INFO("pattern " << pattern << ": work per access " << small << " at 2000, " << large << " at 32000");
-        CHECK(large < 1.5 * small);
-        CHECK(large < 30.0);
-    }
+    for (const bool hinted : {false, true})
+        for (int pattern = 0; pattern < 3; ++pattern) {
+            const double small = work_per_access(2000, pattern, hinted);
+            const double large = work_per_access(32000, pattern, hinted);
+            INFO("pattern " << pattern << (hinted ? " with hints" : "") << ": work per access " << small
+                            << " at 2000, " << large << " at 32000");
+            CHECK(large < 1.5 * small);
+            CHECK(large < 30.0);
+        }
 }
 
 TEST_CASE("inference: element-only buffers kept per element give the tree's edges", "[inference]") {

@@ -49,9 +49,15 @@
 // (submit_to its worker). The token is taken at most once per position and run, so exactly one
 // of the runner and the predecessors sees zero: a runner is never resumed twice or lost. The
 // poll only reads, so it cannot change who sees zero. Lists are in a global topological order
-// (the list scheduler's assignment order), so the earliest unrun task is always runnable: no
-// deadlock; the poll is bounded, so a runner whose producer is not even scheduled (more workers
-// than cores) gives its thread up after a few microseconds.
+// (the list scheduler's assignment order, or the level order), so the earliest unrun task is always runnable: no
+// deadlock. The poll yields the CPU after 2 us, so a producer that shares this CPU (more
+// runnable threads than cores) gets to run, and gives up after 50 us. Measured on the 2-vCPU
+// machine with 1e5-task random, layered and wavefront DAGs (median ns/task over 40 replays,
+// 2 workers, under outside load): without the yield some runs settled at 300-400 ns/task
+// whatever the poll length (each wait lasting the whole poll: the producer was not running);
+// with it, a 50 us poll gave medians of 15-73, a 5 us one 40-112, and parking at once (an
+// earlier batch) 31-119. Apart from the collapse the yield removes, these differences are
+// within the noise of a shared machine.
 //
 // Inline executors. An executor whose submit() runs the job at once (the serial one) would
 // turn every fan-out into recursion, deep enough to overflow on long ladders. So submissions
@@ -71,6 +77,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <thread>
 #if defined(_MSC_VER)
 #include <intrin.h>
 #endif
@@ -108,10 +115,12 @@ inline void cpu_relax() noexcept {
 #endif
 }
 
-/// How long a list runner polls a not-yet-released position before it parks (ns): a few
-/// park-and-resubmit round trips through an awake worker's mailbox, well below waking a
-/// sleeping worker (tens of us). See the design note.
-constexpr std::int64_t kCrossSpinNs = 5000;
+/// How long a list runner polls a not-yet-released position before it parks (ns), yielding
+/// its CPU after the first kCrossYieldNs. As long as an idle worker spins before it sleeps:
+/// parking earlier frees nothing (the worker spins anyway, its steal attempts interrupt the
+/// producer's CPU) and costs a resubmission. Measured, see the design note.
+constexpr std::int64_t kCrossSpinNs = 50000;
+constexpr std::int64_t kCrossYieldNs = 2000;
 
 SETTEE_RUNTIME_NOINLINE bool releasing() noexcept { return t_releasing; }
 
@@ -218,13 +227,16 @@ bool wait_cross(std::atomic_ref<std::int32_t> counter) noexcept {
     // acquire: reading 1 reads the value the last predecessor's fetch_sub wrote, so it
     // synchronises with every predecessor's release (their RMWs form one release sequence).
     if (counter.load(std::memory_order_acquire) == 1) return true;
-    const std::int64_t deadline = now_ns() + kCrossSpinNs;
-    do {
+    const std::int64_t start = now_ns();
+    for (std::int64_t now = start; now - start < kCrossSpinNs; now = now_ns()) {
         for (int i = 0; i < 16; ++i) {
             cpu_relax();
             if (counter.load(std::memory_order_acquire) == 1) return true;  // acquire: as above
         }
-    } while (now_ns() < deadline);
+        // Past the first microseconds the producer may be waiting for this very CPU (more
+        // runnable threads than cores): let it run.
+        if (now - start > kCrossYieldNs) std::this_thread::yield();
+    }
     return false;
 }
 

@@ -133,9 +133,11 @@ TEST_CASE("static partition: leaving implied cross edges out keeps every order, 
             g.emit("t", [&rec, t] {
                 rec.start[t] = rec.clock.fetch_add(1);
                 // A few tasks spin for a while, at different places in each list.
-                if (t % 37 == 0)
-                    for (volatile int k = 0; k < 20000; k = k + 1) {
-                    }
+                if (t % 37 == 0) {
+                    std::atomic<int> spin{0};
+                    // relaxed: only keeps the busy loop from being optimised away.
+                    for (int k = 0; k < 20000; ++k) spin.store(k, std::memory_order_relaxed);
+                }
                 rec.runs[t].fetch_add(1, std::memory_order_relaxed);  // relaxed: read after run() returns
                 rec.end[t] = rec.clock.fetch_add(1);
             });

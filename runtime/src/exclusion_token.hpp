@@ -64,10 +64,12 @@ public:
             }
             scheduler::Job* top = reinterpret_cast<scheduler::Job*>(s & ~std::uintptr_t{1});
             const std::uintptr_t rest = reinterpret_cast<std::uintptr_t>(top->next) | 1;
-            // relaxed on success: the token stays held; the hand-over to `top` is published by
-            // the caller's Executor::submit. acquire on failure: a newer push's next link must
-            // be visible on the retry.
-            if (state_.compare_exchange_weak(s, rest, std::memory_order_relaxed, std::memory_order_acquire))
+            // Success needs no ordering (the token stays held; the hand-over to `top` is
+            // published by the caller's Executor::submit), failure needs acquire (a newer push's
+            // next link must be visible on the retry). acquire on both: a failure order stronger
+            // than the success order is rejected by GCC 12 (-Winvalid-memory-model), and on x86
+            // the two cost the same.
+            if (state_.compare_exchange_weak(s, rest, std::memory_order_acquire, std::memory_order_acquire))
                 return top;
         }
     }

@@ -2,6 +2,8 @@
 #include "central_queue_executor.hpp"
 
 #include <cassert>
+#include <cstdio>
+#include <cstdlib>
 
 #include "idle_loop.hpp"
 #include "settee/scheduler/wait_counter.hpp"
@@ -11,6 +13,16 @@ namespace settee::scheduler::detail {
 namespace {
 thread_local int tls_central_worker = -1;
 thread_local const void* tls_central_owner = nullptr;
+/// wait() calls nested on this thread (a waiter helps by running any queued job, which may wait
+/// in turn).
+thread_local unsigned tls_wait_depth = 0;
+
+/// Nested waits allowed before giving up with a message. Helping has no depth bound here: a
+/// fork-join recursion nests a new recursion at every join whose child another thread took
+/// (fib(32) on two threads reached ~170k frames), and an 8 MiB stack overflows after a few
+/// thousand nested waits. Aborting with the cause beats a segmentation fault; graphs and
+/// shallow fork-join stay far below this.
+constexpr unsigned kMaxNestedWaits = 1000;
 }  // namespace
 
 CentralQueueExecutor::CentralQueueExecutor(const Options& options)
@@ -73,7 +85,16 @@ Job* CentralQueueExecutor::pop_front() noexcept {
 
 void CentralQueueExecutor::wait(const WaitCounter& counter) noexcept {
     const bool ours = tls_central_owner == this;
+    if (++tls_wait_depth > kMaxNestedWaits) {
+        std::fprintf(stderr,
+                     "settee: central-queue executor: %u nested waits on one thread (helping inside a deep "
+                     "fork-join recursion); this executor has no bound on helping depth, use a work-stealing "
+                     "strategy for deep fork-join\n",
+                     kMaxNestedWaits);
+        std::abort();
+    }
     run_until([&] { return counter.is_zero(); }, ours ? static_cast<unsigned>(tls_central_worker) : 0);
+    --tls_wait_depth;
 }
 
 int CentralQueueExecutor::current_worker() const noexcept {

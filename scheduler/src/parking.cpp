@@ -39,8 +39,17 @@ void futex_wake_all(std::atomic<std::uint32_t>& word) noexcept {
 
 #elif defined(_WIN32)
 
+// Bounded: under wine (the only Windows we run) the 100000-cycle sleep/wake test hung in three
+// runs within 15 minutes on 2026-12-13 (a submitted job never ran; the outside thread polled for
+// minutes), then passed every later run; the same protocol over Linux futexes never hung, in
+// release or TSan. Until the
+// cause is known (wine's WaitOnAddress is suspected, not proven), a sleeper re-checks at least
+// every 50 ms: the callers loop on their condition, so a timeout is a spurious wake-up, and a
+// lost wake-up costs at most 50 ms instead of a hang. Idle cost: 20 wake-ups/s per sleeper.
+constexpr DWORD kWaitTimeoutMs = 50;
+
 void futex_wait(std::atomic<std::uint32_t>& word, std::uint32_t expected) noexcept {
-    WaitOnAddress(reinterpret_cast<volatile VOID*>(&word), &expected, sizeof(expected), INFINITE);
+    WaitOnAddress(reinterpret_cast<volatile VOID*>(&word), &expected, sizeof(expected), kWaitTimeoutMs);
 }
 void futex_wake_one(std::atomic<std::uint32_t>& word) noexcept {
     WakeByAddressSingle(reinterpret_cast<PVOID>(&word));

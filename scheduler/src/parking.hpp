@@ -4,7 +4,8 @@
 //
 // Contract (all three backends): futex_wait(word, expected) returns immediately if word !=
 // expected at the moment the kernel checks it, and otherwise sleeps until a wake on `word`
-// (spurious returns are allowed; callers loop). The check and the sleep are one atomic step with
+// (spurious returns are allowed; callers loop; the Windows backend also returns after at most
+// 50 ms, see parking.cpp). The check and the sleep are one atomic step with
 // respect to futex_wake_*, which is what makes the event count's argument hold.
 #pragma once
 

@@ -143,6 +143,12 @@ WorkStealingPool::WorkStealingPool(const Options& options, bool locality)
 #endif
     threads_.reserve(n - 1);
     for (unsigned i = 1; i < n; ++i) threads_.emplace_back([this, i] { worker_main(i); });
+    // Wait until every worker is through its start-up, which allocates (its first fiber): the
+    // pool's first runs then allocate nothing, which embedders that count allocations per step
+    // rely on (with 32 workers on 2 cores some had not started after a whole warm-up run).
+    // acquire: pairs with each worker's release increment.
+    for (unsigned s; (s = started_.load(std::memory_order_acquire)) != n - 1;)
+        started_.wait(s, std::memory_order_acquire);
 }
 
 WorkStealingPool::~WorkStealingPool() {
@@ -358,6 +364,11 @@ void WorkStealingPool::worker_main(unsigned index) {
     Slot& s = *slots_[index];
     set_current_slot(&s);
     if (options_.pin) topology_.pin_current_thread(index);
+    // release: our start-up is done before the constructor, waiting on started_, returns.
+    auto announce_started = [this] {
+        started_.fetch_add(1, std::memory_order_release);
+        started_.notify_all();
+    };
     auto finished = [this] {
         // relaxed load of a flag set with seq_cst before the notify that woke us.
         return stop_.load(std::memory_order_acquire) && !work_visible(*current_slot());
@@ -366,6 +377,7 @@ void WorkStealingPool::worker_main(unsigned index) {
     if (fibers_) {
         s.main_ctx = FiberContext::adopt_current_thread();
         s.current = make_fiber();
+        announce_started();
         FiberContext::switch_to(s.main_ctx, s.current->ctx);
         // A loop fiber finished and switched back here. Idle fibers parked on this slot were
         // suspended at the top of their loop: let each run to its end too.
@@ -381,6 +393,7 @@ void WorkStealingPool::worker_main(unsigned index) {
         return;
     }
 #endif
+    announce_started();
     run_until(finished);
 }
 

@@ -117,6 +117,9 @@ private:
     JobQueue injection_ready_;  // resume jobs of suspended fibers (background workers only)
     EventCount idle_;
     std::atomic<bool> stop_{false};
+    /// Background workers through their start-up (pinning, first fiber); the constructor waits
+    /// for all of them.
+    std::atomic<unsigned> started_{0};
     std::atomic<bool> caller_slot_busy_{false};
     std::atomic<std::uint32_t> outside_sleepers_{0};  // outside threads waiting for slot 0
     bool fibers_ = false;

@@ -45,6 +45,19 @@ void or_into(std::vector<std::uint64_t>& dst, const std::vector<std::uint64_t>& 
     for (std::size_t k = 0; k < dst.size(); ++k) dst[k] |= src[k];
 }
 
+/// Access kind k of 0..4: read, write, read_write, accumulate, relaxed accumulate.
+void set_kind(Acc& acc, int k) {
+    switch (k) {
+        case 0: acc.access = Access::read; break;
+        case 1: acc.access = Access::write; break;
+        case 2: acc.access = Access::read_write; break;
+        case 3: acc.access = Access::accumulate; break;
+        default:
+            acc.access = Access::accumulate;
+            acc.order = AccumulateOrder::relaxed;
+    }
+}
+
 struct Stream {
     std::uint32_t tasks = 0;
     std::vector<std::uint64_t> buffer_sizes;
@@ -76,15 +89,7 @@ Stream random_stream(std::mt19937_64& rng, std::uint32_t tasks, std::uint32_t bu
                 acc.begin = x;
                 acc.end = y + 1;
             }
-            switch (kind(rng)) {
-                case 0: acc.access = Access::read; break;
-                case 1: acc.access = Access::write; break;
-                case 2: acc.access = Access::read_write; break;
-                case 3: acc.access = Access::accumulate; break;
-                default:
-                    acc.access = Access::accumulate;
-                    acc.order = AccumulateOrder::relaxed;
-            }
+            set_kind(acc, kind(rng));
             s.accesses[t].push_back(acc);
         }
     }
@@ -317,15 +322,7 @@ Stream fragmenting_stream(std::mt19937_64& rng, std::uint32_t tasks, std::uint64
                 acc.begin = pos(rng);
                 acc.end = std::min(size, acc.begin + 1 + pos(rng) % 4);
             }
-            switch (kind(rng)) {
-                case 0: acc.access = Access::read; break;
-                case 1: acc.access = Access::write; break;
-                case 2: acc.access = Access::read_write; break;
-                case 3: acc.access = Access::accumulate; break;
-                default:
-                    acc.access = Access::accumulate;
-                    acc.order = AccumulateOrder::relaxed;
-            }
+            set_kind(acc, kind(rng));
             s.accesses[t].push_back(acc);
         }
     }

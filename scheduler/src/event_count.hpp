@@ -3,48 +3,79 @@
 // Design note
 // -----------
 // Idle workers and waiting threads must sleep (no CPU) and must never sleep through the event
-// they wait for. This is an event count (Vyukov; Eigen's EventCount is the same idea) over one
-// 32-bit futex word `epoch_` and a sleeper count `sleepers_`:
+// they wait for. This is an event count (Vyukov; Eigen's EventCount is the same idea): one
+// 64-bit word `state_` holding two counts, and one 32-bit futex word `epoch_`:
 //
-//   sleeper                                   notifier
+//   state_ = signals << 32 | sleepers
+//     sleepers  threads between prepare_wait() and their leaving (cancel_wait() or the end of
+//               commit_wait())
+//     signals   wake-ups issued to them and not yet taken; invariant signals <= sleepers
+//
+//   sleeper                                   notifier (notify_one)
 //   -------                                   --------
-//   e = prepare_wait():                       publish the event (push a job, count a
-//       sleepers_ += 1        (seq_cst RMW)       WaitCounter down, set stop_)
-//       fence                 (seq_cst)       fence / seq_cst RMW
-//       e = epoch_                            if sleepers_ != 0:     (seq_cst load)
-//   re-check the condition                        epoch_ += 1           (seq_cst RMW)
-//       (jobs? counter zero? stop?)               futex_wake(&epoch_)
-//   if it holds: cancel_wait()
-//   else commit_wait(e):
-//       futex_wait(&epoch_, e) while epoch_ == e
-//       sleepers_ -= 1
+//   prepare_wait():                           publish the event (push a job, count a
+//     sleepers += 1                 (RMW)         WaitCounter down, set stop_)
+//     fence                                   fence
+//     e = epoch_                              s = state_
+//   re-check the condition                    if signals(s) == sleepers(s): return
+//     (jobs? counter zero? stop?)             CAS signals += 1       (retry on change)
+//   if it holds: cancel_wait() = leave()      epoch_ += 1
+//   else commit_wait(e):                      futex_wake_one(&epoch_)
+//     if signals > 0: leave()   (CAS: take it, do not sleep)
+//     else: futex_wait(&epoch_, e) while epoch_ == e, then leave()
+//   leave(): CAS sleepers -= 1 and, if signals > 0, signals -= 1; fence
 //
-// Why no wake-up is lost: all the marked operations are in the single total order S. If the
-// notifier's load of sleepers_ comes after the sleeper's increment in S, it sees the sleeper and
-// bumps the epoch; the sleeper either read the bumped epoch (then commit_wait returns at once)
-// or read the old one, and then the kernel's futex_wait compares `epoch_` with `e` atomically
-// with going to sleep, so the bump + wake cannot fall between its check and its sleep. If the
-// notifier's load comes before the sleeper's increment in S, the notifier's publication is
-// sequenced before that load, hence before the sleeper's fence in S, so the sleeper's re-check
-// (sequenced after its fence) sees the event and cancels.
+// Every access to state_ and epoch_ is seq_cst, so they all lie in the single total order S
+// (the futex calls check and sleep atomically with respect to each other, as one more such
+// access). The obligation a signal carries: whichever announced thread takes it (in leave())
+// scans for work again afterwards. Every thread that sleeps here must honour that: after
+// cancel_wait() or commit_wait() it re-checks its condition before it can wait again, and a
+// thread that waits for something other than work (the pool's outside threads waiting for
+// slot 0) uses an event count of its own, so it never swallows a signal meant for a worker.
 //
-// The notifier's fence is what costs (a locked instruction, ~6 ns). Paths that must never lose
-// a wake-up (submissions from outside the pool, WaitCounter reaching zero, shutdown) pay it.
-// notify_one() skips the system call when a wake-up is already in flight (`waking_` set and
-// not yet cleared by a thread leaving the wait); notify_all() never skips.
-// A worker pushing onto its own deque does not (notify_hint): if it misses a sleeper, the job is
-// not lost — its owner is awake and pops it before it can sleep itself — only parallelism is
-// delayed until the next push or the end of the pusher's current job. `waking_` keeps a burst
-// of pushes from issuing one futex system call each while a woken worker is on its way up.
+// Why no wake-up is lost. Let N publish an event P, fence (F_N), and read state_ (L).
+//  (a) A sleeper whose fence F_S precedes F_N in S has its increment seen by L (it is
+//      sequenced before F_S). One whose F_S follows F_N re-checks after F_S and sees P (the
+//      fence-fence rule), so it cancels. So a sleeper that misses P is counted by L.
+//  (b) If L finds signals == sleepers, every counted sleeper already holds a signal that will
+//      be taken by a leave() after L in S, and the taker fences after taking it: F_N precedes
+//      that fence in S, so the taker's scan sees P. N may return without a system call. This is
+//      the throttle: a burst of notifications while woken threads are on their way up costs one
+//      wake-up per sleeper, not one per notification.
+//  (c) Else N adds a signal (CAS), bumps the epoch and wakes one futex waiter. The taker of a
+//      signal reads state_ at or after N's CAS (all later writes are RMWs: a release sequence),
+//      so it synchronises with N and sees P. Someone takes it: a sleeper cannot block while a
+//      signal is pending, because commit_wait() takes a pending signal instead of sleeping.
+//      One that read signals == 0 there did so before N's CAS, hence read its epoch `e` before
+//      N's bump; then either its futex_wait sees the bumped epoch and returns, or it was already
+//      blocked when N's futex_wake_one ran, and that wake-up woke it or another blocked sleeper,
+//      which leaves and takes a signal.
+//  notify_all() is (c) for every sleeper at once: signals = sleepers, bump, wake all.
+//
+// The bug this replaces (2026-12-17): notify_one() skipped the wake-up whenever a flag said "a
+// wake-up is in flight", set by the notifier and cleared by any thread leaving a wait. A sleeper
+// that cancelled before the notifier set the flag cleared nothing; the flag stayed set with no
+// thread on its way up, and every later notify_one() returned while the only worker slept with
+// a submitted job waiting. Counting signals against sleepers, and taking a pending signal instead
+// of sleeping, closes exactly that window. tests/scheduler/event_count_model_test.cpp explores
+// every interleaving of a small model of this protocol (and of the old one, where it finds the
+// bug); the perturbation build (SETTEE_PERTURB) shakes the real code.
+//
+// notify_hint() is for a worker that pushed onto its own deque: no fence, so (a) does not hold
+// and it may miss a sleeper. The job is not lost (its owner is awake and pops it before it can
+// sleep itself); only parallelism waits for the next notification. Paths that must never lose a
+// wake-up (submissions from outside the pool, mailboxes, resumed fibers, WaitCounter reaching
+// zero, shutdown) use notify_one() or notify_all().
 //
 // Hazards: the epoch wraps at 2^32; a sleeper that slept through exactly 2^32 bumps would miss
-// one. Not reachable in practice (each bump is a system call).
+// one (not reachable: each bump is followed by a system call). Both counts fit 32 bits (threads).
 #pragma once
 
 #include <atomic>
 #include <cstdint>
 
 #include "parking.hpp"
+#include "settee/scheduler/detail/sync_point.hpp"
 
 namespace settee::scheduler::detail {
 
@@ -52,81 +83,120 @@ class EventCount {
 public:
     /// Announces the calling thread as a sleeper; returns the epoch to pass to commit_wait().
     /// The caller must re-check its condition after this and then call exactly one of
-    /// cancel_wait() or commit_wait().
+    /// cancel_wait() or commit_wait(), and re-check again after either before waiting anew.
     std::uint32_t prepare_wait() noexcept {
-        sleepers_.fetch_add(1, std::memory_order_seq_cst);
+        SETTEE_SYNC_POINT();
+        state_.fetch_add(kSleeper, std::memory_order_seq_cst);
+        SETTEE_SYNC_POINT();
         std::atomic_thread_fence(std::memory_order_seq_cst);
-        // relaxed: ordered after the fence; a stale epoch only makes commit_wait return early.
-        return epoch_.load(std::memory_order_relaxed);
+        SETTEE_SYNC_POINT();
+        return epoch_.load(std::memory_order_seq_cst);
     }
 
-    void cancel_wait() noexcept {
-        // relaxed: a notifier that still counts us only makes a spurious wake-up.
-        sleepers_.fetch_sub(1, std::memory_order_relaxed);
-        clear_waking();
-    }
+    /// The re-check found the condition true: leave without sleeping.
+    void cancel_wait() noexcept { leave(); }
 
-    /// Sleeps until the epoch moves past `epoch` (or spuriously). Blocks.
+    /// Sleeps until a notification that came after prepare_wait() (or spuriously). Blocks.
     void commit_wait(std::uint32_t epoch) noexcept {
-        // acquire: pairs with the seq_cst bump in notify(), so the notifier's event is visible.
-        while (epoch_.load(std::memory_order_acquire) == epoch) futex_wait(epoch_, epoch);
-        sleepers_.fetch_sub(1, std::memory_order_relaxed);  // relaxed: see cancel_wait
-        clear_waking();
+        SETTEE_SYNC_POINT();
+        std::uint64_t s = state_.load(std::memory_order_seq_cst);
+        while (signals(s) != 0) {
+            // A pending signal is ours to take: sleeping now could leave it untaken (see (c)).
+            SETTEE_SYNC_POINT();
+            if (state_.compare_exchange_weak(s, s - kSleeper - kSignal, std::memory_order_seq_cst)) {
+                SETTEE_SYNC_POINT();
+                std::atomic_thread_fence(std::memory_order_seq_cst);
+                return;
+            }
+        }
+        for (;;) {
+            SETTEE_SYNC_POINT();
+            if (epoch_.load(std::memory_order_seq_cst) != epoch) break;
+            futex_wait(epoch_, epoch);
+        }
+        leave();
     }
 
-    /// Full-strength wake-one (see the design note): after it, some sleeper is awake, or one
-    /// that was woken earlier has not yet scanned for work and will see this event.
+    /// Full-strength wake-one (see the design note): after it, a sleeper that could have missed
+    /// the caller's event is awake or holds a signal it will take before it sleeps.
     void notify_one() noexcept {
+        SETTEE_SYNC_POINT();
         std::atomic_thread_fence(std::memory_order_seq_cst);
-        if (sleepers_.load(std::memory_order_relaxed) == 0) return;
-        // A wake-up already in flight covers us: its thread clears waking_ and fences before it
-        // scans for work, so either our fence precedes that one in S and its scan sees our
-        // event, or our exchange reads the cleared flag and we wake someone ourselves.
-        if (waking_.exchange(true, std::memory_order_relaxed)) return;
-        epoch_.fetch_add(1, std::memory_order_seq_cst);
-        futex_wake_one(epoch_);
+        signal(1);
     }
 
-    /// Wakes every sleeper (waiters on a counter, shutdown). Never throttled.
+    /// Wakes every sleeper (waiters on a counter, shutdown).
     void notify_all() noexcept {
+        SETTEE_SYNC_POINT();
         std::atomic_thread_fence(std::memory_order_seq_cst);
-        notify_all_after_fence();
+        signal(kAll);
     }
 
-    /// notify_all() for a caller whose publication was itself a seq_cst RMW (WaitCounter::done).
-    void notify_all_after_fence() noexcept {
-        if (sleepers_.load(std::memory_order_seq_cst) == 0) return;
-        epoch_.fetch_add(1, std::memory_order_seq_cst);
-        futex_wake_all(epoch_);
-    }
+    /// notify_all() for a caller whose publication was itself a seq_cst RMW (WaitCounter::done):
+    /// that RMW orders the publication before the load of state_ in S, as the fence would.
+    void notify_all_after_fence() noexcept { signal(kAll); }
 
-    /// Cheap hint for a worker that just pushed onto its own deque: no fence, at most one
-    /// system call per wake-up in flight. May miss a sleeper (see the design note).
+    /// Cheap hint for a worker that just pushed onto its own deque: no fence, so it may miss a
+    /// sleeper (see the design note); at most one system call per sleeper still unsignalled.
     void notify_hint() noexcept {
-        // relaxed: a hint; a miss costs parallelism, never progress.
-        if (sleepers_.load(std::memory_order_relaxed) == 0) return;
-        if (waking_.load(std::memory_order_relaxed) ||
-            waking_.exchange(true, std::memory_order_relaxed))
-            return;
-        epoch_.fetch_add(1, std::memory_order_seq_cst);
-        futex_wake_one(epoch_);
+        // relaxed: a hint; a miss costs parallelism, never progress. The CAS in signal() is
+        // seq_cst, so a signal it does add is a real one.
+        const std::uint64_t s = state_.load(std::memory_order_relaxed);
+        if (signals(s) == sleepers(s)) return;
+        signal(1);
     }
 
+    /// Threads announced as sleepers (a hint for statistics and tests). Any thread.
     [[nodiscard]] std::uint32_t sleepers() const noexcept {
-        return sleepers_.load(std::memory_order_relaxed);
+        return sleepers(state_.load(std::memory_order_relaxed));  // relaxed: a snapshot
     }
 
 private:
-    // Every thread leaving prepare_wait() clears the in-flight flag, then fences before it
-    // scans for work again: the half of notify_one()'s throttle argument on this side.
-    void clear_waking() noexcept {
-        if (waking_.load(std::memory_order_relaxed)) waking_.store(false, std::memory_order_relaxed);
+    static constexpr std::uint64_t kSleeper = 1;
+    static constexpr std::uint64_t kSignal = std::uint64_t{1} << 32;
+    static constexpr std::uint32_t kAll = ~std::uint32_t{0};
+
+    static std::uint32_t sleepers(std::uint64_t s) noexcept { return static_cast<std::uint32_t>(s); }
+    static std::uint32_t signals(std::uint64_t s) noexcept { return static_cast<std::uint32_t>(s >> 32); }
+
+    /// Adds up to `wanted` signals (as many as there are unsignalled sleepers), then bumps the
+    /// epoch and wakes as many futex waiters. Returns at once when every sleeper holds one.
+    void signal(std::uint32_t wanted) noexcept {
+        SETTEE_SYNC_POINT();
+        std::uint64_t s = state_.load(std::memory_order_seq_cst);
+        std::uint32_t added = 0;
+        for (;;) {
+            const std::uint32_t unsignalled = sleepers(s) - signals(s);
+            if (unsignalled == 0) return;
+            added = unsignalled < wanted ? unsignalled : wanted;
+            SETTEE_SYNC_POINT();
+            if (state_.compare_exchange_weak(s, s + added * kSignal, std::memory_order_seq_cst)) break;
+        }
+        SETTEE_SYNC_POINT();
+        epoch_.fetch_add(1, std::memory_order_seq_cst);
+        SETTEE_SYNC_POINT();
+        if (added == 1)
+            futex_wake_one(epoch_);
+        else
+            futex_wake_all(epoch_);
+    }
+
+    /// Leaves the sleeper set, taking a pending signal if there is one, then fences so that the
+    /// caller's next scan is ordered after the notification it took ((b) and (c) above).
+    void leave() noexcept {
+        SETTEE_SYNC_POINT();
+        std::uint64_t s = state_.load(std::memory_order_seq_cst);
+        for (;;) {
+            const std::uint64_t next = s - kSleeper - (signals(s) != 0 ? kSignal : 0);
+            SETTEE_SYNC_POINT();
+            if (state_.compare_exchange_weak(s, next, std::memory_order_seq_cst)) break;
+        }
+        SETTEE_SYNC_POINT();
         std::atomic_thread_fence(std::memory_order_seq_cst);
     }
 
     alignas(64) std::atomic<std::uint32_t> epoch_{0};
-    std::atomic<std::uint32_t> sleepers_{0};
-    std::atomic<bool> waking_{false};
+    std::atomic<std::uint64_t> state_{0};
 };
 
 }  // namespace settee::scheduler::detail

@@ -4,9 +4,9 @@
 //
 // Contract (all three backends): futex_wait(word, expected) returns immediately if word !=
 // expected at the moment the kernel checks it, and otherwise sleeps until a wake on `word`
-// (spurious returns are allowed; callers loop; the Windows backend also returns after at most
-// 50 ms, see parking.cpp). The check and the sleep are one atomic step with
-// respect to futex_wake_*, which is what makes the event count's argument hold.
+// (spurious returns are allowed; callers loop). No backend times out. The check and the sleep are
+// one atomic step with respect to futex_wake_*, which is what makes the event count's argument
+// hold.
 #pragma once
 
 #include <atomic>

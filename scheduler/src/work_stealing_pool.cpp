@@ -186,7 +186,15 @@ void WorkStealingPool::submit(Job& job) noexcept {
 
 void WorkStealingPool::submit_shared(Job& job) noexcept {
     // Resume jobs go where only fiber-running workers look; other outside work is injected.
-    (job.fn == &resume_fiber ? injection_ready_ : injection_).push(job);
+    if (job.fn == &resume_fiber) {
+        injection_ready_.push(job);
+        // Every sleeper: the slot-0 thread sleeps on idle_ too but cannot run a resume job, so a
+        // single signal could be taken by it and the fiber never resumed (event_count.hpp: the
+        // taker of a signal must be able to run what it announces).
+        idle_.notify_all();
+        return;
+    }
+    injection_.push(job);
     idle_.notify_one();
 }
 
@@ -231,26 +239,30 @@ void WorkStealingPool::wait(const WaitCounter& counter) noexcept {
             set_current_slot(slots_[0].get());
             run_until([&] { return counter.is_zero(); });
             set_current_slot(s);
-            // Wake outside threads sleeping below (they retry the claim), and workers for jobs
-            // left in slot 0 that were announced by hints only.
-            const bool leftovers = slots_[0]->owner.size_hint() != 0;
-            caller_slot_busy_.store(false, std::memory_order_seq_cst);
-            // seq_cst: pairs with the increment below (store-load on both sides: either we
-            // see the sleeper, or it sees slot 0 free).
-            if (leftovers || outside_sleepers_.load(std::memory_order_seq_cst) != 0) idle_.notify_all();
+            release_caller_slot();
             return;
         }
-        outside_sleepers_.fetch_add(1, std::memory_order_seq_cst);
-        const std::uint32_t epoch = idle_.prepare_wait();
+        // Sleep on slot0_waiters_, not idle_: we wait for slot 0 or the counter, not for work,
+        // and must not take a signal meant for a worker (event_count.hpp).
+        const std::uint32_t epoch = slot0_waiters_.prepare_wait();
+        // seq_cst: pairs with the seq_cst store in release_caller_slot() (both sides are in S:
+        // either that thread's load of the sleeper count sees us, or we see slot 0 free).
         const bool retry = counter.is_zero() || !caller_slot_busy_.load(std::memory_order_seq_cst);
         if (retry)
-            idle_.cancel_wait();
+            slot0_waiters_.cancel_wait();
         else
-            idle_.commit_wait(epoch);
-        // relaxed: only the increment has to be ordered (against the release above).
-        outside_sleepers_.fetch_sub(1, std::memory_order_relaxed);
+            slot0_waiters_.commit_wait(epoch);
         if (counter.is_zero()) return;
     }
+}
+
+void WorkStealingPool::release_caller_slot() noexcept {
+    // Jobs left in slot 0's deque were announced by hints only: wake workers for them.
+    const bool leftovers = slots_[0]->owner.size_hint() != 0;
+    caller_slot_busy_.store(false, std::memory_order_seq_cst);
+    if (leftovers) idle_.notify_all();
+    // After a seq_cst store, a seq_cst load of the sleeper count is ordered as a fence would be.
+    slot0_waiters_.notify_all_after_fence();
 }
 
 unsigned WorkStealingPool::concurrency() const noexcept { return static_cast<unsigned>(slots_.size()); }
@@ -260,7 +272,11 @@ int WorkStealingPool::current_worker() const noexcept {
     return s != nullptr && s->pool == this ? static_cast<int>(s->index) : -1;
 }
 
-void WorkStealingPool::notify_waiters() noexcept { idle_.notify_all_after_fence(); }
+void WorkStealingPool::notify_waiters() noexcept {
+    // Helping waiters sleep on idle_, outside threads waiting for slot 0 on slot0_waiters_.
+    idle_.notify_all_after_fence();
+    slot0_waiters_.notify_all_after_fence();
+}
 
 std::vector<WorkerStats> WorkStealingPool::worker_stats() const {
     std::vector<WorkerStats> out;

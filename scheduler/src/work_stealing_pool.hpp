@@ -18,9 +18,13 @@
 // random start within each distance class (ws-locality) — then other workers' mailboxes.
 //
 // Waiting is help-first: wait(counter) runs jobs until the counter is zero, spins for spin_us
-// when there is nothing to run, then sleeps on the event count (idle_loop.hpp is the loop;
+// when there is nothing to run, then sleeps on the event count idle_ (idle_loop.hpp is the loop;
 // event_count.hpp has the protocol and the argument why no wake-up is lost). Background
 // workers run the same loop with "stop requested and nothing left" as the exit condition.
+// The protocol requires that whoever takes a signal can run what it announces, so outside
+// threads waiting for slot 0 sleep on a second event count (slot0_waiters_, notified when slot
+// 0 is released and by notify_waiters()), and resume jobs, which the slot-0 thread cannot run
+// (it is not on a fiber), wake every sleeper of idle_.
 //
 // Fibers (fiber_context.hpp): each background worker runs its loop on a fiber. suspend() saves
 // the calling job's fiber, continues the worker on an idle fiber, and registers a resume job on
@@ -98,6 +102,7 @@ private:
     template <class Done>
     void run_until(Done done) noexcept;
     [[gnu::noinline]] void submit_shared(Job& job) noexcept;
+    void release_caller_slot() noexcept;
     [[gnu::noinline]] static void put_back(Slot& s, Job* job) noexcept;
     Job* find_work(Slot& s) noexcept;
     Job* steal(Slot& s) noexcept;
@@ -121,7 +126,7 @@ private:
     /// for all of them.
     std::atomic<unsigned> started_{0};
     std::atomic<bool> caller_slot_busy_{false};
-    std::atomic<std::uint32_t> outside_sleepers_{0};  // outside threads waiting for slot 0
+    EventCount slot0_waiters_;  // outside threads waiting for slot 0 (or their counter)
     bool fibers_ = false;
 
     std::mutex fibers_mutex_;                    // guards all_fibers_ (creation, shutdown)

@@ -61,11 +61,18 @@
 // every interleaving of a small model of this protocol (and of the old one, where it finds the
 // bug); the perturbation build (SETTEE_PERTURB) shakes the real code.
 //
-// notify_hint() is for a worker that pushed onto its own deque: no fence, so (a) does not hold
-// and it may miss a sleeper. The job is not lost (its owner is awake and pops it before it can
-// sleep itself); only parallelism waits for the next notification. Paths that must never lose a
-// wake-up (submissions from outside the pool, mailboxes, resumed fibers, WaitCounter reaching
-// zero, shutdown) use notify_one() or notify_all().
+// notify_hint() is for a worker that pushed onto its own deque, the hot path of fork-join: it
+// carries no fence. Its half of (a) is then supplied by the sleeper, as in the deque's
+// asymmetric fences: an event count built with `barrier_on_sleep` makes every prepare_wait()
+// issue a process-wide barrier (process_barrier.hpp) after its fence. The barrier executes a
+// full fence on the pusher at some point B: if the push was before B, the sleeper's re-check
+// (after the barrier returns) sees it; if after, the pusher's later load of state_ sees the
+// sleeper's increment (made before the barrier started), and (b) or (c) follows. So a hint
+// never misses a sleeper either; the price is one barrier per sleep (microseconds), paid only
+// after the spin window, where a sleep and its wake-up cost tens of microseconds anyway. Without
+// a process barrier (the event count is built without it) notify_hint() fences like
+// notify_one(). Earlier versions let the hint miss a sleeper, which stalls a job that spins
+// until another job it pushed has started (an engine's solver tasks do that).
 //
 // Hazards: the epoch wraps at 2^32; a sleeper that slept through exactly 2^32 bumps would miss
 // one (not reachable: each bump is followed by a system call). Both counts fit 32 bits (threads).
@@ -75,12 +82,17 @@
 #include <cstdint>
 
 #include "parking.hpp"
+#include "process_barrier.hpp"
 #include "settee/scheduler/detail/sync_point.hpp"
 
 namespace settee::scheduler::detail {
 
 class EventCount {
 public:
+    /// `barrier_on_sleep`: every prepare_wait() issues a process barrier, so that notify_hint()
+    /// needs no fence (design note). Only when process_barrier_available().
+    explicit EventCount(bool barrier_on_sleep = false) noexcept : barrier_on_sleep_(barrier_on_sleep) {}
+
     /// Announces the calling thread as a sleeper; returns the epoch to pass to commit_wait().
     /// The caller must re-check its condition after this and then call exactly one of
     /// cancel_wait() or commit_wait(), and re-check again after either before waiting anew.
@@ -89,6 +101,8 @@ public:
         state_.fetch_add(kSleeper, std::memory_order_seq_cst);
         SETTEE_SYNC_POINT();
         std::atomic_thread_fence(std::memory_order_seq_cst);
+        // The fence of every thread that pushed with notify_hint() (design note).
+        if (barrier_on_sleep_) process_barrier();
         SETTEE_SYNC_POINT();
         return epoch_.load(std::memory_order_seq_cst);
     }
@@ -136,11 +150,14 @@ public:
     /// that RMW orders the publication before the load of state_ in S, as the fence would.
     void notify_all_after_fence() noexcept { signal(kAll); }
 
-    /// Cheap hint for a worker that just pushed onto its own deque: no fence, so it may miss a
-    /// sleeper (see the design note); at most one system call per sleeper still unsignalled.
+    /// notify_one() for a worker that just pushed onto its own deque: without a fence when the
+    /// sleepers issue process barriers (design note), else with one. No system call unless a
+    /// sleeper is still unsignalled.
     void notify_hint() noexcept {
-        // relaxed: a hint; a miss costs parallelism, never progress. The CAS in signal() is
-        // seq_cst, so a signal it does add is a real one.
+        SETTEE_SYNC_POINT();
+        if (!barrier_on_sleep_) std::atomic_thread_fence(std::memory_order_seq_cst);
+        // relaxed: ordered after our push by the sleeper's process barrier (or the fence above);
+        // the CAS in signal() is seq_cst, so a signal it adds is a real one.
         const std::uint64_t s = state_.load(std::memory_order_relaxed);
         if (signals(s) == sleepers(s)) return;
         signal(1);
@@ -197,6 +214,7 @@ private:
 
     alignas(64) std::atomic<std::uint32_t> epoch_{0};
     std::atomic<std::uint64_t> state_{0};
+    const bool barrier_on_sleep_;
 };
 
 }  // namespace settee::scheduler::detail

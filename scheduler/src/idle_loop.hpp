@@ -23,8 +23,8 @@
 // notifier sees us and bumps the epoch (the argument is in event_count.hpp). The loads inside
 // work_visible() may therefore be relaxed: they are ordered after the seq_cst fence in
 // prepare_wait() and pair with the notifier's fence (or seq_cst RMW) after its publication.
-// (A worker's push onto its own deque notifies with the fence-free hint and may be missed by
-// design: its owner is awake and runs it; event_count.hpp.)
+// (A worker's push onto its own deque notifies without a fence; the sleeper's process barrier
+// in prepare_wait() stands in for it, event_count.hpp.)
 //
 // Hazards: on a fiber-running worker, run_one() may switch fibers and continue on another thread;
 // the loop's own state (idle clock, epoch) lives on the fiber's stack and moves with it, and the

@@ -127,7 +127,7 @@ void run_job(WorkStealingPool::Slot& s, Job* job) noexcept {
 // Construction and shutdown
 
 WorkStealingPool::WorkStealingPool(const Options& options, bool locality)
-    : options_(options), locality_(locality) {
+    : options_(options), locality_(locality), idle_(process_barrier_available()) {
     const unsigned n = options.threads != 0 ? options.threads : topology_.cores();
     const Topology::VictimOrder order = topology_.victim_order(n);
     std::uint64_t seed = options.seed;
@@ -256,11 +256,24 @@ void WorkStealingPool::wait(const WaitCounter& counter) noexcept {
     }
 }
 
+bool WorkStealingPool::attach() noexcept {
+    if (current_slot() != nullptr) return false;  // a worker (of this or another pool) or attached
+    bool expected = false;
+    // acquire: pairs with the release of slot 0 in release_caller_slot(), as in wait().
+    if (!caller_slot_busy_.compare_exchange_strong(expected, true, std::memory_order_acquire)) return false;
+    set_current_slot(slots_[0].get());
+    return true;
+}
+
+void WorkStealingPool::detach() noexcept {
+    assert(current_slot() == slots_[0].get() && "detach() on a thread that is not attached");
+    set_current_slot(nullptr);
+    release_caller_slot();
+}
+
 void WorkStealingPool::release_caller_slot() noexcept {
-    // Jobs left in slot 0's deque were announced by hints only: wake workers for them.
-    const bool leftovers = slots_[0]->owner.size_hint() != 0;
+    // Jobs left in slot 0's deque stay stealable; their pushes already woke whom they needed.
     caller_slot_busy_.store(false, std::memory_order_seq_cst);
-    if (leftovers) idle_.notify_all();
     // After a seq_cst store, a seq_cst load of the sleeper count is ordered as a fence would be.
     slot0_waiters_.notify_all_after_fence();
 }

@@ -7,6 +7,8 @@
 // time, as oneTBB reserves a slot for the thread that waits). A slot holds the Chase-Lev deque
 // its owner pushes to, a mailbox for affinity hints (submit_to), statistics and the victim
 // order. When an outside thread leaves wait(), jobs left in slot 0's deque stay stealable.
+// attach() holds slot 0 for a whole scope (the thread is a worker until detach()); meanwhile
+// other outside threads that wait sleep until their counter reaches zero, run by the workers.
 //
 // Where a job goes.
 //   submit() on a thread that owns a slot  -> its own deque (push, no RMW), wake hint
@@ -39,9 +41,10 @@
 // leave has seen everything the others produced). Then the destructing thread runs whatever is
 // left (a pool with threads == 1 has no background worker, hence no fibers to resume).
 //
-// Hazards: a worker pushing onto its own deque uses the fence-free wake hint; a sleeper it
-// misses costs parallelism until the next push, never progress (the owner is awake). TLS
-// addresses are not cached across fiber switches (current_slot() is an opaque call).
+// Hazards: a worker pushing onto its own deque notifies without a fence; that is sound only
+// because idle_ is built with barrier_on_sleep when the platform has a process barrier (else the
+// hint fences), see event_count.hpp. TLS addresses are not cached across fiber switches
+// (current_slot() is an opaque call).
 #pragma once
 
 #include <atomic>
@@ -88,6 +91,8 @@ public:
     [[gnu::noinline]] bool try_take_back(Job& job) noexcept override;
     void wait(const WaitCounter& counter) noexcept override;
     void suspend(WaitCounter& counter) noexcept override;
+    bool attach() noexcept override;
+    void detach() noexcept override;
     [[nodiscard]] unsigned concurrency() const noexcept override;
     [[nodiscard]] int current_worker() const noexcept override;
     void notify_waiters() noexcept override;

@@ -58,6 +58,20 @@ public:
     /// (possibly on another worker) once the counter is zero. Elsewhere it is wait().
     virtual void suspend(WaitCounter& counter) noexcept;
 
+    /// Makes the calling thread, which must not be one of this executor's workers, work as one
+    /// of them until detach(): its submit() goes to a queue of its own that the workers steal
+    /// from (no shared lock, no wake-up system call while workers are awake), and its wait()
+    /// helps, spinning briefly before it sleeps. For a thread that steps an engine and hands
+    /// work over many times per frame (oneTBB's task_arena::execute, Taskflow's corun).
+    /// Returns false, changing nothing, when the executor cannot (the default; the pool when
+    /// another thread is attached or waiting from outside, or the caller already runs on a
+    /// pool). Pair a true return with detach() on the same thread; prefer ScopedAttach.
+    virtual bool attach() noexcept { return false; }
+
+    /// Ends attach() on the attached thread. Jobs it submitted and nobody ran yet stay queued
+    /// and runnable by the workers. Detach before destroying the executor.
+    virtual void detach() noexcept {}
+
     /// Number of threads that run jobs (workers; the serial executor reports 1).
     [[nodiscard]] virtual unsigned concurrency() const noexcept = 0;
 

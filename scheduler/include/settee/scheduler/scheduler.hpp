@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "settee/scheduler/executor.hpp"
+#include "settee/scheduler/scoped_attach.hpp"
 #include "settee/scheduler/task.hpp"
 #include "settee/scheduler/wait_counter.hpp"
 

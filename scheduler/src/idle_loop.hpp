@@ -16,6 +16,7 @@
 //     e = prepare_wait()        announce as a sleeper (EventCount, seq_cst)
 //     done() || work_visible()  -> cancel_wait(), scan again
 //     on_park(); commit_wait(e); on_wake(slept ns); idle clock reset
+//   if the last cancel/commit took a signal that no scan honoured: notify_one() (pass it on)
 //
 // Why no wake-up is lost: the re-check of done() and work_visible() sits between
 // prepare_wait() and commit_wait(), exactly where event_count.hpp's protocol puts the sleeper's
@@ -55,7 +56,9 @@ template <class Done, class RunOne, class Relax, class WorkVisible, class OnPark
 void spin_then_park(EventCount& idle, std::uint64_t spin_ns, Done&& done, RunOne&& run_one, Relax&& relax,
                     WorkVisible&& work_visible, OnPark&& on_park, OnWake&& on_wake) noexcept {
     std::uint64_t idle_since = 0;
+    bool took_signal = false;  // taken by the last leave and not yet honoured by a scan
     while (!done()) {
+        took_signal = false;  // run_one() below is the scan that honours it
         if (run_one()) {
             idle_since = 0;
             continue;
@@ -68,14 +71,16 @@ void spin_then_park(EventCount& idle, std::uint64_t spin_ns, Done&& done, RunOne
         }
         const std::uint32_t epoch = idle.prepare_wait();
         if (done() || work_visible()) {
-            idle.cancel_wait();
+            took_signal = idle.cancel_wait();
             continue;
         }
         on_park();
-        idle.commit_wait(epoch);
+        took_signal = idle.commit_wait(epoch);
         on_wake(now_ns() - now);
         idle_since = 0;
     }
+    // Leaving on our own condition with a signal meant for someone who scans: pass it on.
+    if (took_signal) idle.notify_one();
 }
 
 }  // namespace settee::scheduler::detail

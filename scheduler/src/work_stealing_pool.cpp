@@ -188,9 +188,9 @@ void WorkStealingPool::submit_shared(Job& job) noexcept {
     // Resume jobs go where only fiber-running workers look; other outside work is injected.
     if (job.fn == &resume_fiber) {
         injection_ready_.push(job);
-        // Every sleeper: the slot-0 thread sleeps on idle_ too but cannot run a resume job, so a
-        // single signal could be taken by it and the fiber never resumed (event_count.hpp: the
-        // taker of a signal must be able to run what it announces).
+        // A broadcast: the slot-0 thread sleeps on idle_ too but cannot run a resume job, so a
+        // signal could be taken by it and the fiber never resumed (event_count.hpp: the taker
+        // of a signal must be able to run what it announces).
         idle_.notify_all();
         return;
     }
@@ -248,10 +248,10 @@ void WorkStealingPool::wait(const WaitCounter& counter) noexcept {
         // seq_cst: pairs with the seq_cst store in release_caller_slot() (both sides are in S:
         // either that thread's load of the sleeper count sees us, or we see slot 0 free).
         const bool retry = counter.is_zero() || !caller_slot_busy_.load(std::memory_order_seq_cst);
-        if (retry)
-            slot0_waiters_.cancel_wait();
-        else
-            slot0_waiters_.commit_wait(epoch);
+        // Only broadcasts reach slot0_waiters_, so no signal is ever taken here; were one taken,
+        // this thread does not scan for work, so it passes it on.
+        const bool took_signal = retry ? slot0_waiters_.cancel_wait() : slot0_waiters_.commit_wait(epoch);
+        if (took_signal) slot0_waiters_.notify_one();
         if (counter.is_zero()) return;
     }
 }

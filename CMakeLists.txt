@@ -14,6 +14,9 @@ option(SETTEE_BUILD_BENCH "Build the benchmark drivers in bench/" ${PROJECT_IS_T
 option(SETTEE_WITH_HWLOC "Use hwloc for worker placement and locality-aware stealing (falls back without)" ON)
 option(SETTEE_WITH_FIBERS "Fibers for suspending waits (Boost.Context on POSIX, Windows fibers on WIN32)" ON)
 option(SETTEE_WERROR "Treat compiler warnings in settee's own targets as errors" OFF)
+# Test builds only: every synchronisation point of the scheduler's protocols may yield, spin or
+# sleep, drawn from a seed (scheduler/src/sync_point.cpp; the `perturb` preset, scripts/test).
+option(SETTEE_PERTURB "Perturb the scheduler's synchronisation points at random (tests only)" OFF)
 set(SETTEE_SANITIZE "" CACHE STRING "Sanitizers for settee's targets: '', 'thread', 'address,undefined'")
 set_property(CACHE SETTEE_SANITIZE PROPERTY STRINGS "" "thread" "address" "undefined" "address,undefined")
 

@@ -18,6 +18,16 @@ target_include_directories(settee_scheduler
     PRIVATE src)
 target_link_libraries(settee_scheduler PUBLIC Threads::Threads)
 
+# ---- perturbation (tests only) ----
+# SETTEE_SYNC_POINT() hooks sit in public headers too (chase_lev_deque.hpp, wait_counter.hpp), so
+# the definition is PUBLIC: inline code compiled in a user of the library must agree with the
+# library's own copy (one definition rule), and it calls sync_point(), defined only here.
+if(SETTEE_PERTURB)
+    target_sources(settee_scheduler PRIVATE src/sync_point.cpp)
+    target_compile_definitions(settee_scheduler PUBLIC SETTEE_PERTURB=1)
+    message(STATUS "settee scheduler: SETTEE_PERTURB=ON, synchronisation points are perturbed (test build)")
+endif()
+
 # ---- hwloc (optional) ----
 set(SETTEE_SCHEDULER_HWLOC OFF)
 if(SETTEE_WITH_HWLOC)

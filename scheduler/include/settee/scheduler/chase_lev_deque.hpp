@@ -58,6 +58,8 @@
 #include <optional>
 #include <type_traits>
 
+#include "settee/scheduler/detail/sync_point.hpp"
+
 #if defined(__GNUC__)
 #define SETTEE_DEQUE_INLINE [[gnu::always_inline]] inline
 #define SETTEE_DEQUE_COLD [[gnu::noinline, gnu::cold]]
@@ -187,17 +189,20 @@ private:
     };
 
     SETTEE_DEQUE_INLINE void push(T value) noexcept {
+        SETTEE_SYNC_POINT();
         const std::int64_t b = bottom_.load(std::memory_order_relaxed);
         Buffer* buf = buffer_.load(std::memory_order_relaxed);  // owner is the only writer
         if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) [[unlikely]] {
             push_full(value);
             return;
         }
+        SETTEE_SYNC_POINT();
         buf->store(b, value);
         // release: the slot write above (and the job it points to) becomes visible to a thief
         // whose acquire load of bottom_ in steal() reads this value. The paper's release fence
         // + relaxed store is equivalent; a release store is the same instruction on x86 and is
         // understood by ThreadSanitizer, which does not model fences.
+        SETTEE_SYNC_POINT();
         bottom_.store(b + 1, std::memory_order_release);
     }
 
@@ -206,33 +211,45 @@ private:
         const std::int64_t b = bottom_.load(std::memory_order_relaxed);
         Buffer* buf = buffer_.load(std::memory_order_relaxed);
         // acquire: pairs with the thieves' CAS on top_, so slots they consumed may be reused.
+        SETTEE_SYNC_POINT();
         top_cache_ = top_.load(std::memory_order_acquire);
         if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) buf = grow(buf, top_cache_, b);
+        SETTEE_SYNC_POINT();
         buf->store(b, value);
         // release: as in push().
+        SETTEE_SYNC_POINT();
         bottom_.store(b + 1, std::memory_order_release);
     }
 
     SETTEE_DEQUE_INLINE bool pop(T& out) noexcept {
+        SETTEE_SYNC_POINT();
         const std::int64_t b = bottom_.load(std::memory_order_relaxed) - 1;
         Buffer* buf = buffer_.load(std::memory_order_relaxed);
+        SETTEE_SYNC_POINT();
         bottom_.store(b, std::memory_order_relaxed);
         // seq_cst fence (or the owner half of an asymmetric one): orders the bottom_ store
         // before the top_ load against the thief's fence between its top_ and bottom_ loads
         // (the store-load pair of the algorithm).
+        SETTEE_SYNC_POINT();
         fences_.owner_fence();
+        SETTEE_SYNC_POINT();
         std::int64_t t = top_.load(std::memory_order_relaxed);
         bool got = false;
         if (t < b) [[likely]] {
+            SETTEE_SYNC_POINT();
             out = buf->load(b);
             got = true;
         } else if (t == b) {
             // Last element: race the thieves for it.
+            SETTEE_SYNC_POINT();
             out = buf->load(b);
+            SETTEE_SYNC_POINT();
             got = top_.compare_exchange_strong(t, t + 1, std::memory_order_seq_cst,
                                                std::memory_order_relaxed);
+            SETTEE_SYNC_POINT();
             bottom_.store(b + 1, std::memory_order_relaxed);
         } else {
+            SETTEE_SYNC_POINT();
             bottom_.store(b + 1, std::memory_order_relaxed);  // was empty
         }
         if (retired_ != nullptr) [[unlikely]]
@@ -243,24 +260,32 @@ private:
     Steal<T> steal() noexcept {
         // Cheap emptiness check first so idle workers scanning victims write nothing shared.
         // relaxed: a hint; the real check follows.
+        SETTEE_SYNC_POINT();
         if (top_.load(std::memory_order_relaxed) >= bottom_.load(std::memory_order_relaxed))
             return {Steal<T>::Status::empty};
         // seq_cst: the announcement precedes our buffer_ load in S (see reclamation note).
+        SETTEE_SYNC_POINT();
         thieves_.fetch_add(1, std::memory_order_seq_cst);
         // acquire: pairs with the thieves' CAS on top_ (and owner's), for the slot contents.
+        SETTEE_SYNC_POINT();
         std::int64_t t = top_.load(std::memory_order_acquire);
         // seq_cst fence (or the heavy half of an asymmetric one): pairs with the fence in
         // pop(); see the one-element race.
+        SETTEE_SYNC_POINT();
         fences_.thief_fence();
         // acquire: pairs with the release store in push(), so slot b-1 is written.
+        SETTEE_SYNC_POINT();
         const std::int64_t b = bottom_.load(std::memory_order_acquire);
         Steal<T> result{Steal<T>::Status::empty};
         if (t < b) {
             // seq_cst load: after our announcement in S, so a buffer we see is not freed
             // before we retract (reclamation note). It is also the consume/acquire of the
             // buffer contents copied by grow().
+            SETTEE_SYNC_POINT();
             Buffer* buf = buffer_.load(std::memory_order_seq_cst);
+            SETTEE_SYNC_POINT();
             T value = buf->load(t);
+            SETTEE_SYNC_POINT();
             if (top_.compare_exchange_strong(t, t + 1, std::memory_order_seq_cst,
                                              std::memory_order_relaxed))
                 result = {Steal<T>::Status::success, value};
@@ -269,15 +294,20 @@ private:
         }
         // release: our buffer reads happen-before a free by the owner whose seq_cst load of
         // thieves_ reads the value this decrement wrote (or a later one).
+        SETTEE_SYNC_POINT();
         thieves_.fetch_sub(1, std::memory_order_release);
         return result;
     }
 
     SETTEE_DEQUE_COLD Buffer* grow(Buffer* old, std::int64_t t, std::int64_t b) noexcept {
         Buffer* bigger = Buffer::make((old->mask + 1) * 2);
-        for (std::int64_t i = t; i < b; ++i) bigger->store(i, old->load(i));
+        for (std::int64_t i = t; i < b; ++i) {
+            SETTEE_SYNC_POINT();
+            bigger->store(i, old->load(i));
+        }
         // seq_cst: publishes the copied slots (release) and is the owner's half of the
         // reclamation argument (before the thieves_ read in try_reclaim()).
+        SETTEE_SYNC_POINT();
         buffer_.store(bigger, std::memory_order_seq_cst);
         old->retired_next = retired_;
         retired_ = old;
@@ -288,7 +318,9 @@ private:
     SETTEE_DEQUE_COLD void try_reclaim() noexcept {
         // seq_cst: after the buffer_ store in S; acquire half pairs with the thieves' release
         // decrement.
+        SETTEE_SYNC_POINT();
         if (thieves_.load(std::memory_order_seq_cst) != 0) return;
+        SETTEE_SYNC_POINT();
         free_list(retired_);
         retired_ = nullptr;
     }

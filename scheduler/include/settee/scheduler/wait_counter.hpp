@@ -24,6 +24,7 @@
 #include <cassert>
 #include <cstdint>
 
+#include "settee/scheduler/detail/sync_point.hpp"
 #include "settee/scheduler/job.hpp"
 
 namespace settee::scheduler {
@@ -47,6 +48,7 @@ public:
     void add(std::int64_t n = 1) noexcept {
         // relaxed: the submit that follows publishes the job (and with it this increment) to
         // whichever thread will later call done(); the waiter only reads after that submit.
+        SETTEE_SYNC_POINT();
         state_.fetch_add(static_cast<std::uint64_t>(n) << 1, std::memory_order_relaxed);
     }
 
@@ -64,6 +66,7 @@ public:
     /// True when nothing is outstanding. acquire: pairs with the seq_cst decrement in done(), so
     /// everything the finished work wrote is visible to the waiter.
     [[nodiscard]] bool is_zero() const noexcept {
+        SETTEE_SYNC_POINT();
         return (state_.load(std::memory_order_acquire) >> 1) == 0;
     }
 
@@ -83,10 +86,12 @@ public:
         // acquire (load and CAS failure): when we read zero, the caller resumes the waiter
         // itself, and the waiter must see everything the finished work wrote; this pairs with
         // the seq_cst decrements in done(), as is_zero() does.
+        SETTEE_SYNC_POINT();
         std::uint64_t s = state_.load(std::memory_order_acquire);
         while ((s >> 1) != 0) {
             assert((s & kSuspended) == 0 && "one waiter per WaitCounter");
             // release: publishes resume_ to the done() whose seq_cst decrement reads this bit.
+            SETTEE_SYNC_POINT();
             if (state_.compare_exchange_weak(s, s | kSuspended, std::memory_order_release,
                                              std::memory_order_acquire))
                 return true;
@@ -113,14 +118,19 @@ inline void WaitCounter::done() noexcept {
     // seq_cst: orders this decrement against the sleeper-count read in notify_waiters() below,
     // and against a parking waiter's announcement (the lost-wake-up argument above). It also
     // releases the finished work to the waiter's acquire load in is_zero().
+    SETTEE_SYNC_POINT();
     const std::uint64_t old = state_.fetch_sub(2, std::memory_order_seq_cst);
     assert((old >> 1) != 0 && "WaitCounter::done() without matching add()");
     if ((old >> 1) != 1) return;
+    // Touches only the calling thread's perturbation state, never the counter (which the
+    // waiter may already be destroying when no fiber is suspended on it).
+    SETTEE_SYNC_POINT();
     if (old & kSuspended) {
         // The waiter is a suspended fiber; it cannot run (or free this counter) until we
         // submit its resume job. The RMW above synchronises with the release CAS that set the
         // bit, so resume_ is visible.
         state_.store(0, std::memory_order_relaxed);
+        SETTEE_SYNC_POINT();
         exec->submit(*resume_);
         return;
     }

@@ -1,6 +1,8 @@
 // scheduler/src/process_barrier.cpp — membarrier on Linux, FlushProcessWriteBuffers on Windows.
 #include "process_barrier.hpp"
 
+#include "settee/scheduler/detail/sync_point.hpp"
+
 #if defined(__linux__)
 #include <linux/membarrier.h>
 #include <sys/syscall.h>
@@ -31,17 +33,26 @@ bool process_barrier_available() noexcept {
     return available;
 }
 
-void process_barrier() noexcept { membarrier(MEMBARRIER_CMD_PRIVATE_EXPEDITED); }
+void process_barrier() noexcept {
+    SETTEE_SYNC_POINT();
+    membarrier(MEMBARRIER_CMD_PRIVATE_EXPEDITED);
+}
 
 #elif defined(_WIN32)
 
 bool process_barrier_available() noexcept { return true; }
-void process_barrier() noexcept { FlushProcessWriteBuffers(); }
+void process_barrier() noexcept {
+    SETTEE_SYNC_POINT();
+    FlushProcessWriteBuffers();
+}
 
 #else
 
 bool process_barrier_available() noexcept { return false; }
-void process_barrier() noexcept { std::atomic_thread_fence(std::memory_order_seq_cst); }
+void process_barrier() noexcept {
+    SETTEE_SYNC_POINT();
+    std::atomic_thread_fence(std::memory_order_seq_cst);
+}
 
 #endif
 

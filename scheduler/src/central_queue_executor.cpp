@@ -1,9 +1,10 @@
 // scheduler/src/central_queue_executor.cpp — see central_queue_executor.hpp.
 #include "central_queue_executor.hpp"
 
+#include <algorithm>
+#include <bit>
 #include <cassert>
-#include <cstdio>
-#include <cstdlib>
+#include <utility>
 
 #include "idle_loop.hpp"
 #include "settee/scheduler/wait_counter.hpp"
@@ -13,30 +14,46 @@ namespace settee::scheduler::detail {
 namespace {
 thread_local int tls_central_worker = -1;
 thread_local const void* tls_central_owner = nullptr;
-/// wait() calls nested on this thread (a waiter helps by running any queued job, which may wait
-/// in turn).
-thread_local unsigned tls_wait_depth = 0;
 
-/// Nested waits allowed before giving up with a message. Helping has no depth bound here: a
-/// fork-join recursion nests a new recursion at every join whose child another thread took
-/// (fib(32) on two threads reached ~170k frames), and an 8 MiB stack overflows after a few
-/// thousand nested waits. Aborting with the cause beats a segmentation fault; graphs and
-/// shallow fork-join stay far below this.
-constexpr unsigned kMaxNestedWaits = 1000;
+/// The job of a central executor this thread is running: whose, at which level, and whether the
+/// thread is already counted in that executor's inside_ (it is while a wait or an idle loop of
+/// it runs the job; not in the destructor's drain). Saved and restored around every job.
+struct RunningJob {
+    const void* owner = nullptr;
+    std::uint32_t level = 0;
+    bool counted = false;
+};
+thread_local RunningJob tls_running;
+
 }  // namespace
+
+// ---- construction ----
 
 CentralQueueExecutor::CentralQueueExecutor(const Options& options)
     : options_(options),
       threads_count_(options.threads != 0 ? options.threads : default_thread_count()),
-      ring_(256),
       stats_(threads_count_) {
     for (unsigned i = 1; i < threads_count_; ++i)
         threads_.emplace_back([this, i] {
             tls_central_owner = this;
             tls_central_worker = static_cast<int>(i);
-            run_until([this] { return stop_.load(std::memory_order_acquire) &&
-                                      size_hint_.load(std::memory_order_relaxed) == 0; },
-                      i);
+            Frame idle;  // level 0, no counter: takes anything, never stuck
+            {
+                std::lock_guard lock(mutex_);
+                idle.registered = true;
+                ++inside_;
+                publish();
+            }
+            run_until(
+                idle, true,
+                [this] {
+                    // relaxed hint: the acquire on stop_ orders it after the destructor's store,
+                    // and every submit happens before the destructor runs.
+                    return stop_.load(std::memory_order_acquire) &&
+                           nonempty_hint_.load(std::memory_order_relaxed) == 0;
+                },
+                i);
+            leave(idle);
         });
 }
 
@@ -44,57 +61,172 @@ CentralQueueExecutor::~CentralQueueExecutor() {
     stop_.store(true, std::memory_order_seq_cst);
     idle_.notify_all();
     for (std::thread& t : threads_) t.join();
-    while (Job* job = pop_front()) job->fn(*job);  // no background workers: run what is left
+    // No background workers left: run what is left here. Not counted in inside_: a job that
+    // waits registers its wait as an outside thread's.
+    for (;;) {
+        Entry e;
+        {
+            std::lock_guard lock(mutex_);
+            e = queues_.pop_shallowest();
+            publish();
+        }
+        if (e.job == nullptr) break;
+        run_job(e, false);
+    }
+}
+
+// ---- bookkeeping (under mutex_) ----
+
+bool CentralQueueExecutor::rescue_blocked() const noexcept {
+    for (const Frame* s = stuck_list_; s != nullptr; s = s->next)
+        if (s->counter->is_zero() || queues_.may_take(s->level)) return true;
+    return false;
+}
+
+void CentralQueueExecutor::set_stuck(Frame& f, bool stuck) noexcept {
+    if (f.stuck == stuck) return;
+    f.stuck = stuck;
+    if (stuck) {
+        f.prev = nullptr;
+        f.next = stuck_list_;
+        if (stuck_list_ != nullptr) stuck_list_->prev = &f;
+        stuck_list_ = &f;
+        ++stuck_;
+    } else {
+        (f.prev != nullptr ? f.prev->next : stuck_list_) = f.next;
+        if (f.next != nullptr) f.next->prev = f.prev;
+        --stuck_;
+    }
+}
+
+void CentralQueueExecutor::publish() noexcept {
+    // relaxed: hints for scans without the lock. A scan that acts on one re-checks under the
+    // lock; a sleeper's re-check is ordered after prepare_wait()'s fence and pairs with the fence
+    // of the notify that follows every change making it true (submit, leave, take).
+    nonempty_hint_.store(queues_.nonempty(), std::memory_order_relaxed);
+    deep_max_hint_.store(queues_.deep_max(), std::memory_order_relaxed);
+    rescue_hint_.store(inside_ != 0 && stuck_ == inside_ && queues_.nonempty() != 0, std::memory_order_relaxed);
+}
+
+bool CentralQueueExecutor::visible_for(std::uint32_t level) const noexcept {
+    // relaxed: hints (see publish()).
+    const std::uint64_t nonempty = nonempty_hint_.load(std::memory_order_relaxed);
+    if (level < kQueues) return (nonempty & (~std::uint64_t{0} << level)) != 0;
+    return (nonempty >> (kQueues - 1)) != 0 && deep_max_hint_.load(std::memory_order_relaxed) > level;
+}
+
+// ---- submit / take back ----
+
+std::uint32_t CentralQueueExecutor::level_here() const noexcept {
+    return tls_running.owner == this ? tls_running.level : 0;
 }
 
 void CentralQueueExecutor::submit(Job& job) noexcept {
+    const std::uint32_t level = level_here() + 1;
     {
         std::lock_guard lock(mutex_);
-        if (count_ == ring_.size()) {
-            std::vector<Job*> bigger(ring_.size() * 2);
-            for (std::size_t i = 0; i < count_; ++i) bigger[i] = ring_[(head_ + i) & (ring_.size() - 1)];
-            ring_.swap(bigger);
-            head_ = 0;
-        }
-        ring_[(head_ + count_) & (ring_.size() - 1)] = &job;
-        ++count_;
-        // relaxed: hint for idle scans; the mutex orders the ring itself.
-        size_hint_.store(count_, std::memory_order_relaxed);
+        queues_.push(job, level);
+        publish();
     }
     idle_.notify_one();
 }
 
 bool CentralQueueExecutor::try_take_back(Job& job) noexcept {
+    // The caller's job was submitted at the caller's current level + 1 (fork and join happen in
+    // the same job, at the same level).
     std::lock_guard lock(mutex_);
-    if (count_ == 0 || ring_[(head_ + count_ - 1) & (ring_.size() - 1)] != &job) return false;
-    --count_;
-    size_hint_.store(count_, std::memory_order_relaxed);
+    if (!queues_.take_back(job, level_here() + 1, kTakeBackWindow)) return false;
+    publish();
     return true;
 }
 
-Job* CentralQueueExecutor::pop_front() noexcept {
-    if (size_hint_.load(std::memory_order_relaxed) == 0) return nullptr;
-    std::lock_guard lock(mutex_);
-    if (count_ == 0) return nullptr;
-    Job* job = ring_[head_];
-    head_ = (head_ + 1) & (ring_.size() - 1);
-    --count_;
-    size_hint_.store(count_, std::memory_order_relaxed);
-    return job;
+// ---- waiting ----
+
+CentralQueueExecutor::Entry CentralQueueExecutor::take(Frame& f, bool thread_counted) noexcept {
+    // Without the lock when nothing can change for us: already counted and marked stuck (or an
+    // idle loop), nothing we may take, no rescue.
+    if ((thread_counted || f.registered) && (f.stuck || f.counter == nullptr) && !visible_for(f.level) &&
+        !rescue_hint_.load(std::memory_order_relaxed)) {  // relaxed: hint (see publish())
+        if (capable_sleeper()) idle_.notify_one();  // work we may not take, and one asleep who may
+        return {};
+    }
+    Entry e;
+    bool wake_all = false;
+    {
+        std::lock_guard lock(mutex_);
+        if (!thread_counted && !f.registered) {
+            f.registered = true;
+            ++inside_;
+        }
+        e = queues_.pop_for(f.level);
+        if (e.job != nullptr) {
+            set_stuck(f, false);
+        } else if (f.counter != nullptr) {
+            set_stuck(f, true);
+            if (stuck_ == inside_ && queues_.nonempty() != 0) {
+                if (rescue_blocked()) {
+                    wake_all = true;  // a stale mark: that wait will take its job or leave
+                } else {
+                    e = queues_.pop_shallowest();
+                    e.level = f.level + 1;  // run it deeper than this wait, as always
+                    set_stuck(f, false);
+                }
+            }
+        }
+        publish();
+    }
+    if (wake_all) {
+        idle_.notify_all();
+    } else if (e.job == nullptr && capable_sleeper()) {
+        idle_.notify_one();
+    }
+    return e;
+}
+
+bool CentralQueueExecutor::capable_sleeper() const noexcept {
+    // relaxed: hints (see publish() and on_park in run_until); a stale value costs one wake-up,
+    // or leaves the job to the next notify (the hazard in the design note).
+    const std::uint64_t nonempty = nonempty_hint_.load(std::memory_order_relaxed);
+    if (nonempty == 0) return false;
+    // The shallowest queued job has level q + 1 (the catch-all: >= kQueues); a frame asleep at a
+    // level below it may take it. Buckets below kQueues - 1 hold exact levels.
+    const auto q = static_cast<std::uint32_t>(std::countr_zero(nonempty));
+    for (std::uint32_t b = 0; b <= std::min(q, kQueues - 2); ++b)
+        if (sleeping_[b].load(std::memory_order_relaxed) != 0) return true;
+    return false;
+}
+
+void CentralQueueExecutor::leave(Frame& f) noexcept {
+    if (!f.registered && !f.stuck) return;
+    bool rescue = false;
+    {
+        std::lock_guard lock(mutex_);
+        set_stuck(f, false);
+        if (f.registered) --inside_;
+        f.registered = false;
+        publish();
+        rescue = inside_ != 0 && stuck_ == inside_ && queues_.nonempty() != 0;
+    }
+    if (rescue) idle_.notify_one();  // the others are all stuck: one of them must look again
+}
+
+void CentralQueueExecutor::run_job(Entry e, bool counted) noexcept {
+    const RunningJob saved = tls_running;
+    tls_running = {this, e.level, counted};
+    e.job->fn(*e.job);
+    tls_running = saved;
 }
 
 void CentralQueueExecutor::wait(const WaitCounter& counter) noexcept {
-    const bool ours = tls_central_owner == this;
-    if (++tls_wait_depth > kMaxNestedWaits) {
-        std::fprintf(stderr,
-                     "settee: central-queue executor: %u nested waits on one thread (helping inside a deep "
-                     "fork-join recursion); this executor has no bound on helping depth, use a work-stealing "
-                     "strategy for deep fork-join\n",
-                     kMaxNestedWaits);
-        std::abort();
-    }
-    run_until([&] { return counter.is_zero(); }, ours ? static_cast<unsigned>(tls_central_worker) : 0);
-    --tls_wait_depth;
+    if (counter.is_zero()) return;
+    Frame f;
+    f.level = level_here();
+    f.counter = &counter;
+    // Counted already when this wait runs inside a job that a wait or idle loop of ours runs.
+    const bool counted = tls_running.owner == this && tls_running.counted;
+    const unsigned worker = tls_central_owner == this ? static_cast<unsigned>(tls_central_worker) : 0;
+    run_until(f, counted, [&] { return counter.is_zero(); }, worker);
+    leave(f);
 }
 
 int CentralQueueExecutor::current_worker() const noexcept {
@@ -102,24 +234,30 @@ int CentralQueueExecutor::current_worker() const noexcept {
 }
 
 template <class Done>
-void CentralQueueExecutor::run_until(Done done, unsigned worker) noexcept {
+void CentralQueueExecutor::run_until(Frame& f, bool thread_counted, Done done, unsigned worker) noexcept {
     Counters& st = stats_[worker];
     // The statistics counters have one writer (this worker), so a relaxed load + store suffices.
     auto run_one = [&]() noexcept {
-        Job* job = pop_front();
-        if (job == nullptr) return false;
+        const Entry e = take(f, thread_counted);
+        if (e.job == nullptr) return false;
         st.jobs.store(st.jobs.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
-        job->fn(*job);
+        run_job(e, true);
         return true;
     };
-    // relaxed: ordered after prepare_wait()'s fence; a submit's notify_one() fences after its
-    // size_hint_ store (idle_loop.hpp, event_count.hpp).
-    auto visible = [this]() noexcept { return size_hint_.load(std::memory_order_relaxed) != 0; };
+    // relaxed: ordered after prepare_wait()'s fence; every change that makes this true is
+    // followed by a fenced notify (idle_loop.hpp, event_count.hpp, publish()). A thread that
+    // sees work only a sleeper may take stays up and wakes it (take()).
+    auto visible = [&]() noexcept {
+        return visible_for(f.level) || rescue_hint_.load(std::memory_order_relaxed) || capable_sleeper();
+    };
+    std::atomic<unsigned>& asleep = sleeping_[std::min(f.level, kQueues - 1)];
     auto on_park = [&]() noexcept {
         st.parks.store(st.parks.load(std::memory_order_relaxed) + 1, std::memory_order_relaxed);
+        asleep.fetch_add(1, std::memory_order_relaxed);  // relaxed: a hint (capable_sleeper())
     };
     auto on_wake = [&](std::uint64_t slept_ns) noexcept {
         st.idle_ns.store(st.idle_ns.load(std::memory_order_relaxed) + slept_ns, std::memory_order_relaxed);
+        asleep.fetch_sub(1, std::memory_order_relaxed);  // relaxed: as on_park
     };
     // No relax step: the central queue rescans at once (as it always has).
     spin_then_park(idle_, std::uint64_t{options_.spin_us} * 1000, done, run_one, []() noexcept {}, visible,

@@ -345,9 +345,6 @@ private:
         std::function<Run(scheduler::Executor&)> settee;
         Run serial, tbb, omp;
         std::string serial_name = "recursive";  ///< the serial row's strategy field
-        /// Joins nest (a recursion): the central queue cannot run these on several threads, since
-        /// its waiters help without a depth bound (central_queue_executor.cpp).
-        bool nested_joins = true;
         std::function<void()> prepare;
         std::function<std::uint64_t()> finish;
     };
@@ -369,12 +366,6 @@ private:
             for (const auto& cfg : ctx_.settee_configs()) {
                 const scheduler::Strategy s = cfg.strategy;
                 if (ctx_.skip_serial_strategy(s, threads)) continue;
-                if (s == scheduler::Strategy::central_queue && threads > 1 && b.nested_joins) {
-                    ctx_.reporter().note("spawn/" + bench + ": central skipped at " + std::to_string(threads) +
-                                         " threads (its helping waits nest without bound in a recursion and "
-                                         "overflow the stack)");
-                    continue;
-                }
                 std::shared_ptr<scheduler::Executor> exec = ctx_.make_executor(s, threads, cfg.asymmetric_fences);
                 exec->reset_stats();
                 Contender c = contender(bench, "settee", cfg.name, s == scheduler::Strategy::serial ? 1 : threads,
@@ -499,7 +490,6 @@ private:
             return c;
         };
         b.serial_name = "loop";
-        b.nested_joins = false;
         b.serial = [f, n] {
             for (std::size_t i = 0; i < n; ++i) FlatTask{f, i}();
             keep(f[0]);

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "allocation_counter.hpp"
 #include "settee/runtime/callback_adapter.hpp"
 #include "test_executors.hpp"
 
@@ -201,5 +202,44 @@ TEST_CASE("the task adapter runs each opaque task exactly once and grows its rec
             CHECK(ran_in_enqueue.load() == 3 * task_count);
         else
             CHECK(ran_in_enqueue.load() == 0);
+    }
+}
+
+TEST_CASE("the adapters allocate nothing once their records cover the handles in flight", "[concurrency][adapter][allocation]") {
+    // The steady state of an engine stepping frame after frame: the first frame grows the record
+    // pools from 2 to the 12 handles in flight, later frames reuse them.
+    for (const ExecutorConfig& cfg : few_executor_configs()) {
+        auto exec = cfg.make();
+        CallbackAdapter ranges(*exec, 2);
+        TaskCallbackAdapter tasks(*exec, 2);
+        std::vector<std::atomic<int>> hits(64);
+        auto range_fn = [](int b, int e, std::uint32_t, void* c) {
+            auto& h = *static_cast<std::vector<std::atomic<int>>*>(c);
+            for (int i = b; i < e; ++i) h[static_cast<std::size_t>(i)].fetch_add(1, std::memory_order_relaxed);
+        };
+        auto task_fn = [](void* c) { static_cast<std::atomic<int>*>(c)->fetch_add(1, std::memory_order_relaxed); };
+        void* handles[12];
+        const auto frame = [&] {
+            for (int i = 0; i < 6; ++i) handles[i] = ranges.enqueue(range_fn, 64, 1, &hits);
+            for (int i = 0; i < 6; ++i) handles[6 + i] = tasks.enqueue(task_fn, &hits[static_cast<std::size_t>(i)]);
+            for (int i = 11; i >= 6; --i) tasks.finish(handles[i]);
+            for (int i = 0; i < 6; ++i) ranges.finish(handles[i]);
+        };
+        int frames = 0;
+        frame();
+        ++frames;
+        std::uint64_t least = ~std::uint64_t{0};
+        for (int window = 0; window < 3 && least != 0; ++window) {
+            start_counting_allocations();
+            for (int f = 0; f < 20; ++f) frame();
+            least = std::min(least, stop_counting_allocations());
+            frames += 20;
+        }
+        INFO(cfg.describe());
+        CHECK(least == 0);
+        CHECK(ranges.records() == 6);
+        CHECK(tasks.records() == 6);
+        // Every item: once per range per frame, plus once per frame from its task (items 0..5).
+        for (std::size_t i = 0; i < hits.size(); ++i) CHECK(hits[i].load() == frames * (6 + (i < 6 ? 1 : 0)));
     }
 }

@@ -4,6 +4,7 @@
 # without editing this file. Optional subcommands are compiled in when their file exists:
 #   bench/graph_main.cpp   -> SETTEE_BENCH_HAS_GRAPH  (register_graph, `settee-bench graph`)
 #   bench/fiber_switch.cpp -> SETTEE_BENCH_HAS_FIBER  (register_fiber, `settee-bench fiber`)
+# `settee-bench embed` (bench/embed_main.cpp) needs the runtime: SETTEE_BENCH_HAS_RUNTIME.
 # Peers are optional too: without oneTBB or OpenMP the bench still builds and runs the others.
 
 find_package(CLI11 CONFIG QUIET)
@@ -96,6 +97,11 @@ if(SETTEE_BUILD_TESTS)
                                                  --flat-n 5000 --queens 7 ${settee_bench_smoke_common})
   add_test(NAME settee-bench-deque-smoke COMMAND settee-bench deque --items 20000 ${settee_bench_smoke_common})
   set(settee_bench_smoke_tests settee-bench-spawn-smoke settee-bench-deque-smoke)
+  if(TARGET settee::runtime)
+    add_test(NAME settee-bench-embed-smoke COMMAND settee-bench embed --ranges 4 --items 1,100 --cost-ns 20
+                                                   --frames 3 ${settee_bench_smoke_common})
+    list(APPEND settee_bench_smoke_tests settee-bench-embed-smoke)
+  endif()
   if(settee_bench_fiber)
     add_test(NAME settee-bench-fiber-smoke COMMAND settee-bench fiber --switches 10000 --reps 1 --json)
     list(APPEND settee_bench_smoke_tests settee-bench-fiber-smoke)

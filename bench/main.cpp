@@ -4,9 +4,16 @@
 //   settee-bench deque  [--items N] ...
 //   settee-bench graph  ...                          (when built with bench/graph_main.cpp)
 //   settee-bench fiber  ...                          (when built with bench/fiber_switch.cpp)
+//   settee-bench embed  [--items 100,1000,10000] ... (with the runtime: bench/embed_main.cpp)
 // Common options (before or after the subcommand): --threads 1,2 --reps 7
 //   --strategy ws,ws-locality,central,serial --runtime settee,tbb,omp,serial --table --json
 #include "bench_common.hpp"
+
+#ifdef SETTEE_BENCH_HAS_RUNTIME
+namespace settee::bench {
+void register_embed(CLI::App& app, BenchContext& ctx);  // bench/embed_main.cpp
+}
+#endif
 
 int main(int argc, char** argv) {
     CLI::App app{"settee-bench: settee scheduler benchmarks against oneTBB, OpenMP and serial code. "
@@ -22,6 +29,9 @@ int main(int argc, char** argv) {
 #endif
 #ifdef SETTEE_BENCH_HAS_FIBER
     settee::bench::register_fiber(app, ctx);
+#endif
+#ifdef SETTEE_BENCH_HAS_RUNTIME
+    settee::bench::register_embed(app, ctx);
 #endif
 
     CLI11_PARSE(app, argc, argv);

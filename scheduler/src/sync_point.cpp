@@ -8,18 +8,25 @@
 // its CAS, is a few nanoseconds, and a thread is almost never descheduled inside it. Every
 // synchronisation point of those protocols calls SETTEE_SYNC_POINT() (detail/sync_point.hpp);
 // in a build configured with SETTEE_PERTURB=ON that calls sync_point() below, which stretches
-// the window at random, so that a test sees in seconds what CI would otherwise meet once a month:
+// the windows at random, so that a test meets in seconds interleavings an ordinary run meets
+// rarely (the event count's lost wake-up fixed on 2026-12-17: its sleep/wake test hung in 20 of
+// 20 perturbed runs, in 1 of 40 unperturbed ones):
 //
 //   draw r from this thread's generator; per 4096 calls on average
-//     3855  nothing
-//      160  std::this_thread::yield()            (another runnable thread may go first)
-//       80  spin 1..1024 `pause`s                (a few ns to ~40 us, the thread keeps its CPU)
+//     3968  nothing
+//       96  std::this_thread::yield()            (another runnable thread may go first; ~1 us)
+//       31  spin 2^k `pause`s, k uniform in 0..9  (the thread keeps its CPU; up to ~50 us)
 //        1  sleep 1..100 us                      (the thread surely loses its CPU; with the
-//                                                 kernel's timer slack ~50-150 us in practice)
+//                                                 kernel's timer slack ~60-150 us in practice)
 //
-// The rates are a compromise: every call does something with probability ~6% so that several
-// perturbations land inside one protocol step, while the tests' 10^5-10^6 sync points per
-// second still finish in seconds (a sleep costs ~100 us, so sleeps are rarer than yields).
+// The rates are a compromise. A perturbation in ~3% of the calls still lands inside a given
+// protocol window once per few thousand operations, which the tests' 10^5-10^7 sync points
+// reach many times over; more mostly slows the tests, because on the 2-core machines a yield or
+// a spin takes the CPU from the thread that would make progress. Measured on the runtime's
+// data-dependent loop test (25 M sync points, machine loaded): 6% of calls with spins up to
+// 1024 pauses ran 5.5x slower than no perturbation, these rates 3.6x. Sleeps are the rarest,
+// each costing ~100 us of wall time, but they are the one perturbation that surely deschedules
+// the thread while the others run, whatever the machine's load.
 //
 // Seeds. One process seed: SETTEE_PERTURB_SEED if set (decimal), else the clock. It is printed
 // once per process, at the first sync point, on stderr:
@@ -116,11 +123,11 @@ void sync_point() noexcept {
     const std::uint64_t r = next_random();
     const std::uint64_t bucket = r & 4095;  // low 12 bits choose, the high bits size
     const std::uint64_t amount = r >> 32;
-    if (bucket < 3855) return;
-    if (bucket < 4015) {
+    if (bucket < 3968) return;
+    if (bucket < 4064) {
         std::this_thread::yield();
     } else if (bucket < 4095) {
-        const std::uint64_t spins = 1 + amount % 1024;
+        const std::uint64_t spins = std::uint64_t{1} << (amount % 10);
         for (std::uint64_t i = 0; i < spins; ++i) cpu_relax();
     } else {
         std::this_thread::sleep_for(std::chrono::microseconds(1 + amount % 100));

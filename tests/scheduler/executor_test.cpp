@@ -292,6 +292,8 @@ TEST_CASE("executor: 100000 sleep/wake cycles lose no wake-up", "[executor][park
     // spin_us = 0: a worker that finds nothing parks at once, so every round needs a real
     // wake-up. The outside thread submits and then polls (it never helps), so only background
     // workers can run the job. A lost wake-up hangs and the ctest TIMEOUT fails the test.
+    // Full size in the perturbation build (kPerturb): there 100000 cycles take ~2 s, and they
+    // hung the event count of before 2026-12-17 in 20 of 20 seeds (unperturbed: 1 run in 40).
     const std::size_t rounds = (kTsan ? 5000 : 100000) * stress_scale();
     for (Strategy s : {Strategy::work_stealing, Strategy::central_queue}) {
         INFO(to_string(s));

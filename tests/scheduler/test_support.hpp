@@ -16,8 +16,16 @@ inline constexpr bool kTsan = true;
 inline constexpr bool kTsan = false;
 #endif
 
-/// Sizes shrink under ThreadSanitizer (about 10x slower, and 32 threads on 2 cores).
-inline constexpr std::size_t scaled(std::size_t n) { return kTsan ? n / 8 + 1 : n; }
+#if defined(SETTEE_PERTURB) && SETTEE_PERTURB
+inline constexpr bool kPerturb = true;
+#else
+inline constexpr bool kPerturb = false;
+#endif
+
+/// Sizes shrink under ThreadSanitizer (about 10x slower, and 32 threads on 2 cores) and in the
+/// perturbation build (a yield or spin at a sync point hands the core to one of 32 spinning
+/// threads: 10-20x slower; scripts/test runs that build three times with different seeds).
+inline constexpr std::size_t scaled(std::size_t n) { return kTsan || kPerturb ? n / 8 + 1 : n; }
 
 /// Worker counts: 1, 2, 4, 8 and an oversubscribed 32 (the machine has 2 cores; races show there).
 inline const std::vector<unsigned>& thread_counts() {

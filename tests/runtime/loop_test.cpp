@@ -130,7 +130,10 @@ TEST_CASE("a data-dependent loop matches the serial loop bitwise", "[concurrency
         for (int i = 0; i < 50; ++i) outer.emit("side work", [&side_runs] { side_runs.fetch_add(1); }).read_write(other);
         CompiledGraph c = outer.compile();
 
-        for (const ExecutorConfig& cfg : all_executor_configs()) {
+        // Perturbed, 17 executors x every strategy x every replayed CG iteration took 70-100 s
+        // on the two-core machine (30 s unperturbed, both while it was loaded); the smaller set
+        // keeps every executor strategy, fibers on and off, and the oversubscribed pool.
+        for (const ExecutorConfig& cfg : kPerturb ? few_executor_configs() : all_executor_configs()) {
             auto exec = cfg.make();
             for (const Strategy s : all_strategies) {
                 side_runs.store(0);

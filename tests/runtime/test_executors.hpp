@@ -9,6 +9,14 @@
 
 namespace settee::runtime::test {
 
+#if defined(SETTEE_PERTURB) && SETTEE_PERTURB
+/// The perturbation build (every scheduler sync point may yield, spin or sleep): the expensive
+/// tests run on fewer executors there, since scripts/test runs that build three times.
+inline constexpr bool kPerturb = true;
+#else
+inline constexpr bool kPerturb = false;
+#endif
+
 struct ExecutorConfig {
     scheduler::Strategy strategy;
     unsigned threads;

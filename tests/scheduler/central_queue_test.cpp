@@ -208,7 +208,9 @@ Options central(unsigned threads) {
 
 TEST_CASE("central queue: fib(32) on every worker count, nesting bounded by the recursion depth",
           "[central][task][concurrency]") {
-    const unsigned n = kTsan ? 20 : 32;
+    // Perturbed, fib(32) took 8-13 s, 53-58 s beside a CPU hog; fib(26) is 18x fewer calls and
+    // still nests 25 deep.
+    const unsigned n = kTsan ? 20 : kPerturb ? 26 : 32;
     const std::uint64_t expected = fib_serial(n);
     const std::uint64_t expected_calls = 2 * fib_serial(n + 1) - 1;
     for (unsigned threads : thread_counts()) {

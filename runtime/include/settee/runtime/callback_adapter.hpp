@@ -33,7 +33,9 @@
 // handed to Executor::submit, whatever its size (a one-item range, a single chunk, an opaque
 // task). Up to exec.concurrency() of them then run at the same time: settee's pools start
 // `threads - 1` background workers, and the thread inside finish() runs queued jobs too (it
-// helps). An engine whose tasks spin until another task has started or advanced (a solver task
+// helps; on the work-stealing pool through slot 0, which one outside thread holds at a time, so
+// a second outside thread stepping another engine on the same pool meanwhile only sleeps in its
+// finish()). An engine whose tasks spin until another task has started or advanced (a solver task
 // waiting for its siblings) is therefore served as long as
 //   * a group of tasks that must run at the same time has at most exec.concurrency() members
 //     (concurrency() on the adapters), and

@@ -22,13 +22,29 @@
 // a repetition times the root's fork and join (arena.execute / parallel region for the peers)
 // and everything spawned beneath it. The configurations of one workload and thread count run
 // their repetitions round-robin (run_contenders), so outside load hits them alike.
+//
+// Every run (warm-up and timed) starts only once no thread of this process uses a CPU
+// (settle_process). The peers' threads stay busy after their own run: libgomp's workers spin
+// for GOMP_SPINCOUNT (300000 pauses, ~15 ms of CPU here) after a parallel region before they
+// sleep. On two vCPUs that spinning thread took one CPU from whichever configuration ran next,
+// and in the round-robin that is nearly always the first settee row, which follows omp (the
+// last row): skynet on 2 threads measured 15.8 ns/task with ws-random and 11.3 with ws-locality
+// with `-s ws-random,ws-locality`, and the loss moved to ws-locality with the order swapped;
+// in the demo (fib(27), ~3 ms per run, all of it inside the spin) ws-random's 2-thread speedup
+// was 0.96 against ws-locality's 1.93.
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <functional>
 #include <memory>
 #include <string>
+#include <thread>
 #include <vector>
+
+#if defined(__unix__)
+#include <time.h>
+#endif
 
 #include "bench_common.hpp"
 
@@ -48,6 +64,29 @@ namespace {
 using scheduler::Executor;
 using scheduler::Task;
 using scheduler::TaskGroup;
+
+// ---- between runs --------------------------------------------------------------------------
+
+/// Returns once the process's threads other than the caller have been idle for one 2 ms window
+/// (the whole process used under 0.1 ms of CPU in it), or after 500 ms (a peer that never
+/// rests, or a machine so loaded that the window never comes out clean). Untimed.
+void settle_process() {
+#if defined(__unix__)
+    const auto process_cpu_ns = [] {
+        timespec ts{};
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+        return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+    };
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(500);
+    for (;;) {
+        const std::int64_t before = process_cpu_ns();
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        if (process_cpu_ns() - before < 100000 || std::chrono::steady_clock::now() > give_up) return;
+    }
+#else
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));  // no process CPU clock: outlast the spin
+#endif
+}
 
 constexpr unsigned kSkynetWidth = 10;
 
@@ -353,7 +392,12 @@ private:
                  const Bodies& b) {
         std::vector<Contender> cs;
         const auto add = [&](Contender c) {
-            c.prepare = b.prepare;
+            // Untimed, before every run: the buffers first, then wait for the previous
+            // configuration's threads to go idle (file header).
+            c.prepare = [prepare = b.prepare] {
+                if (prepare) prepare();
+                settle_process();
+            };
             c.finish = b.finish;
             cs.push_back(std::move(c));
         };

@@ -121,8 +121,9 @@ std::uint64_t next_random() noexcept {
 
 void sync_point() noexcept {
     const std::uint64_t r = next_random();
-    const std::uint64_t bucket = r & 4095;  // low 12 bits choose, the high bits size
-    const std::uint64_t amount = r >> 32;
+    // xorshift64*'s high bits are its best: the top 12 choose, 32 below them size.
+    const std::uint64_t bucket = r >> 52;
+    const std::uint64_t amount = (r >> 20) & 0xffffffffu;
     if (bucket < 3968) return;
     if (bucket < 4064) {
         std::this_thread::yield();

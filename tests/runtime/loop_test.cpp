@@ -133,7 +133,8 @@ TEST_CASE("a data-dependent loop matches the serial loop bitwise", "[concurrency
         // Perturbed, 17 executors x every strategy x every replayed CG iteration took 70-100 s
         // on the two-core machine (30 s unperturbed, both while it was loaded); the smaller set
         // keeps every executor strategy, fibers on and off, and the oversubscribed pool.
-        for (const ExecutorConfig& cfg : kPerturb ? few_executor_configs() : all_executor_configs()) {
+        // Under TSan beside load it passed 120 s (2026-12-17), so TSan takes the smaller set too.
+        for (const ExecutorConfig& cfg : kPerturb || kTsan ? few_executor_configs() : all_executor_configs()) {
             auto exec = cfg.make();
             for (const Strategy s : all_strategies) {
                 side_runs.store(0);

@@ -17,6 +17,14 @@ inline constexpr bool kPerturb = true;
 inline constexpr bool kPerturb = false;
 #endif
 
+#if defined(__SANITIZE_THREAD__)
+/// ThreadSanitizer (about 10x slower, 32 threads on 2 cores): the expensive tests run on the
+/// same smaller executor set as the perturbation build.
+inline constexpr bool kTsan = true;
+#else
+inline constexpr bool kTsan = false;
+#endif
+
 struct ExecutorConfig {
     scheduler::Strategy strategy;
     unsigned threads;

@@ -82,6 +82,8 @@ struct Workload {
     unsigned cost_ns = 0;
     unsigned frames = 0;
     std::uint64_t iterations = 0;  ///< BusyWork loops per item
+    /// 0, but not known to the compiler: see run_items.
+    volatile std::uint64_t zero = 0;
     std::vector<std::uint64_t> slots;
 
     [[nodiscard]] std::uint64_t* range_slots(unsigned k) noexcept {
@@ -105,11 +107,31 @@ struct RangeContext {
     std::uint64_t salt = 0;  ///< from the frame and the range
 };
 
+/// `iterations` dependent multiply-adds from x: the instruction sequence runtime::BusyWork
+/// calibrates (so its loops_per_ns applies).
+inline std::uint64_t spin_from(std::uint64_t x, std::uint64_t iterations) noexcept {
+    for (std::uint64_t j = 0; j < iterations; ++j) {
+        x = x * 6364136223846793005ULL + 1442695040888963407ULL;
+#if defined(__GNUC__) || defined(__clang__)
+        __asm__ volatile("" : "+r"(x));  // keep the loop: no closed form, no vectorisation
+#endif
+    }
+    return x;
+}
+
+/// Items [begin, end) of one range. Each item's chain starts from a value that depends on the
+/// previous item's result through `x & zero` (zero is 0, loaded at run time): the value is
+/// that of the item alone, whatever the split, but the processor cannot overlap consecutive
+/// items' chains, so a short item costs its calibrated time (independent 20 ns chains run about
+/// twice as fast, two at a time).
 inline void run_items(const RangeContext& c, int begin, int end) noexcept {
     const std::uint64_t iterations = c.w->iterations;
+    const std::uint64_t zero = c.w->zero;
+    std::uint64_t x = 0;
     for (int i = begin; i < end; ++i) {
-        const std::uint64_t spun = runtime::BusyWork::loop(iterations);
-        c.slots[i] += (spun ^ c.salt) + static_cast<std::uint64_t>(i) * 0x9e3779b97f4a7c15ull;
+        const std::uint64_t seed = (c.salt ^ static_cast<std::uint64_t>(i) * 0x9e3779b97f4a7c15ull) | 1;
+        x = spin_from(seed ^ (x & zero), iterations);
+        c.slots[i] += x;
     }
 }
 

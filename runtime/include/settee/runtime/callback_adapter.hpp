@@ -57,9 +57,8 @@
 // The guarantee rests on the executor waking a sleeping worker for every job it is handed while
 // one sleeps. settee's executors do (scheduler/src/event_count.hpp): a thread outside the pool
 // submits through the fenced notify; a thread that owns a slot (a pool worker stepping the
-// engine from inside a job, or a stepping thread attached with scheduler::ScopedAttach, which
-// is the fast way to step an engine many times per frame) pushes onto its own deque with the
-// fence-free wake hint, and the hint cannot miss a sleeper either, because a worker issues a
+// engine from inside a job, or a stepping thread attached with scheduler::ScopedAttach) pushes
+// onto its own deque with the fence-free wake hint, and the hint cannot miss a sleeper either, because a worker issues a
 // process-wide barrier (or the hint fences) before it sleeps. An embedder's own Executor must
 // wake the same way for spinning engines to work on it. tests/runtime/
 // callback_adapter_spin_test.cpp runs such engines from an outside thread, from a pool job and

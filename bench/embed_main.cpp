@@ -19,7 +19,8 @@
 //   tbb     tbb::parallel_for over a blocked_range (default grain, auto partitioner) per range,
 //           the frame inside tbb::task_arena(T)::execute (one arena entry per frame)
 //   omp     one `#pragma omp parallel num_threads(T)` per frame, `#pragma omp for
-//           schedule(static)` per range (the region's threads stay for the whole frame)
+//           schedule(static)` per range over one contiguous block per thread (the region's
+//           threads stay for the whole frame)
 //   serial  the plain loops, the floor
 // `threads` counts the stepping thread everywhere (T - 1 helpers).
 //
@@ -391,10 +392,17 @@ private:
                 Workload& wl = *w;
                 for (unsigned f = 0; f < wl.frames; ++f) {
 #pragma omp parallel num_threads(threads)
-                    for (unsigned k = 0; k < wl.ranges; ++k) {
-                        const RangeContext rc{&wl, wl.range_slots(k), salt_of(f, k)};
+                    {
+                        // schedule(static) by hand, one contiguous block per thread: run_items
+                        // must see a block, not one item at a time (see its comment).
+                        const int blocks = omp_get_num_threads();
+                        for (unsigned k = 0; k < wl.ranges; ++k) {
+                            const RangeContext rc{&wl, wl.range_slots(k), salt_of(f, k)};
+                            const long long n = wl.items;
 #pragma omp for schedule(static)
-                        for (int i = 0; i < wl.items; ++i) run_items(rc, i, i + 1);
+                            for (int b = 0; b < blocks; ++b)
+                                run_items(rc, static_cast<int>(n * b / blocks), static_cast<int>(n * (b + 1) / blocks));
+                        }
                     }
                 }
                 return std::uint64_t{0};
@@ -469,7 +477,7 @@ private:
                     const auto it = m.find({shape, s, t});
                     if (it == m.end()) continue;
                     const double r = it->second / ref->second;
-                    line += " " + s.substr(7) + " " + fixed(r, 2) + (r <= 1.0 ? "" : " (missed)");
+                    line += " " + s.substr(7) + " " + fixed(r, 3) + (r <= 1.0 ? "" : " (missed)");
                 }
                 ctx_.reporter().note(line);
             }
@@ -482,7 +490,7 @@ private:
                 const auto two = m.find({shape, std::get<1>(key), 2});
                 if (two == m.end() || two->second <= 0) continue;
                 const double s = one / two->second;
-                line += " " + std::get<1>(key) + " " + fixed(s, 2) + (s >= 1.6 ? "" : " (missed)");
+                line += " " + std::get<1>(key) + " " + fixed(s, 3) + (s >= 1.6 ? "" : " (missed)");
                 any = true;
             }
             if (any) ctx_.reporter().note(line);

@@ -71,7 +71,7 @@ struct SetteeState {
 
 /// One traced replay, written as Chrome Trace Event JSON to the --trace folder.
 void write_trace(const RunSpec& spec, SetteeState& st, Checker& checker, scheduler::Executor& exec,
-                 runtime::Strategy gs, scheduler::Strategy es, unsigned threads) {
+                 runtime::Strategy gs, const std::string& executor_name, unsigned threads) {
     const runtime::SyntheticGraph& g = spec.gc->graph;
     runtime::RunOptions options;
     options.strategy = gs;
@@ -80,8 +80,10 @@ void write_trace(const RunSpec& spec, SetteeState& st, Checker& checker, schedul
     st.current = checker.body();
     st.compiled.run(exec, options);
     check_or_abort(*spec.gc, checker, 1, "settee traced run");
+    std::string executor_file = executor_name;  // "ws-random/sym-fences" -> "ws-random-sym-fences"
+    std::replace(executor_file.begin(), executor_file.end(), '/', '-');
     const std::string path = spec.settee->trace_dir + "/graph_" + runtime::to_string(g.shape) + "_" +
-                             std::to_string(g.size()) + "_" + runtime::to_string(gs) + "_" + scheduler::to_string(es) +
+                             std::to_string(g.size()) + "_" + runtime::to_string(gs) + "_" + executor_file +
                              "_t" + std::to_string(threads) + ".json";
     std::ofstream out(path);
     st.compiled.write_chrome_trace(out);
@@ -148,20 +150,22 @@ void add_settee(const RunSpec& spec, std::vector<Contender>& out) {
             time_builds(-1.0, [&] { return build_annotated(spare); }, [&] { spare = runtime::CompiledGraph(); });
     const auto per_task = [&](double ns) { return std::round(ns / std::max<double>(1, g.size()) * 1000.0) / 1000.0; };
 
-    bool first_executor = true;
-    for (const scheduler::Strategy es : ctx.strategies()) {
+    // The first executor strategy (both fence policies of it, when --fences asks for both) runs
+    // every --graph-strategy; the others run --other-executor-graph-strategy.
+    const std::vector<BenchContext::SetteeConfig> configs = ctx.settee_configs();
+    for (const BenchContext::SetteeConfig& config : configs) {
+        const scheduler::Strategy es = config.strategy;
         if (ctx.skip_serial_strategy(es, spec.threads)) continue;
-        const auto& graph_strategies = first_executor ? first : others;
-        first_executor = false;
+        const auto& graph_strategies = es == configs.front().strategy ? first : others;
         if (graph_strategies.empty()) continue;
         const unsigned threads = es == scheduler::Strategy::serial ? 1 : spec.threads;
-        const std::shared_ptr<scheduler::Executor> exec = ctx.make_executor(es, threads);
+        const std::shared_ptr<scheduler::Executor> exec = ctx.make_executor(es, threads, config.asymmetric_fences);
         st->executors.push_back(exec);
         for (const runtime::Strategy gs : graph_strategies) {
             st->compiled.prepare(gs, exec->concurrency());
             ContenderSpec cs;
             cs.runtime = "settee";
-            cs.strategy = std::string(runtime::to_string(gs)) + "/" + scheduler::to_string(es);
+            cs.strategy = std::string(runtime::to_string(gs)) + "/" + config.name;
             cs.threads = threads;
             cs.checker = std::make_shared<Checker>(g, *spec.gc->work);
             cs.replay = [&ctx, st, exec, gs, body = cs.checker->body()] {
@@ -173,7 +177,7 @@ void add_settee(const RunSpec& spec, std::vector<Contender>& out) {
             };
             cs.build = build_time;
             cs.extra = Json{{"graph_strategy", runtime::to_string(gs)},
-                            {"executor", scheduler::to_string(es)},
+                            {"executor", config.name},
                             {"root", ctx.root_direct() ? "direct" : "task"}};
             if (spec.gc->annotated_build) {
                 cs.extra["build_annotations_ns_per_task"] = per_task(spec.gc->annotated_build->median_ns);
@@ -182,8 +186,8 @@ void add_settee(const RunSpec& spec, std::vector<Contender>& out) {
             cs.extra["compiled_edges"] = st->compiled.edge_count();
             cs.extra["levels"] = st->compiled.stats().levels;
             if (!spec.settee->trace_dir.empty())
-                cs.after = [spec, st, exec, gs, es, threads, checker = cs.checker](Record&) {
-                    write_trace(spec, *st, *checker, *exec, gs, es, threads);
+                cs.after = [spec, st, exec, gs, name = config.name, threads, checker = cs.checker](Record&) {
+                    write_trace(spec, *st, *checker, *exec, gs, name, threads);
                 };
             add_contender(spec, std::move(cs), out);
         }

@@ -16,6 +16,7 @@
 #   Boost::<c>              find_dependency(Boost COMPONENTS <c>...)
 #   PkgConfig::<prefix>     pkg_check_modules(<prefix> IMPORTED_TARGET <module>)  (module as found here)
 #   Eigen3::Eigen           find_dependency(Eigen3 NO_MODULE)
+#   pugixml::<c>, ZLIB::ZLIB  find_dependency(pugixml) / find_dependency(ZLIB)
 #   TBB::<c>, OpenMP::<c>   find_dependency(TBB) / find_dependency(OpenMP)
 #
 # Plain library names (synchronization on Windows) pass through the export unchanged. An unknown
@@ -78,6 +79,10 @@ function(_settee_dependency_code out_var)
                 "endif()\n")
         elseif(name STREQUAL "Eigen3::Eigen")
             string(APPEND code "find_dependency(Eigen3 NO_MODULE)\n")
+        elseif(name MATCHES "^pugixml::")
+            string(APPEND code "find_dependency(pugixml)\n")
+        elseif(name STREQUAL "ZLIB::ZLIB")
+            string(APPEND code "find_dependency(ZLIB)\n")
         elseif(name MATCHES "^(TBB|OpenMP)::")
             string(APPEND code "find_dependency(${CMAKE_MATCH_1})\n")
         else()

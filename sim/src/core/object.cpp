@@ -1,0 +1,162 @@
+// Object, FieldBase registration, Node and Scene (object.hpp, field.hpp, node.hpp, scene.hpp).
+#include "settee/sim/core/object.hpp"
+
+#include <stdexcept>
+
+#include "settee/sim/core/node.hpp"
+#include "settee/sim/core/scene.hpp"
+
+namespace settee::sim {
+
+// ---- FieldBase ---------------------------------------------------------------------------------
+
+FieldBase::FieldBase(Object& owner, std::string name, std::string help) : name_(std::move(name)), help_(std::move(help)) {
+    owner.fields_.push_back(this);
+}
+
+void FieldBase::set_from_text(std::string_view text) {
+    parse(text);
+    set_ = true;
+}
+
+bool FieldBase::copy_from(const FieldBase& other) {
+    if (!assign(other)) return false;
+    set_ = true;
+    return true;
+}
+
+// ---- Object ----------------------------------------------------------------------------------
+
+std::string Object::label() const {
+    std::string out = "<" + class_name_;
+    if (!name_.empty()) out += " name=\"" + name_ + "\"";
+    return out + ">";
+}
+
+io::SceneError Object::error(const std::string& message) const { return io::SceneError(where_, label(), message); }
+
+FieldBase* Object::find_field(std::string_view name) const noexcept {
+    for (FieldBase* f : fields_) {
+        if (f->name() == name) return f;
+        for (const std::string& a : f->aliases())
+            if (a == name) return f;
+    }
+    return nullptr;
+}
+
+void Object::parsed(Scene&) {}
+void Object::init(Scene&) {}
+
+// ---- Node --------------------------------------------------------------------------------------
+
+std::string Node::path() const {
+    if (!parent_) return "/";
+    const std::string up = parent_->path();
+    return (up == "/" ? up : up + "/") + name_;
+}
+
+Node* Node::child(std::string_view name) const noexcept {
+    for (Node* c : children_)
+        if (c->name() == name) return c;
+    return nullptr;
+}
+
+Object* Node::object(std::string_view name) const noexcept {
+    for (Object* o : objects_)
+        if (o->name() == name) return o;
+    return nullptr;
+}
+
+// ---- Scene -------------------------------------------------------------------------------------
+
+Scene::Scene(std::string root_name, io::SourceLocation where) {
+    nodes_.push_back(std::make_unique<Node>(std::move(root_name), nullptr, std::move(where)));
+    root_ = nodes_.back().get();
+}
+Scene::Scene(Scene&&) noexcept = default;
+Scene& Scene::operator=(Scene&&) noexcept = default;
+Scene::~Scene() = default;
+
+Node& Scene::add_node(Node& parent, std::string name, io::SourceLocation where) {
+    nodes_.push_back(std::make_unique<Node>(std::move(name), &parent, std::move(where)));
+    parent.children_.push_back(nodes_.back().get());
+    return *nodes_.back();
+}
+
+Object& Scene::add_object(Node& node, std::unique_ptr<Object> object, std::string name, std::string class_name,
+                          io::SourceLocation where) {
+    if (name.empty()) {
+        // SOFA names unnamed objects after their class, numbered from 1 when taken.
+        name = class_name;
+        for (int k = 1; node.object(name); ++k) name = class_name + std::to_string(k);
+    }
+    object->name_ = std::move(name);
+    object->class_name_ = std::move(class_name);
+    object->where_ = std::move(where);
+    object->node_ = &node;
+    node.objects_.push_back(object.get());
+    objects_.push_back(std::move(object));
+    return *objects_.back();
+}
+
+LinkTarget Scene::resolve_link(const Node& from, std::string_view link) const {
+    if (link.empty() || link.front() != '@') throw std::invalid_argument("a link starts with '@'");
+    link.remove_prefix(1);
+    const Node* at = &from;
+    if (!link.empty() && link.front() == '/') {
+        at = root_;
+        link.remove_prefix(1);
+    } else if (link.find('/') == std::string_view::npos && link != "." && link != ".." && !link.empty()) {
+        // A bare name: this node's objects, then the ancestors'; then a child node.
+        for (const Node* n = &from; n; n = n->parent())
+            if (Object* o = n->object(link)) return {nullptr, o};
+        if (Node* c = from.child(link)) return {c, nullptr};
+        return {};
+    }
+    // A path: every part but the last walks nodes; the last names an object or a node.
+    while (!link.empty()) {
+        const std::size_t cut = link.find('/');
+        const std::string_view part = link.substr(0, cut);
+        const bool last = cut == std::string_view::npos || cut + 1 == link.size();
+        link.remove_prefix(cut == std::string_view::npos ? link.size() : cut + 1);
+        if (part == ".") continue;
+        if (part == "..") {
+            if (!at->parent()) return {};
+            at = at->parent();
+            continue;
+        }
+        if (part.empty()) continue;
+        if (last && cut == std::string_view::npos)
+            if (Object* o = at->object(part)) return {nullptr, o};
+        Node* c = at->child(part);
+        if (!c) return {};
+        at = c;
+    }
+    return {const_cast<Node*>(at), nullptr};
+}
+
+std::filesystem::path Scene::resolve_file(const Object& asker, std::string_view name) const {
+    if (name.empty()) throw asker.error("no file name given");
+    if (auto p = data_path.resolve(name, folder)) return *p;
+    throw asker.error("file '" + std::string(name) + "' not found; looked in " + data_path.describe(folder));
+}
+
+std::vector<Object*> Scene::objects_in_order() const {
+    std::vector<Object*> out;
+    out.reserve(objects_.size());
+    std::vector<const Node*> stack{root_};
+    while (!stack.empty()) {
+        const Node* n = stack.back();
+        stack.pop_back();
+        for (Object* o : n->objects()) out.push_back(o);
+        const auto kids = n->children();
+        for (auto it = kids.rbegin(); it != kids.rend(); ++it) stack.push_back(*it);
+    }
+    return out;
+}
+
+void Scene::init() {
+    for (Object* o : objects_in_order()) o->init(*this);
+}
+
+}  // namespace settee::sim

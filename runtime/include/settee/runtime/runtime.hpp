@@ -6,6 +6,8 @@
 #include "settee/runtime/cycle_error.hpp"
 #include "settee/runtime/data_handle.hpp"
 #include "settee/runtime/graph.hpp"
+#include "settee/runtime/reduction.hpp"
+#include "settee/runtime/run_params.hpp"
 #include "settee/runtime/strategy.hpp"
 #include "settee/runtime/task_context.hpp"
 #include "settee/runtime/task_id.hpp"

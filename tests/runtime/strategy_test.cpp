@@ -3,6 +3,7 @@
 // form a cycle), affinity records, names.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <atomic>
 #include <set>
 #include <stdexcept>
@@ -136,20 +137,35 @@ TEST_CASE("coarse: clusters run as one job each, a cyclic quotient is split", "[
 }
 
 TEST_CASE("affinity records the worker of every task", "[concurrency][strategy]") {
+    // Each task writes down the worker it runs on (ctx.worker(), read on the task's own
+    // thread); the record the affinity strategy keeps must name that same worker, -1 only for
+    // a task the waiting caller ran.
+    constexpr std::uint32_t n = 300;
+    std::vector<int> seen(n, -2);
     Graph g;
-    for (int i = 0; i < 300; ++i) g.emit("p", [] {
-        volatile int x = 0;
-        for (int k = 0; k < 200; ++k) x = x + k;
+    for (std::uint32_t i = 0; i < n; ++i) g.emit("p", [&seen, i](TaskContext& ctx) {
+        seen[i] = ctx.worker();
+        volatile int x = 0;  // a few microseconds: long enough for sleeping workers to wake and help
+        for (int k = 0; k < 5000; ++k) x = x + k;
     });
     CompiledGraph c = g.compile();
     for (const ExecutorConfig& cfg : few_executor_configs()) {
         auto exec = cfg.make();
-        for (int rep = 0; rep < 3; ++rep) c.run(*exec, Strategy::affinity);
-        for (std::uint32_t t = 0; t < 300; ++t) {
-            const int w = c.last_worker(TaskId{t});
-            CHECK(w >= -1);
-            CHECK(w < static_cast<int>(exec->concurrency()));
+        int in_pool = 0;
+        for (int rep = 0; rep < 3; ++rep) {
+            std::fill(seen.begin(), seen.end(), -2);
+            c.run(*exec, Strategy::affinity);
+            INFO(cfg.describe() << " replay " << rep);
+            for (std::uint32_t t = 0; t < n; ++t) {
+                REQUIRE(seen[t] >= -1);  // the task ran
+                REQUIRE(c.last_worker(TaskId{t}) == seen[t]);
+                if (seen[t] >= 0) ++in_pool;
+            }
         }
+        // The pool's workers ran some of the 900 tasks (the serial executor's thread is its
+        // worker 0); a record stuck at -1 cannot pass.
+        INFO(cfg.describe());
+        CHECK(in_pool > 0);
     }
 }
 

@@ -57,6 +57,7 @@ struct RunState {
     bool trace = false;
     bool record_worker = false;
     bool affinity = false;
+    RunParams params;
 
     /// Completion units outstanding (sink nodes or task lists). Written by every finishing
     /// unit: on its own cache line.

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <stdexcept>
 #include <string>
+#include <typeinfo>
 
 #include "compiled_data.hpp"
 #include "replay.hpp"
@@ -38,6 +39,13 @@ void CompiledGraph::run(scheduler::Executor& exec, Strategy strategy) {
 }
 
 void CompiledGraph::run(scheduler::Executor& exec, const RunOptions& options) { run_impl(exec, options); }
+
+void CompiledGraph::run(scheduler::Executor& exec, Strategy strategy, RunParams params) {
+    RunOptions options;
+    options.strategy = strategy;
+    options.params = params;
+    run_impl(exec, options);
+}
 
 void CompiledGraph::prepare(Strategy strategy, unsigned workers) {
     CompiledData& d = *d_;
@@ -87,6 +95,7 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
     run.trace = options.trace;
     run.affinity = options.strategy == Strategy::affinity;
     run.record_worker = record_worker;
+    run.params = options.params;
     run.cancelled.store(false, std::memory_order_relaxed);  // relaxed: published by the submits below
     run.failed.store(false, std::memory_order_relaxed);     // relaxed: as above
     run.error = nullptr;
@@ -261,12 +270,32 @@ bool TaskContext::cancelled() const noexcept {
     return run_->cancelled.load(std::memory_order_relaxed);
 }
 
-void TaskContext::run(CompiledGraph& graph) const {
+void TaskContext::run(CompiledGraph& graph) const { run(graph, run_->params); }
+
+void TaskContext::run(CompiledGraph& graph, RunParams params) const {
     if (moved_ != nullptr) *moved_ = true;
     RunOptions options;
     options.strategy = run_->strategy;
     options.trace = run_->trace && graph.has_trace();
+    options.params = params;
     graph.run_impl(*run_->exec, options);
+}
+
+const RunParams& TaskContext::run_params() const noexcept { return run_->params; }
+
+void TaskContext::throw_bad_params(const std::type_info& wanted, bool wanted_mutable) const {
+    const RunParams& p = run_->params;
+    const std::string task = "task '" + std::string(run_->graph->tasks.name(task_.value)) + "' of graph '" +
+                             run_->graph->name + "'";
+    if (p.empty())
+        throw std::invalid_argument("TaskContext::params: " + task + " asked for " + wanted.name() +
+                                    ", but its run has no parameters");
+    if (*p.type() != wanted)
+        throw std::invalid_argument("TaskContext::params: " + task + " asked for " + wanted.name() +
+                                    ", but its run's parameters are a " + p.type()->name());
+    (void)wanted_mutable;
+    throw std::invalid_argument("TaskContext::params: " + task + " asked for a mutable " + wanted.name() +
+                                ", but its run's parameters were given const");
 }
 
 }  // namespace settee::runtime

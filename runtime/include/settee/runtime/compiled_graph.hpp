@@ -17,6 +17,20 @@
 // skipped (not called) but still released, so the run completes. run() then rethrows the first
 // exception recorded (the first to reach the run's error slot, in real time). The graph stays
 // usable: the next run starts from scratch.
+//
+// Visibility across run(). Everything the calling thread wrote before run() (the run's
+// parameters, bound storage, data the closures capture) is visible to every task of the run
+// (run() submits the first jobs after its writes; a submit happens-before the job runs). Every
+// write of every task is visible to the caller when run() returns (the last finishing job's
+// release reaches the waiter through the run's completion counter). The same holds for a
+// nested run (TaskContext::run) with the enclosing task in the caller's place: the enclosing
+// task's writes before ctx.run() are visible to the sub-graph's tasks, theirs to it afterwards.
+// Parameters: run(exec, strategy, params) hands every task of that run (and of the runs nested
+// in it, unless they pass their own) a typed pointer, read with TaskContext::params<T>().
+//
+//   struct Step { double dt; };
+//   Step step{1e-3};
+//   c.run(exec, Strategy::fine, step);   // tasks: ctx.params<const Step>().dt
 #pragma once
 
 #include <cstddef>
@@ -119,6 +133,8 @@ public:
     /// not allocate. A moved-from graph throws std::logic_error.
     void run(scheduler::Executor& exec, Strategy strategy = Strategy::fine);
     void run(scheduler::Executor& exec, const RunOptions& options);
+    /// As run(exec, strategy), with `params` readable by every task (TaskContext::params).
+    void run(scheduler::Executor& exec, Strategy strategy, RunParams params);
 
     /// Builds the plan of `strategy` for `workers` workers now, so that the first run does not
     /// allocate. Static partition plans are kept per worker count; a later prepare or run with

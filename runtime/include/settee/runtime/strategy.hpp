@@ -5,6 +5,8 @@
 #include <cstdint>
 #include <string_view>
 
+#include "settee/runtime/run_params.hpp"
+
 namespace settee::runtime {
 
 /// Graph-level execution strategies. Every strategy runs every task exactly once per run, after
@@ -44,6 +46,8 @@ struct RunOptions {
     /// time from Executor::worker_stats(). Reading the executor's statistics allocates, so a run
     /// with stats on is outside the no-allocation guarantee.
     bool stats = false;
+    /// What TaskContext::params<T>() returns in this run (see run_params.hpp).
+    RunParams params;
 };
 
 }  // namespace settee::runtime

@@ -2,6 +2,10 @@
 #pragma once
 
 #include <cstdint>
+#include <type_traits>
+#include <typeinfo>
+
+#include "settee/runtime/run_params.hpp"
 
 #include "settee/runtime/strategy.hpp"
 #include "settee/runtime/task_id.hpp"
@@ -42,6 +46,19 @@ public:
     /// worker runs other jobs meanwhile; without fibers it helps. `graph` must not be running
     /// already (std::logic_error).
     void run(CompiledGraph& graph) const;
+    /// As run(graph), with its own parameters instead of this run's.
+    void run(CompiledGraph& graph, RunParams params) const;
+
+    /// The run's parameters as T (see run_params.hpp): ask for `const T` to read an object
+    /// given const or not. Throws std::invalid_argument naming the task and both types when
+    /// the run has none, or they are not a T, or T is mutable and they were given const.
+    template <class T>
+    [[nodiscard]] T& params() const {
+        if (T* p = run_params().template get_if<T>()) return *p;
+        throw_bad_params(typeid(T), !std::is_const_v<T>);
+    }
+    /// The run's parameters, untyped.
+    [[nodiscard]] const RunParams& run_params() const noexcept;
 
     /// Built by the runtime for each task it runs. `moved`, if given, is set when the task may
     /// have continued on another thread (it ran a graph, which may suspend its fiber).
@@ -49,6 +66,8 @@ public:
         : run_(&run), task_{task}, moved_(moved) {}
 
 private:
+    [[noreturn]] void throw_bad_params(const std::type_info& wanted, bool wanted_mutable) const;
+
     detail::RunState* run_;
     TaskId task_;
     bool* moved_;

@@ -24,6 +24,7 @@
 
 #include "exclusion_token.hpp"
 #include "graph_data.hpp"
+#include "settee/runtime/detail/binding.hpp"
 #include "settee/runtime/compiled_graph.hpp"
 #include "settee/scheduler/job.hpp"
 
@@ -157,6 +158,10 @@ struct CompiledData {
     TaskTable tasks;
     std::vector<double> cost;  ///< per task; empty: every cost is 1
     std::vector<BufferInfo> buffers;
+    /// Per buffer when some buffer is typed (else empty), and the typed ones, checked at run
+    /// start (CompiledGraph::bind).
+    std::vector<Binding> bindings;
+    std::vector<std::uint32_t> typed_buffers;
     std::vector<std::uint32_t> access_off;
     std::vector<AccessRecord> accesses;
 

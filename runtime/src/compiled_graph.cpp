@@ -2,9 +2,14 @@
 #include "settee/runtime/compiled_graph.hpp"
 
 #include <chrono>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <typeinfo>
+#if defined(__GNUG__)
+#include <cstdlib>
+#include <cxxabi.h>
+#endif
 
 #include "compiled_data.hpp"
 #include "replay.hpp"
@@ -17,6 +22,16 @@ namespace settee::runtime {
 using detail::CompiledData;
 
 namespace {
+
+/// A readable name of `t` (demangled where the ABI allows).
+std::string type_name(const std::type_info& t) {
+#if defined(__GNUG__)
+    int status = 0;
+    std::unique_ptr<char, void (*)(void*)> s(abi::__cxa_demangle(t.name(), nullptr, nullptr, &status), std::free);
+    if (status == 0 && s) return s.get();
+#endif
+    return t.name();
+}
 
 void check_task(const CompiledData& d, TaskId t) {
     if (t.value >= d.size()) throw std::out_of_range("CompiledGraph: no task " + std::to_string(t.value));
@@ -70,6 +85,16 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
         ~Guard() { running.store(false); }
     } guard{d.running};
     if (d.size() == 0) return;
+    for (const std::uint32_t b : d.typed_buffers) {
+        const detail::Binding& x = d.bindings[b];
+        if (x.data == nullptr)
+            throw std::logic_error("CompiledGraph::run: buffer '" + d.buffers[b].name + "' of graph '" + d.name +
+                                   "' is not bound (CompiledGraph::bind)");
+        if (x.still != nullptr && !x.still(x.container, x.data, x.size))
+            throw std::logic_error("CompiledGraph::run: the container bound to buffer '" + d.buffers[b].name +
+                                   "' of graph '" + d.name +
+                                   "' holds other storage since bind() (reallocated or resized): bind it again");
+    }
 
     const unsigned workers = exec.concurrency();
     detail::DagPlan* dag = nullptr;
@@ -151,6 +176,52 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
         }
     }
     if (std::exception_ptr e = std::exchange(run.error, nullptr)) std::rethrow_exception(e);
+}
+
+namespace {
+
+detail::Binding& typed_binding(CompiledData& d, const DataHandle& h, const char* what) {
+    if (!h.valid() || h.buffer().value >= d.buffers.size())
+        throw std::invalid_argument(std::string(what) + ": handle of no buffer of graph '" + d.name + "'");
+    if (d.bindings.empty() || d.bindings[h.buffer().value].type == nullptr)
+        throw std::invalid_argument(std::string(what) + ": buffer '" + d.buffers[h.buffer().value].name +
+                                    "' of graph '" + d.name + "' has no element type (declare it with Graph::buffer<T>)");
+    return d.bindings[h.buffer().value];
+}
+
+}  // namespace
+
+void CompiledGraph::bind_impl(const DataHandle& buffer, const std::type_info& type, bool read_only, void* data,
+                              std::uint64_t size, const void* container,
+                              bool (*still)(const void*, const void*, std::uint64_t) noexcept) {
+    if (!d_) throw std::logic_error("CompiledGraph::bind: moved-from graph");
+    CompiledData& d = *d_;
+    detail::Binding& b = typed_binding(d, buffer, "CompiledGraph::bind");
+    const detail::BufferInfo& info = d.buffers[buffer.buffer().value];
+    if (d.running.load()) throw std::logic_error("CompiledGraph::bind: graph '" + d.name + "' is running");
+    if (*b.type != type)
+        throw std::invalid_argument("CompiledGraph::bind: buffer '" + info.name + "' holds " + type_name(*b.type) +
+                                    ", not " + type_name(type));
+    if (size != info.size)
+        throw std::invalid_argument("CompiledGraph::bind: buffer '" + info.name + "' has " + std::to_string(info.size) +
+                                    " elements, the storage " + std::to_string(size));
+    if (data == nullptr) throw std::invalid_argument("CompiledGraph::bind: null storage for buffer '" + info.name + "'");
+    b.data = data;
+    b.size = size;
+    b.read_only = read_only;
+    b.container = container;
+    b.still = still;
+}
+
+void CompiledGraph::unbind(const DataHandle& buffer) {
+    if (!d_) throw std::logic_error("CompiledGraph::unbind: moved-from graph");
+    if (d_->running.load()) throw std::logic_error("CompiledGraph::unbind: graph '" + d_->name + "' is running");
+    detail::Binding& b = typed_binding(*d_, buffer, "CompiledGraph::unbind");
+    b = detail::Binding{b.type};
+}
+
+bool CompiledGraph::bound(const DataHandle& buffer) const {
+    return typed_binding(*d_, buffer, "CompiledGraph::bound").data != nullptr;
 }
 
 std::string_view CompiledGraph::name() const noexcept { return d_->name; }
@@ -283,18 +354,38 @@ void TaskContext::run(CompiledGraph& graph, RunParams params) const {
 
 const RunParams& TaskContext::run_params() const noexcept { return run_->params; }
 
+const detail::Binding& TaskContext::binding(const DataHandle& h) const {
+    CompiledData& d = *run_->graph;
+    const detail::Binding& b = typed_binding(d, h, "TaskContext::data");
+    if (h.end() > b.size)
+        throw std::out_of_range("TaskContext::data: range beyond the end of buffer '" + d.buffers[h.buffer().value].name +
+                                "'");
+    return b;
+}
+
+void TaskContext::throw_bad_data(const DataHandle& h, const std::type_info& wanted) const {
+    CompiledData& d = *run_->graph;
+    const detail::Binding& b = d.bindings[h.buffer().value];
+    const std::string& name = d.buffers[h.buffer().value].name;
+    if (*b.type != wanted)
+        throw std::invalid_argument("TaskContext::data: buffer '" + name + "' holds " + type_name(*b.type) + ", not " +
+                                    type_name(wanted));
+    throw std::invalid_argument("TaskContext::data: buffer '" + name + "' is bound read-only: ask for const " +
+                                type_name(wanted));
+}
+
 void TaskContext::throw_bad_params(const std::type_info& wanted, bool wanted_mutable) const {
     const RunParams& p = run_->params;
     const std::string task = "task '" + std::string(run_->graph->tasks.name(task_.value)) + "' of graph '" +
                              run_->graph->name + "'";
     if (p.empty())
-        throw std::invalid_argument("TaskContext::params: " + task + " asked for " + wanted.name() +
+        throw std::invalid_argument("TaskContext::params: " + task + " asked for " + type_name(wanted) +
                                     ", but its run has no parameters");
     if (*p.type() != wanted)
-        throw std::invalid_argument("TaskContext::params: " + task + " asked for " + wanted.name() +
-                                    ", but its run's parameters are a " + p.type()->name());
+        throw std::invalid_argument("TaskContext::params: " + task + " asked for " + type_name(wanted) +
+                                    ", but its run's parameters are a " + type_name(*p.type()));
     (void)wanted_mutable;
-    throw std::invalid_argument("TaskContext::params: " + task + " asked for a mutable " + wanted.name() +
+    throw std::invalid_argument("TaskContext::params: " + task + " asked for a mutable " + type_name(wanted) +
                                 ", but its run's parameters were given const");
 }
 

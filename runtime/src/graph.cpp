@@ -110,6 +110,14 @@ DataHandle Graph::buffer(std::string_view name, std::uint64_t size) {
     return DataHandle(id, 0, size);
 }
 
+DataHandle Graph::typed_buffer(std::string_view name, std::uint64_t size, const std::type_info& type) {
+    if (size == DataHandle::kUnbounded)
+        throw std::invalid_argument("Graph::buffer<T>: typed buffer '" + std::string(name) + "' needs a size");
+    const DataHandle h = buffer(name, size);
+    d_->buffers.back().type = &type;
+    return h;
+}
+
 TaskBuilder Graph::task(TaskId id) {
     if (id.value >= tasks_.size()) throw std::out_of_range("Graph::task: no such task");
     return TaskBuilder(*this, id);
@@ -385,6 +393,12 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     // Move the tables over.
     c.name = g.name;
     c.buffers = std::move(g.buffers);
+    for (std::uint32_t b = 0; b < c.buffers.size(); ++b)
+        if (c.buffers[b].type != nullptr) {
+            if (c.bindings.empty()) c.bindings.resize(c.buffers.size());
+            c.bindings[b].type = c.buffers[b].type;
+            c.typed_buffers.push_back(b);
+        }
     c.cost = std::move(tasks_.cost);  // empty: every cost is 1
     c.tasks = std::move(tasks_);
     c.arena = std::move(arena_);

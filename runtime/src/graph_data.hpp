@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <string>
+#include <typeinfo>
 #include <utility>
 #include <vector>
 
@@ -30,6 +31,7 @@ struct BufferInfo {
     std::uint64_t size = 0;
     std::size_t accesses = 0;   ///< annotations of this buffer (sizes the inference's tables)
     bool elements_only = true;  ///< every one of them is a single element
+    const std::type_info* type = nullptr;  ///< element type of a typed buffer (Graph::buffer<T>)
 };
 
 /// The builder's state besides the task columns and closures (which Graph holds inline).

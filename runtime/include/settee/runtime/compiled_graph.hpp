@@ -36,11 +36,15 @@
 #include <cstddef>
 #include <cstdint>
 #include <iosfwd>
+#include <iterator>
 #include <memory>
 #include <optional>
+#include <ranges>
 #include <span>
 #include <string>
 #include <string_view>
+#include <type_traits>
+#include <typeinfo>
 #include <vector>
 
 #include "settee/runtime/data_handle.hpp"
@@ -141,6 +145,40 @@ public:
     /// another count computes a new one.
     void prepare(Strategy strategy, unsigned workers);
 
+    // ---- storage bound at run time -----------------------------------------------------------
+    /// Binds `storage` to the typed buffer of `buffer` (declared with Graph::buffer<T>): tasks
+    /// reach it with TaskContext::data<T>(). Its size must be the buffer's; span<const T> binds
+    /// it read-only. Not while running. Throws std::invalid_argument naming the buffer for a
+    /// wrong element type, size, or an untyped buffer. Nothing watches a span: rebind it when
+    /// the memory moves.
+    template <class T>
+    void bind(const DataHandle& buffer, std::span<T> storage) {
+        bind_impl(buffer, typeid(std::remove_cv_t<T>), std::is_const_v<T>,
+                  const_cast<void*>(static_cast<const void*>(storage.data())), storage.size(), nullptr, nullptr);
+    }
+    /// Binds the storage `container` (a std::vector, std::array, ...) holds now, and watches
+    /// it: a run that finds it holding other storage (reallocated, resized) throws naming the
+    /// buffer until bind() is called again. The container must outlive the graph's runs (or
+    /// be rebound). A const container binds read-only.
+    template <class C>
+        requires(std::ranges::contiguous_range<C&> && std::ranges::sized_range<C&> &&
+                 !std::is_same_v<std::remove_cvref_t<C>, std::span<std::remove_reference_t<std::ranges::range_reference_t<C&>>>>)
+    void bind(const DataHandle& buffer, C& container) {
+        using E = std::remove_reference_t<std::ranges::range_reference_t<C&>>;
+        bind_impl(buffer, typeid(std::remove_cv_t<E>), std::is_const_v<E>,
+                  const_cast<void*>(static_cast<const void*>(std::ranges::data(container))),
+                  std::ranges::size(container), &container,
+                  [](const void* c, const void* data, std::uint64_t size) noexcept {
+                      C& cc = *static_cast<C*>(const_cast<void*>(c));
+                      return static_cast<const void*>(std::ranges::data(cc)) == data &&
+                             static_cast<std::uint64_t>(std::ranges::size(cc)) == size;
+                  });
+    }
+    /// Forgets the storage of `buffer`'s typed buffer: the next run throws until it is bound.
+    void unbind(const DataHandle& buffer);
+    /// True when `buffer`'s typed buffer is bound (a watched container may have moved since).
+    [[nodiscard]] bool bound(const DataHandle& buffer) const;
+
     // ---- structure ---------------------------------------------------------------------------
     [[nodiscard]] std::string_view name() const noexcept;
     [[nodiscard]] std::size_t task_count() const noexcept;
@@ -205,6 +243,9 @@ private:
     friend class TaskContext;
     explicit CompiledGraph(std::unique_ptr<detail::CompiledData> d) noexcept;
     void run_impl(scheduler::Executor& exec, const RunOptions& options);
+    void bind_impl(const DataHandle& buffer, const std::type_info& type, bool read_only, void* data,
+                   std::uint64_t size, const void* container,
+                   bool (*still)(const void*, const void*, std::uint64_t) noexcept);
 
     std::unique_ptr<detail::CompiledData> d_;
 };

@@ -20,6 +20,7 @@
 #include <memory>
 #include <string_view>
 #include <type_traits>
+#include <typeinfo>
 #include <utility>
 
 #include "settee/runtime/compiled_graph.hpp"
@@ -97,6 +98,23 @@ public:
     /// Declares a buffer; returns a handle on all of it, [0, size). The name appears in DOT.
     DataHandle buffer(std::string_view name, std::uint64_t size = DataHandle::kUnbounded);
 
+    /// Declares a buffer of `size` elements of T whose storage is bound to the compiled graph
+    /// at run time (CompiledGraph::bind) and reached by tasks with TaskContext::data<T>(), so
+    /// storage that moves between runs needs a bind(), not a re-emit. Running the compiled
+    /// graph before every typed buffer is bound, or after a bound container let go of its
+    /// storage, throws naming the buffer.
+    ///
+    ///   DataHandle x = g.buffer<double>("x", n);
+    ///   g.emit("scale", [x](TaskContext& ctx) { for (double& v : ctx.data<double>(x)) v *= 2; }).read_write(x);
+    ///   CompiledGraph c = g.compile();
+    ///   c.bind(x, positions);   // a std::vector<double> of n elements; again after it reallocates
+    template <class T>
+    DataHandle buffer(std::string_view name, std::uint64_t size) {
+        static_assert(std::is_same_v<T, std::remove_cv_t<T>> && !std::is_reference_v<T>,
+                      "Graph::buffer<T>: T is the element type, without const or reference");
+        return typed_buffer(name, size, typeid(T));
+    }
+
     /// Emits a task running `fn` (callable as fn(TaskContext&) or fn()). The closure is moved
     /// into the graph and destroyed with the CompiledGraph. A closure that throws cancels the
     /// rest of its run (see CompiledGraph::run).
@@ -157,6 +175,8 @@ public:
 
 private:
     friend class TaskBuilder;
+
+    DataHandle typed_buffer(std::string_view name, std::uint64_t size, const std::type_info& type);
 
     template <class C>
     static bool evaluate(C& c, TaskContext& ctx) {

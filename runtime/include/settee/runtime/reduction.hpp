@@ -28,6 +28,17 @@
 //       r.contribute("fem.block", [&, b](std::span<double> slot) { add_block_forces(b, slot); })
 //           .read(positions);
 //   r.finish();                  // emits the four combining tasks; then compile the graph
+//
+// Storage. Given a pointer, the combining tasks add into it on every run. Given none, the target
+// must be a typed buffer (Graph::buffer<T>) and the combining tasks find its storage when they
+// run (TaskContext::data<T>), so a reallocated vector needs CompiledGraph::bind(), not a
+// re-emit:
+//
+//   DataHandle f = g.buffer<double>("force", n);
+//   Reduction<double> r(g, "fem", f, {.blocks = 4});
+//   ...
+//   CompiledGraph c = g.compile();
+//   c.bind(f, force);            // again whenever `force` reallocates
 #pragma once
 
 #include <algorithm>
@@ -66,6 +77,15 @@ public:
           state_(std::make_shared<State>()) {
         if (!target.valid()) throw std::invalid_argument("Reduction '" + name_ + "': invalid target handle");
         if (data == nullptr) throw std::invalid_argument("Reduction '" + name_ + "': null target data");
+        if (options.blocks == 0) throw std::invalid_argument("Reduction '" + name_ + "': blocks must be at least 1");
+        state_->zero = std::move(zero);
+    }
+    /// No pointer: the combining tasks add into the storage bound to `target`'s typed buffer
+    /// (see "Storage" above).
+    Reduction(Graph& graph, std::string_view name, DataHandle target, ReductionOptions options = {}, T zero = T{})
+        : graph_(&graph), name_(name), target_(target), data_(nullptr), options_(options),
+          state_(std::make_shared<State>()) {
+        if (!target.valid()) throw std::invalid_argument("Reduction '" + name_ + "': invalid target handle");
         if (options.blocks == 0) throw std::invalid_argument("Reduction '" + name_ + "': blocks must be at least 1");
         state_->zero = std::move(zero);
     }
@@ -126,7 +146,8 @@ public:
             }
             if (parts.empty()) continue;
             TaskBuilder t = graph_->emit(name_ + ".combine",
-                                         [state = state_, data = data_, parts](TaskContext&) {
+                                         [state = state_, data_ptr = data_, target = target_, parts](TaskContext& ctx) {
+                                             T* const data = data_ptr != nullptr ? data_ptr : ctx.data<T>(target).data();
                                              const T* const storage = state->storage.data();
                                              for (const Part& p : parts)
                                                  for (std::uint64_t i = p.begin, k = p.slot_at; i < p.end; ++i, ++k)

@@ -2,11 +2,13 @@
 #pragma once
 
 #include <cstdint>
+#include <span>
 #include <type_traits>
 #include <typeinfo>
 
+#include "settee/runtime/data_handle.hpp"
+#include "settee/runtime/detail/binding.hpp"
 #include "settee/runtime/run_params.hpp"
-
 #include "settee/runtime/strategy.hpp"
 #include "settee/runtime/task_id.hpp"
 
@@ -60,6 +62,19 @@ public:
     /// The run's parameters, untyped.
     [[nodiscard]] const RunParams& run_params() const noexcept;
 
+    /// The storage bound to the range `h` of a typed buffer (Graph::buffer<T>,
+    /// CompiledGraph::bind): element h.begin() is the span's first. Ask for `const T` to read a
+    /// buffer bound read-only. Throws std::invalid_argument naming the buffer for another T, a
+    /// mutable T on read-only storage, an untyped buffer; std::out_of_range past its end. It
+    /// does not check that the task annotated an access to `h`: annotate it as usual.
+    template <class T>
+    [[nodiscard]] std::span<T> data(const DataHandle& h) const {
+        const detail::Binding& b = binding(h);
+        if (*b.type != typeid(std::remove_cv_t<T>) || (b.read_only && !std::is_const_v<T>))
+            throw_bad_data(h, typeid(std::remove_cv_t<T>));
+        return {static_cast<T*>(b.data) + h.begin(), static_cast<std::size_t>(h.size())};
+    }
+
     /// Built by the runtime for each task it runs. `moved`, if given, is set when the task may
     /// have continued on another thread (it ran a graph, which may suspend its fiber).
     TaskContext(detail::RunState& run, std::uint32_t task, bool* moved = nullptr) noexcept
@@ -67,6 +82,8 @@ public:
 
 private:
     [[noreturn]] void throw_bad_params(const std::type_info& wanted, bool wanted_mutable) const;
+    [[nodiscard]] const detail::Binding& binding(const DataHandle& h) const;
+    [[noreturn]] void throw_bad_data(const DataHandle& h, const std::type_info& wanted) const;
 
     detail::RunState* run_;
     TaskId task_;

@@ -8,6 +8,7 @@
 #include "settee/runtime/graph.hpp"
 #include "settee/runtime/reduction.hpp"
 #include "settee/runtime/run_params.hpp"
+#include "settee/runtime/scalar_reduction.hpp"
 #include "settee/runtime/strategy.hpp"
 #include "settee/runtime/task_context.hpp"
 #include "settee/runtime/task_id.hpp"

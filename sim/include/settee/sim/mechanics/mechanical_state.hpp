@@ -1,0 +1,81 @@
+// settee/sim/mechanics/mechanical_state.hpp — MechanicalObject: the degrees of freedom of a node
+// (positions, velocities, forces) in one of two templates, Vec3d and Rigid3d.
+//
+// Fields as in SOFA: `position`, `velocity`, `rest_position`, `force`, `externalForce`, and the
+// initial transform: `translation` / `dx dy dz`, `rotation` / `rx ry rz` (degrees, X then Y then
+// Z, fixed axes), `scale3d` / `scale` / `sx sy sz`. The per-axis attributes override the matching
+// component of the vector fields. The transform is applied once, at init, to the positions (and
+// a rigid frame's orientation): scale, rotate, translate. The rest shape is the transformed
+// shape.
+//
+// Size at init: the `position` given; else the points of the node's topology (Vec3d); else one
+// element at the origin (SOFA's rigid bodies rely on this: a Rigid3 state without position is one
+// frame at the identity, as SOFA's reference states show). `velocity`, `force` and
+// `externalForce` are resized to match (zeros) when not given; a given one of another size is an
+// error naming the field.
+#pragma once
+
+#include <span>
+#include <string_view>
+#include <vector>
+
+#include "settee/sim/core/field.hpp"
+#include "settee/sim/core/object.hpp"
+#include "settee/sim/core/types.hpp"
+
+namespace settee::sim {
+
+/// What every mechanical state offers, whatever its template.
+class BaseMechanicalState : public Object {
+public:
+    /// Number of elements (points or frames).
+    [[nodiscard]] virtual std::size_t size() const noexcept = 0;
+    /// "Vec3d" or "Rigid3d".
+    [[nodiscard]] virtual std::string_view template_name() const noexcept = 0;
+    /// Positions and velocities flattened as in SOFA's state files (7 / 6 numbers per frame).
+    virtual void flatten_position(std::vector<double>& out) const = 0;
+    virtual void flatten_velocity(std::vector<double>& out) const = 0;
+};
+
+/// SOFA's MechanicalObject for DataTypes Vec3Types or Rigid3Types.
+template <class DataTypes>
+class MechanicalObject final : public BaseMechanicalState {
+public:
+    using Coord = typename DataTypes::Coord;
+    using Deriv = typename DataTypes::Deriv;
+
+    MechanicalObject();
+
+    [[nodiscard]] std::size_t size() const noexcept override { return position->size(); }
+    [[nodiscard]] std::string_view template_name() const noexcept override { return DataTypes::name; }
+    void flatten_position(std::vector<double>& out) const override;
+    void flatten_velocity(std::vector<double>& out) const override;
+
+    void init(Scene& scene) override;
+
+    /// The initial transform, after the per-axis attributes are folded in.
+    [[nodiscard]] Vec3 effective_translation() const;
+    [[nodiscard]] Vec3 effective_rotation() const;
+    [[nodiscard]] Vec3 effective_scale() const;
+
+    Field<std::vector<Coord>> position{*this, "position", {}};
+    Field<std::vector<Deriv>> velocity{*this, "velocity", {}};
+    Field<std::vector<Coord>> rest_position{*this, "rest_position", {}};
+    Field<std::vector<Deriv>> force{*this, "force", {}};
+    Field<std::vector<Deriv>> external_force{*this, "externalForce", {}};
+    Field<std::vector<Deriv>> deriv_x{*this, "derivX", {}, "dx vector (kept for SOFA's scenes)"};
+    Field<Vec3> translation{*this, "translation", Vec3::Zero()};
+    Field<Vec3> rotation{*this, "rotation", Vec3::Zero(), "degrees"};
+    Field<Vec3> scale3d{*this, "scale3d", Vec3::Ones()};
+    Field<double> dx{*this, "dx", 0.0}, dy{*this, "dy", 0.0}, dz{*this, "dz", 0.0};
+    Field<double> rx{*this, "rx", 0.0}, ry{*this, "ry", 0.0}, rz{*this, "rz", 0.0};
+    Field<double> scale{*this, "scale", 1.0}, sx{*this, "sx", 1.0}, sy{*this, "sy", 1.0}, sz{*this, "sz", 1.0};
+    Field<double> rest_scale{*this, "restScale", 1.0, "scale of the rest shape relative to the initial one"};
+    Field<bool> show_object{*this, "showObject", false, "display only"};
+    Field<double> show_object_scale{*this, "showObjectScale", 1.0, "display only"};
+};
+
+extern template class MechanicalObject<Vec3Types>;
+extern template class MechanicalObject<Rigid3Types>;
+
+}  // namespace settee::sim

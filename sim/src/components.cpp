@@ -1,0 +1,52 @@
+// The default component factory (components.hpp).
+#include "settee/sim/components.hpp"
+
+#include <stdexcept>
+#include <string>
+
+#include "settee/sim/core/node.hpp"
+#include "settee/sim/loader/mesh_loader.hpp"
+#include "settee/sim/mechanics/mechanical_state.hpp"
+#include "settee/sim/topology/mesh_topology.hpp"
+
+namespace settee::sim {
+
+StateTemplate parse_state_template(std::string_view name) {
+    if (name == "Vec3" || name == "Vec3d") return StateTemplate::vec3;
+    if (name == "Rigid3" || name == "Rigid3d" || name == "Rigid") return StateTemplate::rigid3;
+    throw std::invalid_argument("template '" + std::string(name) + "' is not supported (Vec3d and Rigid3d are)");
+}
+
+StateTemplate template_in_context(const CreationContext& c) {
+    if (!c.template_name.empty()) {
+        try {
+            return parse_state_template(c.template_name);
+        } catch (const std::invalid_argument& e) {
+            throw c.element.error(e.what());
+        }
+    }
+    if (const auto* s = c.node.find_in_context<BaseMechanicalState>())
+        return s->template_name() == Rigid3Types::name ? StateTemplate::rigid3 : StateTemplate::vec3;
+    return StateTemplate::vec3;
+}
+
+ObjectFactory default_factory() {
+    ObjectFactory f;
+    f.add("MechanicalObject", [](const CreationContext& c) -> std::unique_ptr<Object> {
+        // A state's own template is its attribute (default Vec3), never inherited from a parent.
+        StateTemplate t = StateTemplate::vec3;
+        if (!c.template_name.empty()) t = template_in_context(c);
+        if (t == StateTemplate::rigid3) return std::make_unique<MechanicalObject<Rigid3Types>>();
+        return std::make_unique<MechanicalObject<Vec3Types>>();
+    });
+    f.add("MeshTopology", [](const CreationContext&) { return std::make_unique<MeshTopology>(); });
+    f.add("MeshOBJLoader", [](const CreationContext&) { return std::make_unique<MeshOBJLoader>(); });
+    f.alias("MeshObjLoader", "MeshOBJLoader");
+    f.add("MeshGmshLoader", [](const CreationContext&) { return std::make_unique<MeshGmshLoader>(); });
+    f.ignore("RequiredPlugin", "plugins are built in");
+    f.ignore("VisualStyle", "display only");
+    f.ignore("DefaultAnimationLoop", "the animation loop is settee's own");
+    return f;
+}
+
+}  // namespace settee::sim

@@ -1,0 +1,131 @@
+// MechanicalObject (mechanical_state.hpp).
+#include "settee/sim/mechanics/mechanical_state.hpp"
+
+#include <string>
+#include <type_traits>
+
+#include "settee/sim/core/node.hpp"
+#include "settee/sim/topology/topology.hpp"
+
+namespace settee::sim {
+
+namespace {
+
+void append(std::vector<double>& out, const Vec3& v) { out.insert(out.end(), {v.x(), v.y(), v.z()}); }
+void append(std::vector<double>& out, const RigidCoord& c) {
+    append(out, c.center);
+    out.insert(out.end(), {c.orientation.x(), c.orientation.y(), c.orientation.z(), c.orientation.w()});
+}
+void append(std::vector<double>& out, const RigidDeriv& d) {
+    append(out, d.linear);
+    append(out, d.angular);
+}
+
+Vec3 transformed(const Vec3& p, const Vec3& s, const Quat& q, const Vec3& t) { return q * p.cwiseProduct(s) + t; }
+RigidCoord transformed(const RigidCoord& c, const Vec3& s, const Quat& q, const Vec3& t) {
+    return RigidCoord{q * c.center.cwiseProduct(s) + t, (q * c.orientation).normalized()};
+}
+Vec3 scaled(const Vec3& p, double k) { return p * k; }
+RigidCoord scaled(const RigidCoord& c, double k) { return RigidCoord{c.center * k, c.orientation}; }
+
+/// The zero of a coordinate or derivative type (Eigen's default constructor leaves a Vec3
+/// uninitialised; the rigid types initialise their members).
+template <class T>
+T zero() {
+    if constexpr (std::is_same_v<T, Vec3>)
+        return Vec3::Zero();
+    else
+        return T{};
+}
+
+template <class T>
+void fit(const Object& owner, const char* name, Field<std::vector<T>>& f, std::size_t n) {
+    if (f->empty()) {
+        f.value().assign(n, zero<T>());
+        return;
+    }
+    if (f->size() != n)
+        throw owner.error(std::string("field '") + name + "' has " + std::to_string(f->size()) + " elements, position has " +
+                          std::to_string(n));
+}
+
+}  // namespace
+
+template <class DataTypes>
+MechanicalObject<DataTypes>::MechanicalObject() {
+    rest_position.alias("restPosition");
+}
+
+template <class DataTypes>
+Vec3 MechanicalObject<DataTypes>::effective_translation() const {
+    Vec3 t = *translation;
+    if (dx.is_set()) t.x() = *dx;
+    if (dy.is_set()) t.y() = *dy;
+    if (dz.is_set()) t.z() = *dz;
+    return t;
+}
+
+template <class DataTypes>
+Vec3 MechanicalObject<DataTypes>::effective_rotation() const {
+    Vec3 r = *rotation;
+    if (rx.is_set()) r.x() = *rx;
+    if (ry.is_set()) r.y() = *ry;
+    if (rz.is_set()) r.z() = *rz;
+    return r;
+}
+
+template <class DataTypes>
+Vec3 MechanicalObject<DataTypes>::effective_scale() const {
+    Vec3 s = *scale3d;
+    if (scale.is_set()) s = Vec3::Constant(*scale);
+    if (sx.is_set()) s.x() = *sx;
+    if (sy.is_set()) s.y() = *sy;
+    if (sz.is_set()) s.z() = *sz;
+    return s;
+}
+
+template <class DataTypes>
+void MechanicalObject<DataTypes>::init(Scene&) {
+    std::vector<Coord>& x = position.value();
+    if (x.empty()) {
+        const Topology* topo = node() ? node()->find<Topology>() : nullptr;
+        if constexpr (std::is_same_v<Coord, Vec3>) {
+            if (topo && !topo->points().empty()) x.assign(topo->points().begin(), topo->points().end());
+        }
+        if (x.empty()) x.assign(1, zero<Coord>());
+    }
+    const Vec3 s = effective_scale(), t = effective_translation();
+    const Quat q = rotation_from_degrees(effective_rotation());
+    for (Coord& c : x) c = transformed(c, s, q, t);
+    if (rest_position->empty()) {
+        rest_position.value() = x;
+        if (*rest_scale != 1.0)
+            for (Coord& c : rest_position.value()) c = scaled(c, *rest_scale);
+    } else if (rest_position->size() != x.size()) {
+        throw error("field 'rest_position' has " + std::to_string(rest_position->size()) + " elements, position has " +
+                    std::to_string(x.size()));
+    }
+    fit(*this, "velocity", velocity, x.size());
+    fit(*this, "force", force, x.size());
+    fit(*this, "externalForce", external_force, x.size());
+    fit(*this, "derivX", deriv_x, x.size());
+}
+
+template <class DataTypes>
+void MechanicalObject<DataTypes>::flatten_position(std::vector<double>& out) const {
+    out.clear();
+    out.reserve(size() * DataTypes::coord_size);
+    for (const Coord& c : *position) append(out, c);
+}
+
+template <class DataTypes>
+void MechanicalObject<DataTypes>::flatten_velocity(std::vector<double>& out) const {
+    out.clear();
+    out.reserve(size() * DataTypes::deriv_size);
+    for (const Deriv& d : *velocity) append(out, d);
+}
+
+template class MechanicalObject<Vec3Types>;
+template class MechanicalObject<Rigid3Types>;
+
+}  // namespace settee::sim

@@ -85,7 +85,7 @@ TEST_CASE("a Rigid3 state: frames, its transform, one frame by default", "[sim][
 
 TEST_CASE("state errors name the field", "[sim][mechanics]") {
     try {
-        (void)build("<Node>\n<MechanicalObject position=\"0 0 0 1 1 1\" velocity=\"0 0 0\"/></Node>");
+        (void)build("<Node>\n<MechanicalObject position=\"0 0 0 1 1 1\" velocity=\"0 0 0 0 0 0 0 0 0\"/></Node>");
         FAIL("no error");
     } catch (const io::SceneError& e) {
         CHECK(e.where().line == 2);
@@ -95,6 +95,22 @@ TEST_CASE("state errors name the field", "[sim][mechanics]") {
     CHECK_THROWS_AS(build("<Node><MechanicalObject template=\"Rigid3\" position=\"0 0 0 0 0 0 0\"/></Node>"),
                     io::SceneError);
     CHECK_THROWS_AS(build("<Node><MeshTopology position=\"0 0 0\" triangles=\"0 0 1\"/></Node>"), io::SceneError);
+}
+
+TEST_CASE("shorter state vectors are padded with zeros, with a warning unless all zero", "[sim][mechanics]") {
+    Scene s = build(
+        "<Node><MechanicalObject name=\"a\" position=\"0 0 0  1 0 0  2 0 0\" velocity=\"0 0 0\"/>\n"
+        "<MechanicalObject name=\"b\" position=\"0 0 0  1 0 0\" velocity=\"1 2 3\"/></Node>");
+    auto& a = dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().object("a"));
+    auto& b = dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().object("b"));
+    REQUIRE(a.velocity->size() == 3);
+    CHECK(a.velocity->at(2) == Vec3::Zero());
+    REQUIRE(b.velocity->size() == 2);
+    CHECK(b.velocity->at(0) == Vec3(1, 2, 3));
+    CHECK(b.velocity->at(1) == Vec3::Zero());
+    REQUIRE(s.warnings().size() == 1);
+    CHECK(s.warnings()[0].where.line == 2);
+    CHECK(s.warnings()[0].message.find("padded") != std::string::npos);
 }
 
 TEST_CASE("a state takes its points from a loader through the topology", "[sim][mechanics]") {
@@ -143,4 +159,21 @@ TEST_CASE("SOFA's torus: a Gmsh loader feeds topology and state along the data p
     REQUIRE(mo.size() == raw.positions.size());
     CHECK(near(mo.position->at(0), raw.positions[0] + Vec3(2.5, 0, 0)));
     CHECK(s.root().find<MeshTopology>()->tetrahedra().size() == raw.tetrahedra.size());
+}
+
+TEST_CASE("a field can link to another object's field", "[sim][mechanics]") {
+    ScratchDir dir;
+    dir.write("mesh/tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+    Scene s = build(
+        "<Node><MeshOBJLoader name=\"loader\" filename=\"mesh/tri.obj\"/>"
+        "<Node name=\"c\"><MechanicalObject name=\"m\" position=\"@../loader.position\"/></Node></Node>",
+        dir.path());
+    auto& mo = dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().child("c")->object("m"));
+    REQUIRE(mo.size() == 3);
+    CHECK(mo.position->at(1) == Vec3(1, 0, 0));
+    CHECK_THROWS_AS(build("<Node><MechanicalObject position=\"@nothing.position\"/></Node>"), io::SceneError);
+    CHECK_THROWS_AS(build("<Node><MechanicalObject name=\"a\"/><MechanicalObject position=\"@a.nofield\"/></Node>"),
+                    io::SceneError);
+    CHECK_THROWS_AS(build("<Node><MechanicalObject name=\"a\"/><MechanicalObject position=\"@a.showObject\"/></Node>"),
+                    io::SceneError);
 }

@@ -53,6 +53,10 @@ private:
                 scene_.warn(e.warning("unused attribute '" + a.name + "' (" + o.class_name() + " has no such field)"));
                 continue;
             }
+            if (!f->is_text() && !a.value.empty() && a.value.front() == '@') {
+                data_link(e, node, a, *f);
+                continue;
+            }
             try {
                 f->set_from_text(a.value);
             } catch (const std::invalid_argument& x) {
@@ -73,6 +77,23 @@ private:
             }
         }
         o.parsed(scene_);
+    }
+
+    /// `field="@path/object.field"`: copies that field of that object (SOFA's data link).
+    void data_link(const SceneElement& e, Node& node, const SceneAttribute& a, FieldBase& f) {
+        const std::string_view text = a.value;
+        const std::size_t slash = text.rfind('/');
+        const std::size_t dot = text.rfind('.');
+        if (dot == std::string_view::npos || (slash != std::string_view::npos && dot < slash) || dot == 1)
+            throw e.error("attribute '" + a.name + "': \"" + a.value + "\" is not a value nor a link @object.field");
+        const LinkTarget t = scene_.resolve_link(node, text.substr(0, dot));
+        if (!t.object) throw e.error("attribute '" + a.name + "': \"" + a.value + "\" names no object");
+        const std::string_view field = text.substr(dot + 1);
+        const FieldBase* from = t.object->find_field(field);
+        if (!from) throw e.error("attribute '" + a.name + "': " + t.object->label() + " has no field '" + std::string(field) + "'");
+        if (!f.copy_from(*from))
+            throw e.error("attribute '" + a.name + "': field '" + std::string(field) + "' of " + t.object->label() +
+                          " holds another type");
     }
 
     Scene& scene_;

@@ -1,10 +1,12 @@
 // MechanicalObject (mechanical_state.hpp).
 #include "settee/sim/mechanics/mechanical_state.hpp"
 
+#include <algorithm>
 #include <string>
 #include <type_traits>
 
 #include "settee/sim/core/node.hpp"
+#include "settee/sim/core/scene.hpp"
 #include "settee/sim/topology/topology.hpp"
 
 namespace settee::sim {
@@ -38,15 +40,22 @@ T zero() {
         return T{};
 }
 
+/// Sizes `f` to `n` elements. A shorter given vector is padded with zeros, as SOFA resizes its
+/// state vectors (its scenes write velocity="0 0 0" for any number of points); a warning says
+/// so unless the given values were all zero. A longer one is an error.
 template <class T>
-void fit(const Object& owner, const char* name, Field<std::vector<T>>& f, std::size_t n) {
-    if (f->empty()) {
-        f.value().assign(n, zero<T>());
-        return;
-    }
-    if (f->size() != n)
-        throw owner.error(std::string("field '") + name + "' has " + std::to_string(f->size()) + " elements, position has " +
+void fit(Scene& scene, const Object& owner, const char* name, Field<std::vector<T>>& f, std::size_t n) {
+    std::vector<T>& v = f.value();
+    if (v.size() > n)
+        throw owner.error(std::string("field '") + name + "' has " + std::to_string(v.size()) + " elements, position has " +
                           std::to_string(n));
+    if (v.size() == n) return;
+    const bool all_zero = std::all_of(v.begin(), v.end(), [](const T& x) { return x == zero<T>(); });
+    if (!all_zero)
+        scene.warn(io::Diagnostic{owner.where(), owner.label(),
+                                  std::string("field '") + name + "' has " + std::to_string(v.size()) +
+                                      " elements for " + std::to_string(n) + " positions: padded with zeros"});
+    v.resize(n, zero<T>());
 }
 
 }  // namespace
@@ -85,7 +94,7 @@ Vec3 MechanicalObject<DataTypes>::effective_scale() const {
 }
 
 template <class DataTypes>
-void MechanicalObject<DataTypes>::init(Scene&) {
+void MechanicalObject<DataTypes>::init(Scene& scene) {
     std::vector<Coord>& x = position.value();
     if (x.empty()) {
         const Topology* topo = node() ? node()->find<Topology>() : nullptr;
@@ -105,10 +114,10 @@ void MechanicalObject<DataTypes>::init(Scene&) {
         throw error("field 'rest_position' has " + std::to_string(rest_position->size()) + " elements, position has " +
                     std::to_string(x.size()));
     }
-    fit(*this, "velocity", velocity, x.size());
-    fit(*this, "force", force, x.size());
-    fit(*this, "externalForce", external_force, x.size());
-    fit(*this, "derivX", deriv_x, x.size());
+    fit(scene, *this, "velocity", velocity, x.size());
+    fit(scene, *this, "force", force, x.size());
+    fit(scene, *this, "externalForce", external_force, x.size());
+    fit(scene, *this, "derivX", deriv_x, x.size());
 }
 
 template <class DataTypes>

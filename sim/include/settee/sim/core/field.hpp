@@ -17,6 +17,7 @@
 #include <cstdint>
 #include <string>
 #include <string_view>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -60,6 +61,10 @@ public:
 
     /// Parses `text` into the value; throws std::invalid_argument (value unchanged).
     void set_from_text(std::string_view text);
+    /// True for text fields (names, links such as object1="@../Dof"): a value starting with
+    /// '@' is their text. For any other field such a value is a link to another object's field
+    /// (`position="@loader.position"`), which the scene builder resolves and copies.
+    [[nodiscard]] virtual bool is_text() const noexcept = 0;
     /// Copies the value of `other` when it holds the same type; false (nothing changed) otherwise.
     /// Used by `src="@loader"`.
     bool copy_from(const FieldBase& other);
@@ -100,6 +105,8 @@ public:
     }
     /// Mutable access from code (does not mark the field as set).
     [[nodiscard]] T& value() noexcept { return value_; }
+
+    [[nodiscard]] bool is_text() const noexcept override { return std::is_same_v<T, std::string>; }
 
 private:
     void parse(std::string_view text) override {

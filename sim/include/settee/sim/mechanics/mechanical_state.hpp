@@ -11,8 +11,9 @@
 // Size at init: the `position` given; else the points of the node's topology (Vec3d); else one
 // element at the origin (SOFA's rigid bodies rely on this: a Rigid3 state without position is one
 // frame at the identity, as SOFA's reference states show). `velocity`, `force` and
-// `externalForce` are resized to match (zeros) when not given; a given one of another size is an
-// error naming the field.
+// `externalForce` are padded with zeros to the size of `position` (SOFA's scenes write
+// velocity="0 0 0" for any number of points; a warning says so when the given values are not all
+// zero); a longer one is an error naming the field.
 #pragma once
 
 #include <span>

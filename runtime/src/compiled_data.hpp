@@ -19,6 +19,7 @@
 #include <exception>
 #include <limits>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -188,6 +189,17 @@ struct CompiledData {
     /// records workers (affinity, trace, stats).
     std::vector<std::int16_t> ran_on;
     std::vector<TraceSlot> trace;
+    /// Blocks of TaskContext::parallel_for in the last traced run, appended under trace_mutex
+    /// by the task that ran them (traced runs only; cleared at the start of a traced run).
+    struct BlockEvent {
+        TraceSlot slot;
+        std::uint32_t task = 0;
+        std::uint32_t block = 0;
+        std::uint32_t blocks = 0;
+        std::string name;
+    };
+    std::vector<BlockEvent> block_trace;
+    std::mutex trace_mutex;
     bool trace_complete = false;       ///< the last traced run finished
     RunStats last_stats;
 

@@ -109,6 +109,7 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
         case Strategy::static_partition: list = &d.static_plan(workers); break;
     }
     if (options.trace && d.trace.size() != d.size()) d.trace.assign(d.size(), {});
+    if (options.trace) d.block_trace.clear();
     const bool record_worker = options.strategy == Strategy::affinity || options.trace || options.stats;
     if (record_worker && d.ran_on.size() != d.size()) d.ran_on.assign(d.size(), -1);
 
@@ -323,6 +324,7 @@ void CompiledGraph::set_tracing(bool on) {
         if (d_->trace.size() != d_->size()) d_->trace.assign(d_->size(), {});
     } else {
         std::vector<detail::TraceSlot>().swap(d_->trace);
+        std::vector<detail::CompiledData::BlockEvent>().swap(d_->block_trace);
         d_->trace_complete = false;
     }
 }

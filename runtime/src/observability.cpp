@@ -4,7 +4,8 @@
 // steady-clock start and end, worker). Times are shifted so the first task starts at 0 and
 // written in microseconds with nanosecond decimals, the unit of the "X" (complete) events.
 // Tracks: tid = worker index; a thread outside the pool (the caller of run) gets the track after
-// the last worker seen.
+// the last worker seen. Blocks of TaskContext::parallel_for are "X" events too, category
+// "parallel_for", with the task and the block index in their args.
 #include <algorithm>
 #include <cstdio>
 #include <ostream>
@@ -77,6 +78,12 @@ void CompiledGraph::write_chrome_trace(std::ostream& out) const {
             max_worker = std::max(max_worker, s.worker);
             outside = outside || s.worker < 0;
         }
+        for (const auto& e : d.block_trace) {
+            if (first || e.slot.start_ns < base) base = e.slot.start_ns;
+            first = false;
+            max_worker = std::max(max_worker, e.slot.worker);
+            outside = outside || e.slot.worker < 0;
+        }
     }
     const int caller_tid = max_worker + 1;
     out << "{\"traceEvents\":[";
@@ -104,6 +111,16 @@ void CompiledGraph::write_chrome_trace(std::ostream& out) const {
             write_micros(out, s.end_ns - s.start_ns);
             out << ",\"pid\":1,\"tid\":" << (s.worker < 0 ? caller_tid : s.worker) << ",\"args\":{\"task\":" << t
                 << "}}";
+        }
+        for (const auto& e : d.block_trace) {
+            out << ",\n{\"name\":";
+            write_json_string(out, e.name);
+            out << ",\"cat\":\"parallel_for\",\"ph\":\"X\",\"ts\":";
+            write_micros(out, e.slot.start_ns - base);
+            out << ",\"dur\":";
+            write_micros(out, e.slot.end_ns - e.slot.start_ns);
+            out << ",\"pid\":1,\"tid\":" << (e.slot.worker < 0 ? caller_tid : e.slot.worker)
+                << ",\"args\":{\"task\":" << e.task << ",\"block\":" << e.block << ",\"blocks\":" << e.blocks << "}}";
         }
     }
     out << "],\"displayTimeUnit\":\"ns\"}\n";

@@ -1,8 +1,11 @@
 // settee/runtime/task_context.hpp — what a running task may ask of the run it belongs to.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <span>
+#include <string_view>
 #include <type_traits>
 #include <typeinfo>
 
@@ -19,6 +22,16 @@ class Executor;
 namespace settee::runtime {
 
 class CompiledGraph;
+
+/// How TaskContext::parallel_for splits its range.
+struct ParallelForOptions {
+    /// Hard upper bound on the blocks of one parallel_for.
+    static constexpr std::uint32_t kMaxBlocks = 64;
+    /// Smallest block, in elements (0 counts as 1).
+    std::size_t grain = 1;
+    /// At most this many blocks (clamped to [1, kMaxBlocks]).
+    std::uint32_t max_blocks = kMaxBlocks;
+};
 
 namespace detail {
 struct RunState;
@@ -59,6 +72,40 @@ public:
         if (T* p = run_params().template get_if<T>()) return *p;
         throw_bad_params(typeid(T), !std::is_const_v<T>);
     }
+    /// Runs fn over [0, count) split into parallel_for_blocks(count, options) nearly equal
+    /// blocks (the first count % blocks one longer, as DataHandle::block), as part of this task:
+    /// fn(begin, end) or fn(begin, end, block) once per block, on this thread and on others of
+    /// the executor. The split depends on the count and the options only, never on the
+    /// workers, so per-block partials combined in block order are deterministic. Returns when
+    /// every block has run; waits without blocking the worker (Executor::suspend, as run());
+    /// the task may continue on another thread. A block that throws makes the blocks not yet
+    /// started skip, and parallel_for rethrows the first exception (then the task fails as any
+    /// task does). Traced runs show each block as a "parallel_for" event. No allocation, except
+    /// in traced runs.
+    ///
+    ///   ctx.parallel_for("narrow phase", pairs.size(), [&](std::size_t b, std::size_t e) {
+    ///       for (std::size_t i = b; i < e; ++i) test_pair(pairs[i]);
+    ///   }, {.grain = 64});
+    template <class F>
+    void parallel_for(std::string_view name, std::size_t count, F&& fn, const ParallelForOptions& options = {}) const {
+        using D = std::remove_reference_t<F>;
+        static_assert(std::is_invocable_v<D&, std::size_t, std::size_t> ||
+                          std::is_invocable_v<D&, std::size_t, std::size_t, std::uint32_t>,
+                      "a parallel_for body is callable as f(begin, end) or f(begin, end, block)");
+        parallel_for_impl(name, count, options,
+                          [](void* f, std::size_t b, std::size_t e, std::uint32_t k) {
+                              D& body = *static_cast<D*>(f);
+                              if constexpr (std::is_invocable_v<D&, std::size_t, std::size_t, std::uint32_t>)
+                                  body(b, e, k);
+                              else
+                                  body(b, e);
+                          },
+                          const_cast<void*>(static_cast<const volatile void*>(std::addressof(fn))));
+    }
+    /// The number of blocks parallel_for splits `count` elements into: 0 for 0, else
+    /// min(max_blocks, ceil(count / grain)) with the clamps of ParallelForOptions.
+    [[nodiscard]] static std::uint32_t parallel_for_blocks(std::size_t count, const ParallelForOptions& options = {}) noexcept;
+
     /// The run's parameters, untyped.
     [[nodiscard]] const RunParams& run_params() const noexcept;
 
@@ -81,6 +128,9 @@ public:
         : run_(&run), task_{task}, moved_(moved) {}
 
 private:
+    using BlockFn = void (*)(void* fn, std::size_t begin, std::size_t end, std::uint32_t block);
+    void parallel_for_impl(std::string_view name, std::size_t count, const ParallelForOptions& options, BlockFn invoke,
+                           void* fn) const;
     [[noreturn]] void throw_bad_params(const std::type_info& wanted, bool wanted_mutable) const;
     [[nodiscard]] const detail::Binding& binding(const DataHandle& h) const;
     [[noreturn]] void throw_bad_data(const DataHandle& h, const std::type_info& wanted) const;

@@ -100,7 +100,9 @@ if(SETTEE_BUILD_TESTS)
   if(TARGET settee::runtime)
     add_test(NAME settee-bench-embed-smoke COMMAND settee-bench embed --ranges 4 --items 1,100 --cost-ns 20
                                                    --frames 3 ${settee_bench_smoke_common})
-    list(APPEND settee_bench_smoke_tests settee-bench-embed-smoke)
+    add_test(NAME settee-bench-loop-smoke COMMAND settee-bench loop --iterations 5 --n 256
+                                                  ${settee_bench_smoke_common})
+    list(APPEND settee_bench_smoke_tests settee-bench-embed-smoke settee-bench-loop-smoke)
   endif()
   if(settee_bench_fiber)
     add_test(NAME settee-bench-fiber-smoke COMMAND settee-bench fiber --switches 10000 --reps 1 --json)

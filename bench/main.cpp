@@ -5,6 +5,7 @@
 //   settee-bench graph  ...                          (when built with bench/graph_main.cpp)
 //   settee-bench fiber  ...                          (when built with bench/fiber_switch.cpp)
 //   settee-bench embed  [--items 100,1000,10000] ... (with the runtime: bench/embed_main.cpp)
+//   settee-bench loop   [--iterations 100] ...       (with the runtime: bench/loop_main.cpp)
 // Common options (before or after the subcommand): --threads 1,2 --reps 7
 //   --strategy ws,ws-locality,central,serial --runtime settee,tbb,omp,serial --table --json
 #include "bench_common.hpp"
@@ -12,6 +13,7 @@
 #ifdef SETTEE_BENCH_HAS_RUNTIME
 namespace settee::bench {
 void register_embed(CLI::App& app, BenchContext& ctx);  // bench/embed_main.cpp
+void register_loop(CLI::App& app, BenchContext& ctx);   // bench/loop_main.cpp
 }
 #endif
 
@@ -32,6 +34,7 @@ int main(int argc, char** argv) {
 #endif
 #ifdef SETTEE_BENCH_HAS_RUNTIME
     settee::bench::register_embed(app, ctx);
+    settee::bench::register_loop(app, ctx);
 #endif
 
     CLI11_PARSE(app, argc, argv);

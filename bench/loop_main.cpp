@@ -1,0 +1,310 @@
+// bench/loop_main.cpp — `settee-bench loop`: a conjugate-gradient-shaped loop, each iteration a
+// nested run of a task graph, against the same body written as a plain C++ loop.
+//
+//   settee-bench loop [--iterations 100] [--n 16384] [--blocks 16] [--graph-strategy fine,static]
+//                     [--mode nested,direct] [--threads 1,2] [--strategy ws]
+//
+// The iteration (CG on the 1-D Laplacian, `blocks` blocks of n / blocks elements):
+//   matvec+dot   per block: q = A p on the block, partial of p.q      -> ScalarReduction "pq"
+//   update+dot   per block: x += a p, r -= a q (a = rr / pq), partial of r.r -> "rr"
+//   direction    per block: p = r + b p (b = rr_new / rr)
+// that is 2 dot products and 3 vector updates (x, r, p) plus the matrix-vector product, 3 x
+// blocks + 2 tasks per iteration; between iterations the loop condition moves rr_new into rr.
+// The plain loop runs the same block functions in the same order and folds the partials in
+// the reductions' tree, so both produce the same bits; the result (checked for every
+// repetition) is a hash of x.
+//
+// Rows:
+//   serial  plain/loop              the body as a plain C++ loop, 1 thread: the floor
+//   settee  <exec>/<graph>/nested   one outer task, Graph::emit_loop over the body graph
+//           <exec>/<graph>/direct   the calling thread runs body.run() per iteration itself
+// `tasks` = iterations, so ns_per_task is ns per iteration. Each settee row carries
+// `overhead_ns_per_iteration` = (its median - the plain loop's median) / iterations and
+// `vs_plain` = its median / the plain loop's median (both from the same invocation); the
+// targets of issue 8 are <= 2000 ns and <= 1.10 on one thread.
+#include "bench_common.hpp"
+
+#ifdef SETTEE_BENCH_HAS_RUNTIME
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+#include <memory>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "settee/runtime/runtime.hpp"
+
+namespace settee::bench {
+namespace {
+
+struct LoopOptions {
+    unsigned iterations = 100;
+    std::size_t n = 16384;
+    unsigned blocks = 16;
+    std::vector<std::string> graph_strategies{"fine", "static"};
+    std::vector<std::string> modes{"nested", "direct"};
+};
+
+double median_of(std::vector<double> v) {
+    if (v.empty()) return 0;
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+/// The CG state and its block kernels, shared by the plain loop and the graph.
+struct Cg {
+    std::size_t n;
+    unsigned blocks;
+    std::vector<double> x, r, p, q, b;
+    double rr = 0;  ///< r.r of the current iteration's start
+
+    Cg(std::size_t size, unsigned block_count)
+        : n(size), blocks(block_count), x(size), r(size), p(size), q(size), b(size) {
+        for (std::size_t i = 0; i < n; ++i) b[i] = 1.0 + static_cast<double>(i % 13) * 0.125;
+    }
+
+    [[nodiscard]] std::size_t lo(unsigned k) const { return k * (n / blocks) + std::min<std::size_t>(k, n % blocks); }
+    [[nodiscard]] std::size_t hi(unsigned k) const { return lo(k) + n / blocks + (k < n % blocks ? 1 : 0); }
+
+    void reset() {
+        std::fill(x.begin(), x.end(), 0.0);
+        r = b;
+        p = b;
+        double s = 0;
+        for (const double v : r) s += v * v;
+        rr = s;
+    }
+    double matvec_dot(unsigned k) {
+        double s = 0;
+        for (std::size_t i = lo(k), e = hi(k); i < e; ++i) {
+            const double left = i > 0 ? p[i - 1] : 0.0, right = i + 1 < n ? p[i + 1] : 0.0;
+            q[i] = 2.0 * p[i] - left - right;
+            s += p[i] * q[i];
+        }
+        return s;
+    }
+    double update_dot(unsigned k, double alpha) {
+        double s = 0;
+        for (std::size_t i = lo(k), e = hi(k); i < e; ++i) {
+            x[i] += alpha * p[i];
+            r[i] -= alpha * q[i];
+            s += r[i] * r[i];
+        }
+        return s;
+    }
+    void direction(unsigned k, double beta) {
+        for (std::size_t i = lo(k), e = hi(k); i < e; ++i) p[i] = r[i] + beta * p[i];
+    }
+    [[nodiscard]] std::uint64_t hash() const {
+        std::uint64_t h = 1469598103934665603ull;
+        for (const double v : x) {
+            std::uint64_t bits;
+            std::memcpy(&bits, &v, sizeof bits);
+            h = (h ^ bits) * 1099511628211ull;
+        }
+        return h;
+    }
+};
+
+/// The ScalarReduction tree (split at lo + (hi - lo) / 2), for the plain loop.
+double tree(const double* p, unsigned lo, unsigned hi) {
+    if (hi - lo == 1) return p[lo];
+    const unsigned mid = lo + (hi - lo) / 2;
+    return tree(p, lo, mid) + tree(p, mid, hi);
+}
+
+void plain_loop(Cg& cg, unsigned iterations, std::vector<double>& part) {
+    for (unsigned it = 0; it < iterations; ++it) {
+        for (unsigned k = 0; k < cg.blocks; ++k) part[k] = cg.matvec_dot(k);
+        const double alpha = cg.rr / tree(part.data(), 0, cg.blocks);
+        for (unsigned k = 0; k < cg.blocks; ++k) part[k] = cg.update_dot(k, alpha);
+        const double rr_new = tree(part.data(), 0, cg.blocks);
+        const double beta = rr_new / cg.rr;
+        for (unsigned k = 0; k < cg.blocks; ++k) cg.direction(k, beta);
+        cg.rr = rr_new;
+    }
+}
+
+/// The body graph of one iteration and the outer graph looping over it.
+struct CgGraphs {
+    runtime::CompiledGraph body;
+    runtime::CompiledGraph outer;
+    std::unique_ptr<runtime::ScalarReduction<double>> pq, rr_new;
+    unsigned trips = 0;
+};
+
+std::shared_ptr<CgGraphs> build_graphs(Cg& cg, unsigned iterations) {
+    using namespace settee::runtime;
+    auto gs = std::make_shared<CgGraphs>();
+    Graph g("cg iteration");
+    const std::uint64_t n = cg.n;
+    const DataHandle x = g.buffer("x", n), r = g.buffer("r", n), p = g.buffer("p", n), q = g.buffer("q", n);
+    const unsigned nb = cg.blocks;
+    gs->pq = std::make_unique<ScalarReduction<double>>(g, "pq", nb);
+    gs->rr_new = std::make_unique<ScalarReduction<double>>(g, "rr", nb);
+    ScalarReduction<double> pq = *gs->pq, rr_new = *gs->rr_new;
+    for (unsigned k = 0; k < nb; ++k)
+        pq.partial("matvec+dot", k, [&cg, k] { return cg.matvec_dot(k); })
+            .read(p.sub(cg.lo(k) > 0 ? cg.lo(k) - 1 : 0, std::min<std::uint64_t>(cg.hi(k) + 1, n)))
+            .write(q.sub(cg.lo(k), cg.hi(k)));
+    pq.finish();
+    for (unsigned k = 0; k < nb; ++k)
+        rr_new.partial("update+dot", k, [&cg, pq, k] { return cg.update_dot(k, cg.rr / pq.value()); })
+            .read(pq.result())
+            .read(p.sub(cg.lo(k), cg.hi(k)))
+            .read(q.sub(cg.lo(k), cg.hi(k)))
+            .read_write(x.sub(cg.lo(k), cg.hi(k)))
+            .read_write(r.sub(cg.lo(k), cg.hi(k)));
+    rr_new.finish();
+    for (unsigned k = 0; k < nb; ++k)
+        g.emit("direction", [&cg, rr_new, k] { cg.direction(k, rr_new.value() / cg.rr); })
+            .read(rr_new.result())
+            .read(r.sub(cg.lo(k), cg.hi(k)))
+            .read_write(p.sub(cg.lo(k), cg.hi(k)));
+    gs->body = g.compile();
+
+    Graph outer("cg");
+    CgGraphs* raw = gs.get();
+    outer.emit_loop("cg loop", gs->body, [&cg, raw, rr_new, iterations] {
+        if (raw->trips > 0) cg.rr = rr_new.value();  // the previous iteration's r.r
+        return raw->trips++ < iterations;
+    });
+    gs->outer = outer.compile();
+    return gs;
+}
+
+class LoopBench {
+public:
+    LoopBench(BenchContext& ctx, const LoopOptions& o) : ctx_(ctx), o_(o) {}
+
+    void run() {
+        const std::string shape = "n=" + std::to_string(o_.n) + ",blocks=" + std::to_string(o_.blocks) +
+                                  ",it=" + std::to_string(o_.iterations);
+        // The serial truth.
+        Cg ref(o_.n, o_.blocks);
+        std::vector<double> part(o_.blocks);
+        ref.reset();
+        plain_loop(ref, o_.iterations, part);
+        const std::uint64_t expected = ref.hash();
+
+        auto plain_median = std::make_shared<double>(0);
+        std::vector<Contender> cs;
+        {
+            auto cg = std::make_shared<Cg>(o_.n, o_.blocks);
+            auto scratch = std::make_shared<std::vector<double>>(o_.blocks);
+            Contender c = contender(cg, shape, "serial", "plain/loop", 1, expected, plain_median, true);
+            c.run = [cg, scratch, its = o_.iterations] {
+                plain_loop(*cg, its, *scratch);
+                return std::uint64_t{0};
+            };
+            cs.push_back(std::move(c));
+        }
+        if (ctx_.wants("settee")) {
+            for (const unsigned threads : ctx_.options().threads)
+                for (const auto& cfg : ctx_.settee_configs()) {
+                    if (ctx_.skip_serial_strategy(cfg.strategy, threads)) continue;
+                    const unsigned t = cfg.strategy == scheduler::Strategy::serial ? 1 : threads;
+                    std::shared_ptr<scheduler::Executor> exec = ctx_.make_executor(cfg.strategy, t, cfg.asymmetric_fences);
+                    for (const std::string& gname : o_.graph_strategies) {
+                        const runtime::Strategy gs = runtime::parse_strategy(gname);
+                        for (const std::string& mode : o_.modes) {
+                            auto cg = std::make_shared<Cg>(o_.n, o_.blocks);
+                            std::shared_ptr<CgGraphs> graphs = build_graphs(*cg, o_.iterations);
+                            graphs->body.prepare(gs, exec->concurrency());
+                            graphs->outer.prepare(gs, exec->concurrency());
+                            Contender c = contender(cg, shape, "settee",
+                                                    cfg.name + "/" + runtime::to_string(gs) + "/" + mode, t, expected,
+                                                    plain_median, false);
+                            const unsigned its = o_.iterations;
+                            if (mode == "nested") {
+                                c.run = [cg, graphs, exec, gs] {
+                                    graphs->trips = 0;
+                                    graphs->outer.run(*exec, gs);
+                                    return std::uint64_t{0};
+                                };
+                            } else {
+                                c.run = [cg, graphs, exec, gs, its] {
+                                    for (unsigned it = 0; it < its; ++it) {
+                                        graphs->body.run(*exec, gs);
+                                        cg->rr = graphs->rr_new->value();
+                                    }
+                                    return std::uint64_t{0};
+                                };
+                            }
+                            cs.push_back(std::move(c));
+                        }
+                    }
+                }
+        }
+        run_contenders(ctx_, cs);
+    }
+
+private:
+    Contender contender(const std::shared_ptr<Cg>& cg, const std::string& shape, const std::string& runtime,
+                        const std::string& strategy, unsigned threads, std::uint64_t expected,
+                        const std::shared_ptr<double>& plain_median, bool is_plain) {
+        Contender c;
+        c.record.bench = "loop";
+        c.record.runtime = runtime;
+        c.record.strategy = strategy;
+        c.record.threads = threads;
+        c.record.tasks = o_.iterations;
+        c.record.extra["shape"] = shape;
+        c.expected = expected;
+        c.prepare = [cg] { cg->reset(); };
+        c.finish = [cg] { return cg->hash(); };
+        const unsigned its = o_.iterations;
+        const unsigned tasks_per_iteration = 3 * o_.blocks + 2;
+        c.annotate = [plain_median, is_plain, its, tasks_per_iteration](Record& r) {
+            const double median = median_of(r.timing.rep_ns);
+            r.extra["iterations"] = its;
+            r.extra["tasks_per_iteration"] = tasks_per_iteration;
+            if (is_plain) {
+                *plain_median = median;  // annotated first: the plain loop is the first contender
+                return;
+            }
+            if (*plain_median > 0) {
+                r.extra["overhead_ns_per_iteration"] = std::round((median - *plain_median) / its);
+                r.extra["vs_plain"] = std::round(median / *plain_median * 1000) / 1000;
+            }
+        };
+        return c;
+    }
+
+    BenchContext& ctx_;
+    LoopOptions o_;
+};
+
+}  // namespace
+
+void register_loop(CLI::App& app, BenchContext& ctx) {
+    auto opts = std::make_shared<LoopOptions>();
+    CLI::App* sub = app.add_subcommand(
+        "loop", "A CG-shaped loop (2 dot products, 3 vector updates per iteration) as nested graph runs vs a plain loop");
+    sub->add_option("--iterations", opts->iterations, "Iterations per repetition")
+        ->check(CLI::Range(1u, 1000000u))
+        ->capture_default_str();
+    sub->add_option("--n", opts->n, "Vector length")->check(CLI::Range(1, 1 << 26))->capture_default_str();
+    sub->add_option("--blocks", opts->blocks, "Blocks per vector operation")
+        ->check(CLI::Range(1u, 4096u))
+        ->capture_default_str();
+    sub->add_option("--graph-strategy", opts->graph_strategies, "Graph strategies: fine, coarse, static, affinity")
+        ->delimiter(',')
+        ->capture_default_str();
+    sub->add_option("--mode", opts->modes, "nested (emit_loop inside a task), direct (body.run() per iteration)")
+        ->delimiter(',')
+        ->check(CLI::IsMember({"nested", "direct"}))
+        ->capture_default_str();
+    ctx.add_command(sub, [&ctx, opts] {
+        if (opts->blocks > opts->n) throw CLI::ValidationError("--blocks", "more blocks than elements");
+        LoopBench{ctx, *opts}.run();
+    });
+}
+
+}  // namespace settee::bench
+
+#endif  // SETTEE_BENCH_HAS_RUNTIME

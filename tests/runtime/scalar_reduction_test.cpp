@@ -88,7 +88,7 @@ TEST_CASE("a scalar reduction folds its partials in the fixed tree, bitwise, eve
         CHECK(c.predecessors(reader).size() == 1);  // the combine, inferred from the handle
         CHECK(sum.value() == -1.0);
 
-        for (const ExecutorConfig& cfg : kTsan ? few_executor_configs() : all_executor_configs()) {
+        for (const ExecutorConfig& cfg : kPerturb || kTsan ? few_executor_configs() : all_executor_configs()) {
             auto exec = cfg.make();
             for (const Strategy s : all_strategies)
                 for (int rep = 0; rep < 2; ++rep) {

@@ -2,6 +2,7 @@
 #include "settee/sim/mechanics/mechanical_state.hpp"
 
 #include <algorithm>
+#include <stdexcept>
 #include <string>
 #include <type_traits>
 
@@ -118,6 +119,34 @@ void MechanicalObject<DataTypes>::init(Scene& scene) {
     fit(scene, *this, "force", force, x.size());
     fit(scene, *this, "externalForce", external_force, x.size());
     fit(scene, *this, "derivX", deriv_x, x.size());
+}
+
+template <class DataTypes>
+std::vector<typename DataTypes::Coord>& MechanicalObject<DataTypes>::coord(int id) {
+    if (id == vec::position) return position.value();
+    if (id == vec::rest_position) return rest_position.value();
+    throw std::invalid_argument(label() + ": no coordinate vector " + std::to_string(id));
+}
+
+template <class DataTypes>
+std::vector<typename DataTypes::Deriv>& MechanicalObject<DataTypes>::deriv(int id) {
+    if (id == vec::velocity) return velocity.value();
+    if (id == vec::force) return force.value();
+    auto it = work_.find(id);
+    if (it == work_.end()) it = work_.emplace(id, std::vector<Deriv>(size(), zero<Deriv>())).first;
+    return it->second;
+}
+
+template <class DataTypes>
+std::string MechanicalObject<DataTypes>::deriv_name(int id) {
+    switch (id) {
+    case vec::velocity: return "v";
+    case vec::force: return "f";
+    case vec::acceleration: return "a";
+    case vec::dx: return "dx";
+    case vec::df: return "df";
+    default: return "w" + std::to_string(id);
+    }
 }
 
 template <class DataTypes>

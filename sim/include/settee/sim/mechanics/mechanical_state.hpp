@@ -16,7 +16,9 @@
 // zero); a longer one is an error naming the field.
 #pragma once
 
+#include <map>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -25,6 +27,19 @@
 #include "settee/sim/core/types.hpp"
 
 namespace settee::sim {
+
+/// Names of a state's vectors. Positions (coordinates) and derivatives (velocities, forces,
+/// solver vectors) are separate kinds; a solver asks for its own work vectors from kFirstWork up.
+namespace vec {
+inline constexpr int position = 0;       ///< coordinate: x
+inline constexpr int rest_position = 1;  ///< coordinate: the rest shape
+inline constexpr int velocity = 0;       ///< derivative: v
+inline constexpr int force = 1;          ///< derivative: f
+inline constexpr int acceleration = 2;   ///< derivative: a (explicit solvers)
+inline constexpr int dx = 3;             ///< derivative: dx (implicit solvers, mappings)
+inline constexpr int df = 4;             ///< derivative: df
+inline constexpr int kFirstWork = 8;     ///< first id free for a solver's own vectors
+}  // namespace vec
 
 /// What every mechanical state offers, whatever its template.
 class BaseMechanicalState : public Object {
@@ -54,6 +69,14 @@ public:
 
     void init(Scene& scene) override;
 
+    /// Coordinate vector `id` (vec::position, vec::rest_position).
+    [[nodiscard]] std::vector<Coord>& coord(int id);
+    /// Derivative vector `id` (vec::velocity, vec::force, or any other id: a work vector,
+    /// created zero-filled at the state's size on first use; its address is stable).
+    [[nodiscard]] std::vector<Deriv>& deriv(int id);
+    /// A short name of vector `id` for buffer names ("v", "f", "a", "dx", "w9", ...).
+    [[nodiscard]] static std::string deriv_name(int id);
+
     /// The initial transform, after the per-axis attributes are folded in.
     [[nodiscard]] Vec3 effective_translation() const;
     [[nodiscard]] Vec3 effective_rotation() const;
@@ -74,6 +97,9 @@ public:
     Field<double> rest_scale{*this, "restScale", 1.0, "scale of the rest shape relative to the initial one"};
     Field<bool> show_object{*this, "showObject", false, "display only"};
     Field<double> show_object_scale{*this, "showObjectScale", 1.0, "display only"};
+
+private:
+    std::map<int, std::vector<Deriv>> work_;  // node-based: addresses stay put as ids are added
 };
 
 extern template class MechanicalObject<Vec3Types>;

@@ -1,0 +1,49 @@
+// settee/sim/mechanics/behavior.hpp — the roles components play in a step, as interfaces the
+// mechanical actions call: force fields and masses add forces, masses turn forces into
+// accelerations, projective constraints filter vectors, ODE solvers emit a whole solve.
+//
+// Each call emits tasks into the StepBuilder (step_builder.hpp); nothing runs during emission.
+#pragma once
+
+#include "settee/sim/core/object.hpp"
+#include "settee/sim/mechanics/mechanical_state.hpp"
+#include "settee/sim/simulation/step_builder.hpp"
+
+namespace settee::sim {
+
+class Node;
+
+/// Adds forces into the force vector of its state(s): f += f(x, v).
+class ForceField : public Object {
+public:
+    /// Emits the tasks of addForce: read x and v, accumulate into f (vec::force).
+    virtual void emit_add_force(StepBuilder& sb) = 0;
+};
+
+/// A mass: its addForce adds gravity (f += m g, as SOFA's masses do); acc_from_f computes
+/// a = M^-1 f.
+class Mass : public ForceField {
+public:
+    /// Emits a(vector `acc`) = M^-1 f(vector `force`) for its state.
+    virtual void emit_acc_from_f(StepBuilder& sb, int force, int acc) = 0;
+};
+
+/// Filters a derivative vector of its state (a fixed point's acceleration, velocity and dx are
+/// zero).
+class ProjectiveConstraint : public Object {
+public:
+    /// Emits the projection of derivative vector `id`.
+    virtual void emit_project(StepBuilder& sb, int id) = 0;
+};
+
+/// Integrates the states of its node's subtree over one step.
+class OdeSolver : public Object {
+public:
+    /// Emits one step of the subtree rooted at `node` (the solver's node).
+    virtual void emit_solve(StepBuilder& sb, Node& node) = 0;
+};
+
+/// The Vec3 state of `o`'s node: throws o's SceneError when there is none.
+MechanicalObject<Vec3Types>& vec3_state_of(const Object& o);
+
+}  // namespace settee::sim

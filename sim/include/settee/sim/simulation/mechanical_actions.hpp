@@ -1,0 +1,36 @@
+// settee/sim/simulation/mechanical_actions.hpp — the talk's mechanical actions over the subtree
+// of a solver's node, as emitters: each visits the subtree top-down (depth first, a node's
+// objects in element order before its children) and emits the tasks of the components it meets.
+// Solvers compose them into a step (EulerExplicitSolver, EulerImplicitSolver).
+#pragma once
+
+#include <vector>
+
+#include "settee/sim/mechanics/behavior.hpp"
+#include "settee/sim/simulation/step_builder.hpp"
+
+namespace settee::sim {
+
+class Node;
+
+/// Every object of type T in `node`'s subtree, in visiting order.
+template <class T>
+std::vector<T*> collect(Node& node);
+
+/// Vec3 states of the subtree.
+std::vector<MechanicalObject<Vec3Types>*> vec3_states(Node& node);
+
+/// v = 0 for derivative vector `id` of every state (per block).
+void emit_reset(StepBuilder& sb, Node& node, int id);
+/// ComputeForce: every force field and mass of the subtree adds into f.
+void emit_compute_force(StepBuilder& sb, Node& node);
+/// AccFromF: every mass turns f into vector `acc`.
+void emit_acc_from_f(StepBuilder& sb, Node& node, int force, int acc);
+/// Projection of derivative vector `id` by every projective constraint.
+void emit_project(StepBuilder& sb, Node& node, int id);
+/// y += h * x for two derivative vectors of every state, h = dt of the run times `factor`.
+void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, double factor);
+/// x += h * v (positions from a derivative vector), h = dt of the run times `factor`.
+void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, double factor);
+
+}  // namespace settee::sim

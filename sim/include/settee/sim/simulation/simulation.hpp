@@ -1,0 +1,64 @@
+// settee/sim/simulation/simulation.hpp — a scene in motion: the step graph compiled once from
+// the Animate action and replayed every step on an executor.
+//
+// Animate (the talk's algorithm): visit the scene top-down; at a node with an ODE solver, the
+// solver emits its solve of that subtree and the visit does not go below; elsewhere it goes on
+// into the children. The emitted graph is compiled and its state vectors bound once; step()
+// replays it with the step's parameters (dt, gravity). A structure change calls rebuild() (the
+// count is reported). After each step every state is checked: a NaN or an infinity stops the
+// run with an error naming the object and the step.
+//
+//   Simulation sim(scene);
+//   for (int i = 0; i < 100; ++i) sim.step(executor);
+#pragma once
+
+#include <cstdint>
+#include <memory>
+
+#include "settee/runtime/compiled_graph.hpp"
+#include "settee/runtime/strategy.hpp"
+#include "settee/sim/core/scene.hpp"
+#include "settee/sim/simulation/step_builder.hpp"
+
+namespace settee::scheduler {
+class Executor;
+}
+
+namespace settee::sim {
+
+class Simulation {
+public:
+    /// Builds and compiles the step graph of `scene` (which must outlive the simulation).
+    explicit Simulation(Scene& scene, std::size_t block_size = 256);
+
+    /// One step of dt (the scene's unless given). Throws SceneError when a state diverges.
+    void step(scheduler::Executor& exec, runtime::Strategy strategy = runtime::Strategy::fine);
+    void step(scheduler::Executor& exec, const runtime::RunOptions& options);
+
+    /// Re-emits and recompiles the step graph (after the scene's structure changed).
+    void rebuild();
+
+    [[nodiscard]] double time() const noexcept { return time_; }
+    [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
+    /// Compiles after the first.
+    [[nodiscard]] std::uint64_t recompiles() const noexcept { return compiles_ - 1; }
+    [[nodiscard]] runtime::CompiledGraph& step_graph() noexcept { return graph_; }
+    [[nodiscard]] Scene& scene() noexcept { return scene_; }
+    [[nodiscard]] StepParams& params() noexcept { return params_; }
+
+    /// A hash of every state's positions and velocities (their bits), to compare runs.
+    [[nodiscard]] std::uint64_t state_hash() const;
+
+private:
+    void check_finite() const;
+
+    Scene& scene_;
+    std::size_t block_size_;
+    StepParams params_;
+    runtime::CompiledGraph graph_;
+    double time_ = 0;
+    std::uint64_t steps_ = 0;
+    std::uint64_t compiles_ = 0;
+};
+
+}  // namespace settee::sim

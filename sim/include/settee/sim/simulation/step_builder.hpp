@@ -1,0 +1,97 @@
+// settee/sim/simulation/step_builder.hpp — what components emit a simulation step into: the
+// runtime graph, one typed buffer per state vector, the block split, the step's parameters.
+//
+// Components never run anything. A force field asked to add its forces emits tasks that say
+// what they read and write, in terms of the state vectors' handles:
+//
+//   const DataHandle x = sb.coord(state, vec::position), f = sb.deriv(state, vec::force);
+//   for (std::uint64_t b = 0; b < sb.blocks(n); ++b)
+//       sb.graph().emit("plane.addForce", [=](runtime::TaskContext& ctx) {
+//           auto xs = ctx.data<const Vec3>(x.block(b, nb)); ...
+//       }).read(x.block(b, nb)).accumulate(f.block(b, nb));
+//
+// Storage is bound after compile (bind()): the vectors are members of their MechanicalObject,
+// and a state whose vectors move (a topology change) is rebound, not re-emitted. The time step
+// and gravity reach tasks as the run's parameters (StepParams), so changing dt needs neither.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "settee/runtime/compiled_graph.hpp"
+#include "settee/runtime/graph.hpp"
+#include "settee/sim/core/types.hpp"
+#include "settee/sim/mechanics/mechanical_state.hpp"
+
+namespace settee::sim {
+
+/// The parameters of one step, read by tasks as ctx.params<const StepParams>().
+struct StepParams {
+    double dt = 0.01;
+    Vec3 gravity{0, -9.81, 0};
+};
+
+/// Emission context of one step graph. Single-threaded, as the graph it fills.
+class StepBuilder {
+public:
+    /// `block_size`: elements per block of a per-element task (a state of n points gets
+    /// ceil(n / block_size) blocks).
+    explicit StepBuilder(runtime::Graph& graph, std::size_t block_size = 256) : graph_(graph), block_size_(block_size) {}
+
+    [[nodiscard]] runtime::Graph& graph() noexcept { return graph_; }
+
+    /// The handle of coordinate vector `id` of `state` (a typed buffer declared on first use).
+    template <class DataTypes>
+    runtime::DataHandle coord(MechanicalObject<DataTypes>& state, int id) {
+        return vector(&state, 0, id, [&state, id] { return &state.coord(id); },
+                      qualified(state) + (id == vec::position ? ".x" : ".x0"));
+    }
+    /// The handle of derivative vector `id` of `state`.
+    template <class DataTypes>
+    runtime::DataHandle deriv(MechanicalObject<DataTypes>& state, int id) {
+        return vector(&state, 1, id, [&state, id] { return &state.deriv(id); },
+                      qualified(state) + "." + MechanicalObject<DataTypes>::deriv_name(id));
+    }
+
+    /// Blocks of a per-element task over `n` elements (at least 1).
+    [[nodiscard]] std::uint64_t blocks(std::size_t n) const noexcept {
+        return n == 0 ? 1 : (n + block_size_ - 1) / block_size_;
+    }
+
+    /// Binds every vector handed out to its storage in `compiled`.
+    void bind(runtime::CompiledGraph& compiled) const;
+
+    /// "/node/path/name" of an object: unique in a scene, used for buffer and task names.
+    [[nodiscard]] static std::string qualified(const Object& o);
+
+private:
+    struct Entry {
+        const void* state;
+        int kind;
+        int id;
+        runtime::DataHandle handle;
+        std::function<void(runtime::CompiledGraph&, const runtime::DataHandle&)> bind;
+    };
+
+    template <class Get>
+    runtime::DataHandle vector(const void* state, int kind, int id, Get get, const std::string& name) {
+        for (const Entry& e : entries_)
+            if (e.state == state && e.kind == kind && e.id == id) return e.handle;
+        auto* v = get();
+        using Element = typename std::remove_reference_t<decltype(*v)>::value_type;
+        const runtime::DataHandle h = graph_.buffer<Element>(name, std::max<std::size_t>(v->size(), 1));
+        entries_.push_back({state, kind, id, h, [v](runtime::CompiledGraph& c, const runtime::DataHandle& handle) {
+                                c.bind(handle, *v);
+                            }});
+        return h;
+    }
+
+    runtime::Graph& graph_;
+    std::size_t block_size_;
+    std::vector<Entry> entries_;
+};
+
+}  // namespace settee::sim

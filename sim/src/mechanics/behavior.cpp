@@ -1,0 +1,16 @@
+// behavior.hpp helpers.
+#include "settee/sim/mechanics/behavior.hpp"
+
+#include "settee/sim/core/node.hpp"
+
+namespace settee::sim {
+
+MechanicalObject<Vec3Types>& vec3_state_of(const Object& o) {
+    if (o.node())
+        if (auto* s = o.node()->find<MechanicalObject<Vec3Types>>()) return *s;
+    if (o.node() && o.node()->find<MechanicalObject<Rigid3Types>>())
+        throw o.error("needs a Vec3d mechanical state in its node; Rigid3d is not supported by this component yet");
+    throw o.error("needs a mechanical state (MechanicalObject) in its node");
+}
+
+}  // namespace settee::sim

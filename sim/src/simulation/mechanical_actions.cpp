@@ -1,0 +1,103 @@
+// Mechanical actions (mechanical_actions.hpp).
+#include "settee/sim/simulation/mechanical_actions.hpp"
+
+#include "settee/sim/core/node.hpp"
+
+namespace settee::sim {
+
+template <class T>
+std::vector<T*> collect(Node& node) {
+    std::vector<T*> out;
+    std::vector<Node*> stack{&node};
+    while (!stack.empty()) {
+        Node* n = stack.back();
+        stack.pop_back();
+        for (Object* o : n->objects())
+            if (auto* t = dynamic_cast<T*>(o)) out.push_back(t);
+        const auto kids = n->children();
+        for (auto it = kids.rbegin(); it != kids.rend(); ++it) stack.push_back(*it);
+    }
+    return out;
+}
+
+template std::vector<ForceField*> collect<ForceField>(Node&);
+template std::vector<Mass*> collect<Mass>(Node&);
+template std::vector<ProjectiveConstraint*> collect<ProjectiveConstraint>(Node&);
+template std::vector<OdeSolver*> collect<OdeSolver>(Node&);
+template std::vector<BaseMechanicalState*> collect<BaseMechanicalState>(Node&);
+template std::vector<MechanicalObject<Vec3Types>*> collect<MechanicalObject<Vec3Types>>(Node&);
+
+std::vector<MechanicalObject<Vec3Types>*> vec3_states(Node& node) { return collect<MechanicalObject<Vec3Types>>(node); }
+
+void emit_reset(StepBuilder& sb, Node& node, int id) {
+    for (MechanicalObject<Vec3Types>* s : vec3_states(node)) {
+        const runtime::DataHandle v = sb.deriv(*s, id);
+        const std::uint64_t nb = sb.blocks(s->size());
+        const std::string name = StepBuilder::qualified(*s) + ".reset." + MechanicalObject<Vec3Types>::deriv_name(id);
+        for (std::uint64_t b = 0; b < nb; ++b) {
+            const runtime::DataHandle vb = v.block(b, nb);
+            sb.graph()
+                .emit(name, [vb](runtime::TaskContext& ctx) {
+                    for (Vec3& x : ctx.data<Vec3>(vb)) x.setZero();
+                })
+                .write(vb)
+                .category("vector");
+        }
+    }
+}
+
+void emit_compute_force(StepBuilder& sb, Node& node) {
+    for (ForceField* f : collect<ForceField>(node)) f->emit_add_force(sb);
+}
+
+void emit_acc_from_f(StepBuilder& sb, Node& node, int force, int acc) {
+    for (Mass* m : collect<Mass>(node)) m->emit_acc_from_f(sb, force, acc);
+}
+
+void emit_project(StepBuilder& sb, Node& node, int id) {
+    for (ProjectiveConstraint* c : collect<ProjectiveConstraint>(node)) c->emit_project(sb, id);
+}
+
+void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, double factor) {
+    for (MechanicalObject<Vec3Types>* s : vec3_states(node)) {
+        const runtime::DataHandle yh = sb.deriv(*s, y), xh = sb.deriv(*s, x);
+        const std::uint64_t nb = sb.blocks(s->size());
+        const std::string name = StepBuilder::qualified(*s) + ".peq";
+        for (std::uint64_t b = 0; b < nb; ++b) {
+            const runtime::DataHandle yb = yh.block(b, nb), xb = xh.block(b, nb);
+            sb.graph()
+                .emit(name, [yb, xb, factor](runtime::TaskContext& ctx) {
+                    const double h = ctx.params<const StepParams>().dt * factor;
+                    const auto ys = ctx.data<Vec3>(yb);
+                    const auto xs = ctx.data<const Vec3>(xb);
+                    for (std::size_t i = 0; i < ys.size(); ++i) ys[i] += h * xs[i];
+                })
+                .read(xb)
+                .read_write(yb)
+                .category("vector");
+        }
+    }
+}
+
+void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, double factor) {
+    for (MechanicalObject<Vec3Types>* s : vec3_states(node)) {
+        const runtime::DataHandle xh = sb.coord(*s, x), vh = sb.deriv(*s, v);
+        const std::uint64_t nb = sb.blocks(s->size());
+        const std::string name = StepBuilder::qualified(*s) + ".integrate";
+        for (std::uint64_t b = 0; b < nb; ++b) {
+            const runtime::DataHandle xb = xh.block(b, nb), vb = vh.block(b, nb);
+            sb.graph()
+                .emit(name, [xb, vb, factor](runtime::TaskContext& ctx) {
+                    const double h = ctx.params<const StepParams>().dt * factor;
+                    const auto xs = ctx.data<Vec3>(xb);
+                    const auto vs = ctx.data<const Vec3>(vb);
+                    for (std::size_t i = 0; i < xs.size(); ++i) xs[i] += h * vs[i];
+                })
+                .read(vb)
+                .read_write(xb)
+                .category("vector");
+        }
+    }
+}
+
+}  // namespace settee::sim

@@ -1,0 +1,93 @@
+// Simulation (simulation.hpp).
+#include "settee/sim/simulation/simulation.hpp"
+
+#include <cmath>
+#include <cstring>
+#include <string>
+
+#include "settee/runtime/graph.hpp"
+#include "settee/sim/core/node.hpp"
+#include "settee/sim/mechanics/behavior.hpp"
+#include "settee/sim/simulation/mechanical_actions.hpp"
+
+namespace settee::sim {
+
+namespace {
+
+/// The Animate action: a solver's node emits its solve and prunes; other nodes recurse.
+void animate(StepBuilder& sb, Node& node) {
+    if (auto* solver = node.find<OdeSolver>()) {
+        solver->emit_solve(sb, node);
+        return;
+    }
+    for (Node* c : node.children()) animate(sb, *c);
+}
+
+std::uint64_t mix(std::uint64_t h, double v) {
+    std::uint64_t bits = 0;
+    std::memcpy(&bits, &v, sizeof bits);
+    h ^= bits + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
+    return h;
+}
+
+}  // namespace
+
+Simulation::Simulation(Scene& scene, std::size_t block_size) : scene_(scene), block_size_(block_size) {
+    params_.dt = scene.dt;
+    params_.gravity = scene.gravity;
+    rebuild();
+}
+
+void Simulation::rebuild() {
+    runtime::Graph g("step");
+    StepBuilder sb(g, block_size_);
+    animate(sb, scene_.root());
+    graph_ = g.compile();
+    sb.bind(graph_);
+    ++compiles_;
+}
+
+void Simulation::step(scheduler::Executor& exec, runtime::Strategy strategy) {
+    runtime::RunOptions o;
+    o.strategy = strategy;
+    step(exec, o);
+}
+
+void Simulation::step(scheduler::Executor& exec, const runtime::RunOptions& options) {
+    runtime::RunOptions o = options;
+    o.params = params_;
+    graph_.run(exec, o);
+    time_ += params_.dt;
+    ++steps_;
+    check_finite();
+}
+
+void Simulation::check_finite() const {
+    std::vector<double> flat;
+    for (BaseMechanicalState* s : collect<BaseMechanicalState>(scene_.root())) {
+        s->flatten_position(flat);
+        for (std::size_t i = 0; i < flat.size(); ++i)
+            if (!std::isfinite(flat[i]))
+                throw s->error("diverged at step " + std::to_string(steps_) + " (t = " + std::to_string(time_) +
+                               "): position component " + std::to_string(i) + " is " + std::to_string(flat[i]));
+        s->flatten_velocity(flat);
+        for (std::size_t i = 0; i < flat.size(); ++i)
+            if (!std::isfinite(flat[i]))
+                throw s->error("diverged at step " + std::to_string(steps_) + " (t = " + std::to_string(time_) +
+                               "): velocity component " + std::to_string(i) + " is " + std::to_string(flat[i]));
+    }
+}
+
+std::uint64_t Simulation::state_hash() const {
+    std::uint64_t h = 0x51ed270b27c0ffeeull;
+    std::vector<double> flat;
+    for (BaseMechanicalState* s : collect<BaseMechanicalState>(scene_.root())) {
+        s->flatten_position(flat);
+        for (double v : flat) h = mix(h, v);
+        s->flatten_velocity(flat);
+        for (double v : flat) h = mix(h, v);
+    }
+    return h;
+}
+
+}  // namespace settee::sim

@@ -4,7 +4,12 @@
 #include <stdexcept>
 #include <string>
 
+#include "settee/sim/constraint/fixed_projective_constraint.hpp"
 #include "settee/sim/core/node.hpp"
+#include "settee/sim/forcefield/plane_force_field.hpp"
+#include "settee/sim/forcefield/spring_force_field.hpp"
+#include "settee/sim/mass/uniform_mass.hpp"
+#include "settee/sim/solver/euler_explicit_solver.hpp"
 #include "settee/sim/loader/mesh_loader.hpp"
 #include "settee/sim/mechanics/mechanical_state.hpp"
 #include "settee/sim/topology/mesh_topology.hpp"
@@ -43,6 +48,21 @@ ObjectFactory default_factory() {
     f.add("MeshOBJLoader", [](const CreationContext&) { return std::make_unique<MeshOBJLoader>(); });
     f.alias("MeshObjLoader", "MeshOBJLoader");
     f.add("MeshGmshLoader", [](const CreationContext&) { return std::make_unique<MeshGmshLoader>(); });
+    // Components below handle the Vec3d template only for now: a Rigid3d node is an error.
+    const auto vec3_only = [](auto make) {
+        return [make](const CreationContext& c) -> std::unique_ptr<Object> {
+            if (template_in_context(c) != StateTemplate::vec3) return nullptr;
+            return make();
+        };
+    };
+    f.add("UniformMass", vec3_only([] { return std::make_unique<UniformMass>(); }));
+    f.add("SpringForceField", vec3_only([] { return std::make_unique<SpringForceField>(); }));
+    f.alias("StiffSpringForceField", "SpringForceField");
+    f.add("PlaneForceField", vec3_only([] { return std::make_unique<PlaneForceField>(); }));
+    f.add("FixedProjectiveConstraint", vec3_only([] { return std::make_unique<FixedProjectiveConstraint>(); }));
+    f.alias("FixedConstraint", "FixedProjectiveConstraint");
+    f.add("EulerExplicitSolver", [](const CreationContext&) { return std::make_unique<EulerExplicitSolver>(); });
+    f.alias("EulerSolver", "EulerExplicitSolver");
     f.ignore("RequiredPlugin", "plugins are built in");
     f.ignore("VisualStyle", "display only");
     f.ignore("DefaultAnimationLoop", "the animation loop is settee's own");

@@ -1,0 +1,29 @@
+// settee/sim/constraint/fixed_projective_constraint.hpp — FixedProjectiveConstraint (old name
+// FixedConstraint): `indices` (or `fixAll`) of its Vec3d state do not move: the solvers' vectors
+// (acceleration, velocity, dx) are zeroed there.
+#pragma once
+
+#include <vector>
+
+#include "settee/sim/core/field.hpp"
+#include "settee/sim/mechanics/behavior.hpp"
+
+namespace settee::sim {
+
+class FixedProjectiveConstraint final : public ProjectiveConstraint {
+public:
+    Field<std::vector<unsigned>> indices{*this, "indices", {}};
+    Field<bool> fix_all{*this, "fixAll", false};
+
+    void init(Scene& scene) override;
+    void emit_project(StepBuilder& sb, int id) override;
+
+    /// The fixed indices (every point with fixAll), sorted, without duplicates.
+    [[nodiscard]] const std::vector<std::uint32_t>& fixed() const noexcept { return fixed_; }
+
+private:
+    MechanicalObject<Vec3Types>* state_ = nullptr;
+    std::vector<std::uint32_t> fixed_;
+};
+
+}  // namespace settee::sim

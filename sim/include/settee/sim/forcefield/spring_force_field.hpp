@@ -1,0 +1,54 @@
+// settee/sim/forcefield/spring_force_field.hpp — SpringForceField (old name StiffSpringForceField):
+// springs inside one Vec3d state or between two (the talk's interaction force field).
+//
+// Springs come from `spring` ("i j ks kd L0" per spring), or from `indices1`/`indices2` with the
+// uniform `stiffness` (100) and `damping` (5) and `lengths` (one per spring, or one for all, or
+// none: the distance at init). `object1`/`object2` link the two states (default: this node's).
+// With u = xb - xa, d = |u|, n = u / d:
+//   Fa = (ks (d - L0) + kd (vb - va).n) n,   Fb = -Fa;   springs with d < 1e-9 add nothing.
+// One task per force field: it reads both states' x and v whole and accumulates into their f
+// (springs of a block touch arbitrary points, so blocks would serialise on f anyway).
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "settee/sim/core/field.hpp"
+#include "settee/sim/mechanics/behavior.hpp"
+
+namespace settee::sim {
+
+class SpringForceField final : public ForceField {
+public:
+    struct Spring {
+        std::uint32_t a, b;
+        double ks, kd, rest;
+    };
+
+    Field<double> stiffness{*this, "stiffness", 100.0};
+    Field<double> damping{*this, "damping", 5.0};
+    Field<std::vector<double>> spring{*this, "spring", {}, "i j ks kd L0 per spring"};
+    Field<std::string> object1{*this, "object1", "", "link to the first state (default: this node's)"};
+    Field<std::string> object2{*this, "object2", "", "link to the second state (default: object1)"};
+    Field<std::vector<unsigned>> indices1{*this, "indices1", {}};
+    Field<std::vector<unsigned>> indices2{*this, "indices2", {}};
+    Field<std::vector<double>> lengths{*this, "lengths", {}};
+
+    void init(Scene& scene) override;
+    void emit_add_force(StepBuilder& sb) override;
+
+    [[nodiscard]] const std::vector<Spring>& springs() const noexcept { return springs_; }
+    [[nodiscard]] MechanicalObject<Vec3Types>& state1() const noexcept { return *s1_; }
+    [[nodiscard]] MechanicalObject<Vec3Types>& state2() const noexcept { return *s2_; }
+
+    /// The forces of `springs` added into fa / fb (fa and fb may be the same vector).
+    static void add_forces(const std::vector<Spring>& springs, std::span<const Vec3> xa, std::span<const Vec3> va,
+                           std::span<const Vec3> xb, std::span<const Vec3> vb, std::span<Vec3> fa, std::span<Vec3> fb);
+
+private:
+    std::vector<Spring> springs_;
+    MechanicalObject<Vec3Types>* s1_ = nullptr;
+    MechanicalObject<Vec3Types>* s2_ = nullptr;
+};
+
+}  // namespace settee::sim

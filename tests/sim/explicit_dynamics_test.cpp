@@ -1,0 +1,148 @@
+// Explicit dynamics against analytic answers: free fall, a spring's period, resting on a plane,
+// fixed points; and the same bits for every executor and strategy.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <numbers>
+#include <string>
+
+#include "settee/runtime/strategy.hpp"
+#include "settee/scheduler/scheduler.hpp"
+#include "settee/sim/components.hpp"
+#include "settee/sim/io/scene_builder.hpp"
+#include "settee/sim/mechanics/mechanical_state.hpp"
+#include "settee/sim/simulation/simulation.hpp"
+
+using namespace settee;
+using namespace settee::sim;
+
+namespace {
+
+Scene build(const std::string& text) {
+    return io::build_scene(io::read_scene_string(text, "t.scn"), default_factory());
+}
+
+std::unique_ptr<scheduler::Executor> executor(scheduler::Strategy s, unsigned threads) {
+    scheduler::Options o;
+    o.strategy = s;
+    o.threads = threads;
+    return scheduler::make_executor(o);
+}
+
+MechanicalObject<Vec3Types>& state(Scene& s, const char* name) {
+    return dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().object(name));
+}
+
+}  // namespace
+
+TEST_CASE("explicit free fall follows the symplectic Euler recurrence", "[sim][dynamics]") {
+    Scene scene = build(
+        "<Node dt=\"0.01\" gravity=\"0 0 -10\"><EulerExplicitSolver/>"
+        "<MechanicalObject name=\"m\" position=\"1 2 3\"/><UniformMass totalMass=\"2\"/></Node>");
+    Simulation sim(scene);
+    auto exec = executor(scheduler::Strategy::work_stealing, 2);
+    const int n = 100;
+    for (int i = 0; i < n; ++i) sim.step(*exec);
+    // v_n = n h g, x_n = x_0 + h^2 g n (n + 1) / 2 (velocity first, then position).
+    const double h = 0.01, g = -10;
+    auto& m = state(scene, "m");
+    CHECK(m.velocity->at(0).z() == Approx(n * h * g).epsilon(1e-12));
+    CHECK(m.position->at(0).z() == Approx(3 + h * h * g * n * (n + 1) / 2).epsilon(1e-12));
+    CHECK(m.position->at(0).x() == 1);
+    CHECK(sim.time() == Approx(1.0));
+    CHECK(sim.recompiles() == 0);
+    // The exact fall is 3 - 5 t^2 = -2 at t = 1; the scheme's error is h g t / 2 = 0.05.
+    CHECK(std::abs(m.position->at(0).z() - (3 - 5.0)) == Approx(0.05).epsilon(1e-9));
+}
+
+TEST_CASE("a mass on a spring oscillates with period 2 pi sqrt(m / k)", "[sim][dynamics]") {
+    // Point 0 fixed at the origin, point 1 of mass 0.5 at rest length 1 plus 0.1, k = 200, no
+    // damping, no gravity: x(t) - 1 = 0.1 cos(w t), w = sqrt(k / m) = 20, period pi / 10.
+    Scene scene = build(
+        "<Node dt=\"0.0005\" gravity=\"0 0 0\"><EulerExplicitSolver/>"
+        "<MechanicalObject name=\"m\" position=\"0 0 0  1.1 0 0\"/><UniformMass vertexMass=\"0.5\"/>"
+        "<FixedProjectiveConstraint indices=\"0\"/>"
+        "<SpringForceField spring=\"0 1 200 0 1\"/></Node>");
+    Simulation sim(scene);
+    auto exec = executor(scheduler::Strategy::work_stealing, 2);
+    auto& m = state(scene, "m");
+    // Upward zero crossings of the displacement give the period.
+    std::vector<double> crossings;
+    double prev = m.position->at(1).x() - 1;
+    for (int i = 0; i < 2000; ++i) {
+        sim.step(*exec);
+        const double now = m.position->at(1).x() - 1;
+        if (prev < 0 && now >= 0) crossings.push_back(sim.time() - 0.0005 * now / (now - prev));
+        prev = now;
+    }
+    REQUIRE(crossings.size() >= 2);
+    const double period = (crossings.back() - crossings.front()) / static_cast<double>(crossings.size() - 1);
+    CHECK(period == Approx(std::numbers::pi / 10).epsilon(0.01));
+    CHECK(m.position->at(0) == Vec3::Zero());  // the fixed point never moved
+    CHECK(m.velocity->at(0) == Vec3::Zero());
+}
+
+TEST_CASE("a point resting on a plane settles at the penetration m g / k", "[sim][dynamics]") {
+    Scene scene = build(
+        "<Node dt=\"0.001\" gravity=\"0 -10 0\"><EulerExplicitSolver/>"
+        "<MechanicalObject name=\"m\" position=\"0 0.05 0\"/><UniformMass vertexMass=\"2\"/>"
+        "<PlaneForceField normal=\"0 1 0\" d=\"0\" stiffness=\"4000\" damping=\"4000\"/></Node>");
+    Simulation sim(scene);
+    auto exec = executor(scheduler::Strategy::work_stealing, 2);
+    for (int i = 0; i < 20000; ++i) sim.step(*exec);
+    // m g / k = 2 * 10 / 4000 = 0.005 below the plane.
+    CHECK(state(scene, "m").position->at(0).y() == Approx(-0.005).epsilon(1e-3));
+    CHECK(std::abs(state(scene, "m").velocity->at(0).y()) < 1e-6);
+}
+
+TEST_CASE("a diverging simulation stops with an error naming the object and the step", "[sim][dynamics]") {
+    // A stiff spring with a huge time step explodes under explicit Euler.
+    Scene scene = build(
+        "<Node dt=\"1\" gravity=\"0 0 0\"><EulerExplicitSolver/>"
+        "<MechanicalObject name=\"m\" position=\"0 0 0  2 0 0\"/><UniformMass vertexMass=\"1\"/>"
+        "<SpringForceField spring=\"0 1 1000000 0 1\"/></Node>");
+    Simulation sim(scene);
+    auto exec = executor(scheduler::Strategy::serial, 1);
+    try {
+        for (int i = 0; i < 1000; ++i) sim.step(*exec);
+        FAIL("never diverged");
+    } catch (const io::SceneError& e) {
+        CHECK(e.element() == "<MechanicalObject name=\"m\">");
+        CHECK(e.message().find("diverged at step") != std::string::npos);
+    }
+}
+
+TEST_CASE("explicit dynamics give the same bits on every executor and strategy", "[sim][dynamics][determinism]") {
+    // A cloth-like grid of springs between many points, several blocks per state.
+    std::string pos, springs;
+    const int n = 24;
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+            pos += std::to_string(i * 0.1) + " 1 " + std::to_string(j * 0.1) + " ";
+            if (i + 1 < n) springs += std::to_string(j * n + i) + " " + std::to_string(j * n + i + 1) + " 500 1 0.1 ";
+            if (j + 1 < n) springs += std::to_string(j * n + i) + " " + std::to_string((j + 1) * n + i) + " 500 1 0.1 ";
+        }
+    const std::string text = "<Node dt=\"0.001\"><EulerExplicitSolver/><Node name=\"a\"><MechanicalObject position=\"" + pos +
+                             "\"/><UniformMass totalMass=\"1\"/><FixedProjectiveConstraint indices=\"0 23\"/>"
+                             "<SpringForceField spring=\"" + springs + "\"/>"
+                             "<PlaneForceField normal=\"0 1 0\" d=\"0.8\" stiffness=\"1000\"/></Node>"
+                             "<Node name=\"b\"><MechanicalObject position=\"" + pos +
+                             "\"/><UniformMass totalMass=\"2\"/><SpringForceField spring=\"" + springs + "\"/></Node></Node>";
+    const auto run = [&](scheduler::Strategy s, unsigned threads, runtime::Strategy gs, int steps = 50) {
+        Scene scene = build(text);
+        Simulation sim(scene, 64);  // 576 points: 9 blocks per per-point task
+        auto exec = executor(s, threads);
+        for (int i = 0; i < steps; ++i) sim.step(*exec, gs);
+        return sim.state_hash();
+    };
+    const std::uint64_t reference = run(scheduler::Strategy::serial, 1, runtime::Strategy::fine);
+    REQUIRE(reference != run(scheduler::Strategy::serial, 1, runtime::Strategy::fine, 0));  // things moved
+    for (const auto s : {scheduler::Strategy::work_stealing, scheduler::Strategy::work_stealing_locality,
+                         scheduler::Strategy::central_queue})
+        for (const unsigned t : {1u, 2u, 4u, 8u})
+            for (const auto gs : {runtime::Strategy::fine, runtime::Strategy::coarse, runtime::Strategy::static_partition,
+                                  runtime::Strategy::affinity}) {
+                INFO(scheduler::to_string(s) << "/" << t << " " << runtime::to_string(gs));
+                CHECK(run(s, t, gs) == reference);
+            }
+}

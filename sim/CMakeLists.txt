@@ -33,3 +33,14 @@ install(TARGETS settee_sim EXPORT settee-targets
     LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
     RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(DIRECTORY include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+
+# ---- the settee command ------------------------------------------------------------------------
+find_package(CLI11 CONFIG QUIET)
+if(CLI11_FOUND AND NOT WIN32)
+    add_executable(settee app/settee_main.cpp)
+    settee_target_defaults(settee)
+    target_link_libraries(settee PRIVATE settee::sim CLI11::CLI11)
+    install(TARGETS settee RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+else()
+    message(STATUS "settee: the settee command is skipped (needs CLI11, Debian: libcli11-dev)")
+endif()

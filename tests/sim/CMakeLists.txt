@@ -11,3 +11,15 @@ catch_discover_tests(settee-sim-tests
     TEST_SPEC "~[.]"
     TEST_PREFIX "sim."
     PROPERTIES TIMEOUT 120 LABELS "sim")
+
+# The settee command on our own default scene: runs, writes its states, and fails cleanly on a
+# missing scene.
+if(TARGET settee)
+    add_test(NAME sim.command.run_default_scene
+             COMMAND settee run "${PROJECT_SOURCE_DIR}/scenes/spring_chain.scn" --steps 200 --threads 2
+                     --state "${CMAKE_CURRENT_BINARY_DIR}/command-state")
+    set_tests_properties(sim.command.run_default_scene PROPERTIES
+        LABELS sim TIMEOUT 120 PASS_REGULAR_EXPRESSION "200 steps of 0.0005 s.*states: 1 files")
+    add_test(NAME sim.command.missing_scene_fails COMMAND settee run "${CMAKE_CURRENT_BINARY_DIR}/no-such-scene.scn")
+    set_tests_properties(sim.command.missing_scene_fails PROPERTIES LABELS sim TIMEOUT 60 WILL_FAIL TRUE)
+endif()

@@ -12,6 +12,8 @@
 #include "settee/sim/io/scene_builder.hpp"
 #include "settee/sim/mechanics/mechanical_state.hpp"
 #include "settee/sim/simulation/simulation.hpp"
+#include "settee/sim/simulation/state_recorder.hpp"
+#include "sim_test_data.hpp"
 
 using namespace settee;
 using namespace settee::sim;
@@ -145,4 +147,30 @@ TEST_CASE("explicit dynamics give the same bits on every executor and strategy",
                 INFO(scheduler::to_string(s) << "/" << t << " " << runtime::to_string(gs));
                 CHECK(run(s, t, gs) == reference);
             }
+}
+
+TEST_CASE("recorded states read back as the trajectory that was simulated", "[sim][dynamics][io]") {
+    settee::sim::test::ScratchDir dir;
+    Scene scene = build(
+        "<Node dt=\"0.01\" gravity=\"0 0 -10\"><EulerExplicitSolver/>"
+        "<Node name=\"body\"><MechanicalObject name=\"m\" position=\"0 0 5  1 0 5\"/><UniformMass totalMass=\"2\"/></Node>"
+        "<Node name=\"unsolved\"/></Node>");
+    Simulation sim(scene);
+    StateRecorder rec(scene, dir.path());
+    REQUIRE(rec.files().size() == 1);
+    CHECK(rec.files()[0].filename() == "0_m.txt");
+    auto exec = executor(scheduler::Strategy::work_stealing, 2);
+    for (int i = 0; i < 10; ++i) {
+        rec.record(sim.time());
+        sim.step(*exec);
+    }
+    const io::StateTrajectory t = io::read_state_file(rec.files()[0]);
+    REQUIRE(t.frames.size() == 10);
+    for (int n = 0; n < 10; ++n) {
+        // Recorded before step n, i.e. after n steps: z = 5 + h^2 g n (n + 1) / 2, v = n h g.
+        const double z = 5 - 0.001 * n * (n + 1) / 2.0;
+        CHECK(t.frames[n].time == Approx(0.01 * n));
+        CHECK(t.frames[n].x[2] == Approx(z).epsilon(1e-6));
+        CHECK(t.frames[n].v[2] == Approx(-0.1 * n).epsilon(1e-6).margin(1e-12));
+    }
 }

@@ -61,8 +61,9 @@ std::unique_ptr<Object> ObjectFactory::create(const CreationContext& c) const {
     }
     std::unique_ptr<Object> o = it->second(c);
     if (!o)
-        throw c.element.error("template '" + std::string(c.template_name.empty() ? "(from the node's state)" : c.template_name) +
-                              "' is not supported by " + cls);
+        throw c.element.error(c.template_name.empty()
+                                  ? "the template of the mechanical state in this node is not supported by " + cls
+                                  : "template '" + std::string(c.template_name) + "' is not supported by " + cls);
     return o;
 }
 

@@ -1,0 +1,174 @@
+// settee — the command line: run a scene, write its states, show its step graph.
+//
+//   settee run SCENE [--steps N] [--dt H] [--threads T] [--executor E] [--strategy S]
+//                    [--state DIR] [--state-every N] [--trace out.json] [--stats out.json]
+//   settee graph SCENE --dot step.dot
+//
+// Exit status 0 on success; 1 with a message naming file, line and element on a scene error,
+// a divergence or an I/O error (everything already written stays written).
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "settee/runtime/strategy.hpp"
+#include "settee/scheduler/scheduler.hpp"
+#include "settee/sim/components.hpp"
+#include "settee/sim/io/scene_builder.hpp"
+#include "settee/sim/simulation/simulation.hpp"
+#include "settee/sim/simulation/state_recorder.hpp"
+
+namespace {
+
+using namespace settee;
+using Clock = std::chrono::steady_clock;
+
+struct Common {
+    std::string scene;
+    std::vector<std::string> data_path;
+};
+
+sim::Scene load(const Common& c, const sim::io::DataPath& roots) {
+    const sim::io::SceneDocument doc = sim::io::read_scene_file(c.scene, roots);
+    sim::Scene scene = sim::io::build_scene(doc, sim::default_factory(), roots);
+    for (const sim::io::Diagnostic& w : scene.warnings()) std::cerr << "warning: " << w.to_string() << '\n';
+    return scene;
+}
+
+sim::io::DataPath roots_of(const Common& c) {
+    std::vector<std::filesystem::path> extra;
+    for (const std::string& p : c.data_path)
+        for (auto& q : sim::io::DataPath::split(p)) extra.push_back(std::move(q));
+    return sim::io::DataPath::from_environment(std::move(extra));
+}
+
+void progress(std::uint64_t done, std::uint64_t total, double elapsed_s) {
+    const int width = 40;
+    const int filled = total ? static_cast<int>(width * done / total) : width;
+    std::fprintf(stderr, "\r[%.*s%*s] %llu/%llu steps  %.0f steps/s", filled,
+                 "########################################", width - filled, "",
+                 static_cast<unsigned long long>(done), static_cast<unsigned long long>(total),
+                 elapsed_s > 0 ? static_cast<double>(done) / elapsed_s : 0.0);
+    if (done == total) std::fputc('\n', stderr);
+}
+
+int run(const Common& c, std::uint64_t steps, double dt, unsigned threads, const std::string& executor,
+        const std::string& strategy, const std::string& state_dir, std::uint64_t state_every, const std::string& trace,
+        const std::string& stats) {
+    const auto t0 = Clock::now();
+    sim::Scene scene = load(c, roots_of(c));
+    if (dt > 0) scene.dt = dt;
+    sim::Simulation simulation(scene);
+    const auto t1 = Clock::now();
+
+    scheduler::Options o;
+    o.strategy = scheduler::parse_strategy(executor);
+    o.threads = threads;
+    std::unique_ptr<scheduler::Executor> exec = scheduler::make_executor(o);
+    runtime::RunOptions ro;
+    ro.strategy = runtime::parse_strategy(strategy);
+
+    std::unique_ptr<sim::StateRecorder> recorder;
+    if (!state_dir.empty()) recorder = std::make_unique<sim::StateRecorder>(scene, state_dir);
+    const bool tty = isatty(STDERR_FILENO) != 0;
+    const auto start = Clock::now();
+    double stepping_s = 0;
+    for (std::uint64_t i = 0; i < steps; ++i) {
+        if (recorder && i % state_every == 0) recorder->record(simulation.time());
+        const bool last = i + 1 == steps;
+        ro.trace = last && !trace.empty();
+        ro.stats = last && !stats.empty();
+        const auto s0 = Clock::now();
+        simulation.step(*exec, ro);
+        stepping_s += std::chrono::duration<double>(Clock::now() - s0).count();
+        if (tty && (i % 16 == 0 || last))
+            progress(i + 1, steps, std::chrono::duration<double>(Clock::now() - start).count());
+    }
+    const double build_s = std::chrono::duration<double>(t1 - t0).count();
+    const runtime::CompiledGraph& g = simulation.step_graph();
+    std::cout << "settee: " << c.scene << ": " << steps << " steps of " << scene.dt << " s on " << exec->concurrency()
+              << " threads (" << executor << ", " << strategy << ")\n"
+              << "  " << (stepping_s > 0 ? static_cast<double>(steps) / stepping_s : 0.0) << " steps/s, "
+              << g.task_count() << " tasks and " << g.edge_count() << " edges per step, " << simulation.recompiles()
+              << " recompiles\n"
+              << "  time: load + build " << build_s * 1e3 << " ms, stepping " << stepping_s * 1e3 << " ms\n"
+              << "  simulated time " << simulation.time() << " s, state hash " << std::hex << simulation.state_hash()
+              << std::dec << '\n';
+    if (recorder)
+        std::cout << "  states: " << recorder->files().size() << " files in " << state_dir << '\n';
+    if (!trace.empty()) {
+        std::ofstream out(trace);
+        simulation.step_graph().write_chrome_trace(out);
+        if (!out) throw std::runtime_error("cannot write " + trace);
+        std::cout << "  trace of the last step: " << trace << '\n';
+    }
+    if (!stats.empty()) {
+        const runtime::RunStats& rs = simulation.step_graph().last_run_stats();
+        std::ofstream out(stats);
+        out << "{\"scene\":\"" << c.scene << "\",\"steps\":" << steps << ",\"threads\":" << exec->concurrency()
+            << ",\"tasks_per_step\":" << g.task_count() << ",\"edges_per_step\":" << g.edge_count()
+            << ",\"steps_per_s\":" << (stepping_s > 0 ? static_cast<double>(steps) / stepping_s : 0.0)
+            << ",\"last_step_wall_ns\":" << rs.wall_ns << ",\"recompiles\":" << simulation.recompiles() << "}\n";
+        if (!out) throw std::runtime_error("cannot write " + stats);
+        std::cout << "  statistics: " << stats << '\n';
+    }
+    return 0;
+}
+
+int graph(const Common& c, const std::string& dot) {
+    sim::Scene scene = load(c, roots_of(c));
+    sim::Simulation simulation(scene);
+    std::ofstream out(dot);
+    simulation.step_graph().write_dot(out);
+    if (!out) throw std::runtime_error("cannot write " + dot);
+    std::cout << "settee: step graph of " << c.scene << ": " << simulation.step_graph().task_count() << " tasks, "
+              << simulation.step_graph().edge_count() << " edges -> " << dot << '\n';
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"settee: SOFA-style simulation of deformable objects on a task-graph runtime"};
+    app.require_subcommand(1);
+    Common common;
+    const auto add_common = [&](CLI::App* sub) {
+        sub->add_option("scene", common.scene, "Scene file (.scn)")->required();
+        sub->add_option("--data-path", common.data_path,
+                        "Data roots for relative file names, ':'-separated, before SETTEE_DATA_PATH");
+    };
+    CLI::App* run_cmd = app.add_subcommand("run", "Simulate a scene");
+    add_common(run_cmd);
+    std::uint64_t steps = 100, state_every = 1;
+    double dt = 0;
+    unsigned threads = 0;
+    std::string executor = "ws", strategy = "fine", state_dir, trace, stats;
+    run_cmd->add_option("--steps", steps, "Steps to run")->capture_default_str();
+    run_cmd->add_option("--dt", dt, "Time step (default: the scene's)");
+    run_cmd->add_option("--threads", threads, "Threads, the calling one included (0: one per core)");
+    run_cmd->add_option("--executor", executor, "ws, ws-locality, central, serial")->capture_default_str();
+    run_cmd->add_option("--strategy", strategy, "Graph strategy: fine, coarse, static, affinity")->capture_default_str();
+    run_cmd->add_option("--state", state_dir, "Write SOFA-format state files into this folder");
+    run_cmd->add_option("--state-every", state_every, "Write states every N steps")->check(CLI::PositiveNumber);
+    run_cmd->add_option("--trace", trace, "Chrome trace of the last step");
+    run_cmd->add_option("--stats", stats, "JSON statistics of the run");
+    CLI::App* graph_cmd = app.add_subcommand("graph", "Write the step graph of a scene");
+    add_common(graph_cmd);
+    std::string dot;
+    graph_cmd->add_option("--dot", dot, "Graphviz file to write")->required();
+    CLI11_PARSE(app, argc, argv);
+    try {
+        if (*run_cmd) return run(common, steps, dt, threads, executor, strategy, state_dir, state_every, trace, stats);
+        return graph(common, dot);
+    } catch (const std::exception& e) {
+        std::cerr << "settee: error: " << e.what() << '\n';
+        return 1;
+    }
+}

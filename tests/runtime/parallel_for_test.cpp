@@ -127,8 +127,8 @@ TEST_CASE("the blocks of a parallel_for run at the same time on a pool", "[concu
             const int now = running.fetch_add(1) + 1;
             for (int m = most.load(); now > m && !most.compare_exchange_weak(m, now);) {
             }
-            volatile int x = 0;  // long enough for the helpers to start
-            for (int k = 0; k < 200000; ++k) x = x + k;
+            volatile unsigned x = 0;  // long enough for the helpers to start
+            for (unsigned k = 0; k < 200000; ++k) x = x + k;
             running.fetch_sub(1);
         });
     });

@@ -60,6 +60,10 @@ struct RunState {
     bool record_worker = false;
     bool affinity = false;
     RunParams params;
+    /// The graph whose bindings TaskContext::data reads: this one, or for a sub-graph body run
+    /// inside a task of a graph on the same buffer table, that graph's (the body has no way to
+    /// be bound on its own once a loop owns it).
+    CompiledData* bindings = nullptr;
 
     /// Completion units outstanding (sink nodes or task lists). Written by every finishing
     /// unit: on its own cache line.
@@ -158,7 +162,9 @@ struct CompiledData {
     CallableArena arena;
     TaskTable tasks;
     std::vector<double> cost;  ///< per task; empty: every cost is 1
-    std::vector<BufferInfo> buffers;
+    /// The buffer table the graph was built against (shared with its root and sub-graphs);
+    /// null for a default-constructed graph.
+    std::shared_ptr<const BufferTable> table;
     /// Per buffer when some buffer is typed (else empty), and the typed ones, checked at run
     /// start (CompiledGraph::bind).
     std::vector<Binding> bindings;

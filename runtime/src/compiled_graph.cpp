@@ -2,6 +2,7 @@
 #include "settee/runtime/compiled_graph.hpp"
 
 #include <chrono>
+#include <span>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -75,7 +76,7 @@ void CompiledGraph::prepare(Strategy strategy, unsigned workers) {
     }
 }
 
-void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& options) {
+void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& options, CompiledData* parent) {
     if (!d_) throw std::logic_error("CompiledGraph::run: moved-from graph");
     CompiledData& d = *d_;
     if (d.running.exchange(true))
@@ -85,13 +86,17 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
         ~Guard() { running.store(false); }
     } guard{d.running};
     if (d.size() == 0) return;
-    for (const std::uint32_t b : d.typed_buffers) {
+    // A sub-graph body inside a run of a graph on its table: that run checked the bindings.
+    CompiledData* const bindings = parent != nullptr && parent->table != nullptr && parent->table == d.table ? parent : &d;
+    const std::span<const std::uint32_t> typed =
+        bindings == &d ? std::span<const std::uint32_t>(d.typed_buffers) : std::span<const std::uint32_t>();
+    for (const std::uint32_t b : typed) {
         const detail::Binding& x = d.bindings[b];
         if (x.data == nullptr)
-            throw std::logic_error("CompiledGraph::run: buffer '" + d.buffers[b].name + "' of graph '" + d.name +
+            throw std::logic_error("CompiledGraph::run: buffer '" + d.table->buffers[b].name + "' of graph '" + d.name +
                                    "' is not bound (CompiledGraph::bind)");
         if (x.still != nullptr && !x.still(x.container, x.data, x.size))
-            throw std::logic_error("CompiledGraph::run: the container bound to buffer '" + d.buffers[b].name +
+            throw std::logic_error("CompiledGraph::run: the container bound to buffer '" + d.table->buffers[b].name +
                                    "' of graph '" + d.name +
                                    "' holds other storage since bind() (reallocated or resized): bind it again");
     }
@@ -122,6 +127,7 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
     run.affinity = options.strategy == Strategy::affinity;
     run.record_worker = record_worker;
     run.params = options.params;
+    run.bindings = bindings;
     run.cancelled.store(false, std::memory_order_relaxed);  // relaxed: published by the submits below
     run.failed.store(false, std::memory_order_relaxed);     // relaxed: as above
     run.error = nullptr;
@@ -182,10 +188,11 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
 namespace {
 
 detail::Binding& typed_binding(CompiledData& d, const DataHandle& h, const char* what) {
-    if (!h.valid() || h.buffer().value >= d.buffers.size())
-        throw std::invalid_argument(std::string(what) + ": handle of no buffer of graph '" + d.name + "'");
+    if (!h.valid() || d.table == nullptr || h.table_tag() != d.table->tag() || h.buffer().value >= d.table->buffers.size())
+        throw std::invalid_argument(std::string(what) + ": handle of no buffer of graph '" + d.name +
+                                    "' (of another graph, or kept across its compile)");
     if (d.bindings.empty() || d.bindings[h.buffer().value].type == nullptr)
-        throw std::invalid_argument(std::string(what) + ": buffer '" + d.buffers[h.buffer().value].name +
+        throw std::invalid_argument(std::string(what) + ": buffer '" + d.table->buffers[h.buffer().value].name +
                                     "' of graph '" + d.name + "' has no element type (declare it with Graph::buffer<T>)");
     return d.bindings[h.buffer().value];
 }
@@ -198,7 +205,7 @@ void CompiledGraph::bind_impl(const DataHandle& buffer, const std::type_info& ty
     if (!d_) throw std::logic_error("CompiledGraph::bind: moved-from graph");
     CompiledData& d = *d_;
     detail::Binding& b = typed_binding(d, buffer, "CompiledGraph::bind");
-    const detail::BufferInfo& info = d.buffers[buffer.buffer().value];
+    const detail::BufferInfo& info = d.table->buffers[buffer.buffer().value];
     if (d.running.load()) throw std::logic_error("CompiledGraph::bind: graph '" + d.name + "' is running");
     if (*b.type != type)
         throw std::invalid_argument("CompiledGraph::bind: buffer '" + info.name + "' holds " + type_name(*b.type) +
@@ -270,8 +277,9 @@ std::span<const AccessRecord> CompiledGraph::accesses(TaskId t) const {
 }
 
 std::string_view CompiledGraph::buffer_name(BufferId b) const {
-    if (b.value >= d_->buffers.size()) throw std::out_of_range("CompiledGraph::buffer_name: no such buffer");
-    return d_->buffers[b.value].name;
+    if (!d_->table || b.value >= d_->table->buffers.size())
+        throw std::out_of_range("CompiledGraph::buffer_name: no such buffer");
+    return d_->table->buffers[b.value].name;
 }
 
 std::span<const std::uint32_t> CompiledGraph::topological_order() const noexcept { return d_->topo; }
@@ -351,24 +359,24 @@ void TaskContext::run(CompiledGraph& graph, RunParams params) const {
     options.strategy = run_->strategy;
     options.trace = run_->trace && graph.has_trace();
     options.params = params;
-    graph.run_impl(*run_->exec, options);
+    graph.run_impl(*run_->exec, options, run_->bindings);
 }
 
 const RunParams& TaskContext::run_params() const noexcept { return run_->params; }
 
 const detail::Binding& TaskContext::binding(const DataHandle& h) const {
-    CompiledData& d = *run_->graph;
+    CompiledData& d = *run_->bindings;
     const detail::Binding& b = typed_binding(d, h, "TaskContext::data");
     if (h.end() > b.size)
-        throw std::out_of_range("TaskContext::data: range beyond the end of buffer '" + d.buffers[h.buffer().value].name +
+        throw std::out_of_range("TaskContext::data: range beyond the end of buffer '" + d.table->buffers[h.buffer().value].name +
                                 "'");
     return b;
 }
 
 void TaskContext::throw_bad_data(const DataHandle& h, const std::type_info& wanted) const {
-    CompiledData& d = *run_->graph;
+    CompiledData& d = *run_->bindings;
     const detail::Binding& b = d.bindings[h.buffer().value];
-    const std::string& name = d.buffers[h.buffer().value].name;
+    const std::string& name = d.table->buffers[h.buffer().value].name;
     if (*b.type != wanted)
         throw std::invalid_argument("TaskContext::data: buffer '" + name + "' holds " + type_name(*b.type) + ", not " +
                                     type_name(wanted));

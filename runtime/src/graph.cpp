@@ -18,6 +18,7 @@
 #include "settee/runtime/graph.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <limits>
 #include <numeric>
 #include <stdexcept>
@@ -34,15 +35,64 @@ using detail::kNone;
 
 // ---- TaskBuilder -----------------------------------------------------------------------------
 
+namespace {
+
+std::string buffer_label(const detail::BufferTable* table, std::uint32_t b) {
+    if (table != nullptr && b < table->buffers.size()) return "'" + table->buffers[b].name + "'";
+    return "#" + std::to_string(b);
+}
+
+/// Why `h` is not a handle of `g`'s current table (the caller checked that it is not).
+[[noreturn]] void throw_bad_handle(const detail::GraphData& g, const DataHandle& h, const char* where) {
+    const detail::BufferTable& table = *g.table;
+    const std::string in = "graph '" + g.name + "'";
+    const std::uint32_t b = h.buffer().value;
+    std::string msg = std::string(where) + ": ";
+    if (!h.valid()) {
+        msg += "invalid (default-constructed) handle in " + in;
+    } else if (h.table_tag() == table.tag()) {
+        msg += "handle of no buffer of " + in + " (buffer #" + std::to_string(b) + ")";
+    } else if (h.table_tag() == 0) {
+        msg += "handle of no graph (buffer #" + std::to_string(b) + ", made by the DataHandle constructor) used in " + in;
+    } else {
+        // Distance from the seed: the generation that made the handle, if it came from this root.
+        const std::uint32_t gen = h.table_tag() - table.seed;
+        if (gen >= 1 && gen < table.generation) {
+            const detail::BufferTable* prev = table.previous.get();
+            msg += "handle of buffer " + buffer_label(prev != nullptr && prev->generation == gen ? prev : nullptr, b) +
+                   " kept across compile() of " + in + " (it is from compile " + std::to_string(gen) +
+                   ", the graph is at " + std::to_string(table.generation) +
+                   "); compile() hands the buffers over, declare them again";
+        } else if (gen > table.generation && gen - table.generation < (1u << 16)) {
+            msg += "handle of buffer #" + std::to_string(b) + " from a later compile of the root of " + in +
+                   ", a sub-graph made before that compile";
+        } else {
+            msg += "handle of buffer #" + std::to_string(b) + " of another graph used in " + in;
+            if (b < table.buffers.size()) msg += " (whose buffer #" + std::to_string(b) + " is " + buffer_label(&table, b) + ")";
+        }
+    }
+    throw std::invalid_argument(msg);
+}
+
+}  // namespace
+
 TaskBuilder& TaskBuilder::access(const DataHandle& h, Access a, AccumulateOrder order) {
     detail::GraphData& g = *graph_->d_;
-    if (!h.valid() || h.buffer().value >= g.buffers.size())
-        throw std::invalid_argument("TaskBuilder::access: handle of no buffer of graph '" + g.name + "'");
-    detail::BufferInfo& b = g.buffers[h.buffer().value];
-    if (h.end() > b.size)
-        throw std::out_of_range("TaskBuilder::access: range beyond the end of buffer '" + b.name + "'");
-    ++b.accesses;
-    b.elements_only &= h.end() - h.begin() == 1;
+    // One compare for the tag (graph and generation), one for the id (an invalid handle's is
+    // out of range); the table is looked at only for a buffer this graph has not used yet.
+    if (h.table_tag() != g.tag || h.buffer().value >= g.uses.size()) [[unlikely]] {
+        const detail::BufferTable& table = *g.table;
+        if (h.table_tag() != g.tag || h.buffer().value >= table.buffers.size())
+            throw_bad_handle(g, h, "TaskBuilder::access");
+        // A buffer declared by another graph of the table (a sub-graph, the root).
+        for (std::size_t b = g.uses.size(); b < table.buffers.size(); ++b) g.uses.push_back({table.buffers[b].size});
+    }
+    detail::BufferUse& u = g.uses[h.buffer().value];
+    if (h.end() > u.size) [[unlikely]]
+        throw std::out_of_range("TaskBuilder::access: range beyond the end of buffer '" +
+                                g.table->buffers[h.buffer().value].name + "' of graph '" + g.name + "'");
+    ++u.accesses;
+    u.elements_only &= h.end() - h.begin() == 1;
     if (!g.accesses.empty() && g.accesses.back().task > id_.value) g.accesses_sorted = false;
     g.accesses.push_back({id_.value, h.buffer().value, h.begin(), h.end(), a, order});
     return *this;
@@ -96,25 +146,53 @@ TaskBuilder& TaskBuilder::cost(double estimate) {
 
 // ---- Graph -----------------------------------------------------------------------------------
 
-Graph::Graph(std::string_view name) : d_(std::make_unique<detail::GraphData>()) { d_->name = name; }
+std::uint32_t detail::make_table_seed(const void* address) noexcept {
+    // splitmix64 of the address and the clock: see graph_data.hpp for what this buys.
+    std::uint64_t z = reinterpret_cast<std::uintptr_t>(address) ^
+                      static_cast<std::uint64_t>(std::chrono::steady_clock::now().time_since_epoch().count());
+    z += 0x9e3779b97f4a7c15ull;
+    z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
+    z = (z ^ (z >> 27)) * 0x94d049bb133111ebull;
+    z ^= z >> 31;
+    auto seed = static_cast<std::uint32_t>(z ^ (z >> 32));
+    if (seed + 1 == 0) seed = 1;  // generation 1 never has tag 0, the tag of no graph
+    return seed;
+}
+
+Graph::Graph(std::string_view name) : d_(std::make_unique<detail::GraphData>()) {
+    d_->name = name;
+    d_->table = std::make_shared<detail::BufferTable>();
+    d_->table->seed = detail::make_table_seed(d_.get());
+    d_->tag = d_->table->tag();
+}
 Graph::~Graph() = default;
 Graph::Graph(Graph&&) noexcept = default;
 Graph& Graph::operator=(Graph&&) noexcept = default;
 
 DataHandle Graph::buffer(std::string_view name, std::uint64_t size) {
     if (size == 0) throw std::invalid_argument("Graph::buffer: empty buffer '" + std::string(name) + "'");
-    if (d_->buffers.size() >= std::numeric_limits<std::uint32_t>::max() - 1)
+    detail::BufferTable& table = *d_->table;
+    if (table.buffers.size() >= std::numeric_limits<std::uint32_t>::max() - 1)
         throw std::length_error("Graph::buffer: too many buffers");
-    const BufferId id{static_cast<std::uint32_t>(d_->buffers.size())};
-    d_->buffers.push_back({std::string(name), size});
-    return DataHandle(id, 0, size);
+    const BufferId id{static_cast<std::uint32_t>(table.buffers.size())};
+    table.buffers.push_back({std::string(name), size});
+    if (d_->uses.size() == id.value) d_->uses.push_back({size});
+    return DataHandle(id, table.tag(), 0, size);
+}
+
+Graph Graph::subgraph(std::string_view name) const {
+    Graph sub(name);
+    sub.d_->table = d_->table;
+    sub.d_->tag = d_->tag;
+    sub.d_->owns_table = false;
+    return sub;
 }
 
 DataHandle Graph::typed_buffer(std::string_view name, std::uint64_t size, const std::type_info& type) {
     if (size == DataHandle::kUnbounded)
         throw std::invalid_argument("Graph::buffer<T>: typed buffer '" + std::string(name) + "' needs a size");
     const DataHandle h = buffer(name, size);
-    d_->buffers.back().type = &type;
+    d_->table->buffers.back().type = &type;
     return h;
 }
 
@@ -205,7 +283,168 @@ void sort_small(std::uint32_t* b, std::uint32_t* e) {
     throw CycleError(msg, std::move(ids), std::move(names));
 }
 
+// ---- sub-graph summaries ------------------------------------------------------------------
+
+/// What an access does to a range, as separate effects: a summary covers an access when it
+/// has every effect of it. read_write = read + write.
+enum Effect : std::uint8_t { kRead = 1, kWrite = 2, kAccumulate = 4 };
+
+std::uint8_t effects_of(Access a) noexcept {
+    switch (a) {
+        case Access::read: return kRead;
+        case Access::write: return kWrite;
+        case Access::read_write: return kRead | kWrite;
+        case Access::accumulate: return kAccumulate;
+    }
+    return 0;
+}
+
+/// Effects a summary access covers: read_write also covers an accumulate (it orders against
+/// everything an accumulate orders against, and more).
+std::uint8_t covers_of(Access a) noexcept { return a == Access::read_write ? kRead | kWrite | kAccumulate : effects_of(a); }
+
+struct SummaryPiece {
+    std::uint32_t buffer;
+    std::uint64_t begin, end;
+    Access access;
+    AccumulateOrder order;
+};
+
+/// The union of `body`'s accesses: per buffer, the elementary ranges between access bounds,
+/// each with the access its effects add up to, adjacent equal ones merged.
+std::vector<SummaryPiece> union_of(const std::vector<AccessRecord>& body) {
+    struct Event {
+        std::uint32_t buffer;
+        std::uint64_t pos;
+        std::int32_t delta;
+        std::uint8_t kind;  ///< 0 read, 1 write, 2 deterministic accumulate, 3 relaxed accumulate
+    };
+    std::vector<Event> events;
+    events.reserve(body.size() * 4);
+    for (const AccessRecord& a : body) {
+        const std::uint32_t b = a.handle.buffer().value;
+        auto add = [&](std::uint8_t kind) {
+            events.push_back({b, a.handle.begin(), +1, kind});
+            events.push_back({b, a.handle.end(), -1, kind});
+        };
+        const std::uint8_t e = effects_of(a.access);
+        if (e & kRead) add(0);
+        if (e & kWrite) add(1);
+        if (e & kAccumulate) add(a.order == AccumulateOrder::deterministic ? 2 : 3);
+    }
+    std::sort(events.begin(), events.end(),
+              [](const Event& x, const Event& y) { return x.buffer != y.buffer ? x.buffer < y.buffer : x.pos < y.pos; });
+    std::vector<SummaryPiece> out;
+    std::int32_t count[4] = {0, 0, 0, 0};
+    for (std::size_t i = 0; i < events.size();) {
+        const std::uint32_t b = events[i].buffer;
+        const std::uint64_t pos = events[i].pos;
+        for (; i < events.size() && events[i].buffer == b && events[i].pos == pos; ++i)
+            count[events[i].kind] += events[i].delta;
+        if (i == events.size() || events[i].buffer != b) continue;  // past the buffer's last range
+        const bool r = count[0] > 0, w = count[1] > 0, ad = count[2] > 0, ar = count[3] > 0;
+        if (!r && !w && !ad && !ar) continue;  // a gap
+        SummaryPiece p{b, pos, events[i].pos, Access::read, AccumulateOrder::deterministic};
+        if ((ad || ar) && !r && !w) {
+            p.access = Access::accumulate;
+            p.order = ad ? AccumulateOrder::deterministic : AccumulateOrder::relaxed;
+        } else if ((r && w) || ad || ar) {
+            p.access = Access::read_write;
+        } else {
+            p.access = r ? Access::read : Access::write;
+        }
+        if (!out.empty() && out.back().buffer == p.buffer && out.back().end == p.begin &&
+            out.back().access == p.access && out.back().order == p.order)
+            out.back().end = p.end;
+        else
+            out.push_back(p);
+    }
+    return out;
+}
+
+/// Throws unless every access of each checked body is covered by its task's accesses.
+void check_summaries(const detail::GraphData& g, const detail::TaskTable& tasks) {
+    for (const detail::CheckedBody& cb : g.checked_bodies) {
+        const auto& body = *static_cast<const detail::CompiledData*>(cb.body);
+        auto [first, last] = std::equal_range(
+            g.accesses.begin(), g.accesses.end(), detail::BuildAccess{cb.task},
+            [](const detail::BuildAccess& x, const detail::BuildAccess& y) { return x.task < y.task; });
+        std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges;
+        for (std::uint32_t bt = 0; bt < body.size(); ++bt) {
+            for (std::uint32_t k = body.access_off.empty() ? 0 : body.access_off[bt];
+                 !body.access_off.empty() && k < body.access_off[bt + 1]; ++k) {
+                const AccessRecord& a = body.accesses[k];
+                const std::uint32_t b = a.handle.buffer().value;
+                for (const std::uint8_t effect : {kRead, kWrite, kAccumulate}) {
+                    if ((effects_of(a.access) & effect) == 0) continue;
+                    ranges.clear();
+                    for (auto it = first; it != last; ++it)
+                        if (it->buffer == b && (covers_of(it->access) & effect) != 0) ranges.emplace_back(it->begin, it->end);
+                    std::sort(ranges.begin(), ranges.end());
+                    std::uint64_t covered = a.handle.begin();
+                    for (const auto& r : ranges) {
+                        if (r.first > covered) break;
+                        covered = std::max(covered, r.second);
+                        if (covered >= a.handle.end()) break;
+                    }
+                    if (covered >= a.handle.end()) continue;
+                    const detail::BufferInfo& info = g.table->buffers[b];
+                    const char* what = effect == kRead ? "reads" : effect == kWrite ? "writes" : "accumulates into";
+                    const char* need = effect == kRead ? "read or read_write" : effect == kWrite ? "write or read_write"
+                                                                                            : "accumulate or read_write";
+                    std::string range;
+                    if (a.handle.begin() != 0 || a.handle.end() != info.size)
+                        range = " [" + std::to_string(a.handle.begin()) + ", " + std::to_string(a.handle.end()) + ")";
+                    throw std::invalid_argument(
+                        "Graph::compile: the accesses of task '" + std::string(tasks.name(cb.task)) + "' of graph '" +
+                        g.name + "' do not cover its body '" + body.name + "': task '" +
+                        std::string(body.tasks.name(bt)) + "' " + what + " buffer '" + info.name + "'" + range +
+                        " (from element " + std::to_string(covered) + " on, no " + need + " of the task covers it)");
+                }
+            }
+        }
+    }
+}
+
 }  // namespace
+
+TaskBuilder Graph::emit(std::string_view name, Graph&& sub) {
+    CompiledGraph compiled = compile_body(name, std::move(sub));
+    const detail::CompiledData* data = body_data(compiled);
+    TaskBuilder t = emit(name, [g = std::move(compiled)](TaskContext& ctx) mutable { ctx.run(g); }).category("graph");
+    derive_accesses(t, data);
+    return t;
+}
+
+CompiledGraph Graph::compile_body(std::string_view task, Graph&& body) {
+    if (body.d_ == nullptr || body.d_->table != d_->table)
+        throw std::invalid_argument("Graph: the body of task '" + std::string(task) + "' of graph '" + d_->name +
+                                    "' does not share its buffers; make it with Graph::subgraph()");
+    if (body.d_.get() == d_.get()) throw std::invalid_argument("Graph: task '" + std::string(task) + "' has its own graph as body");
+    return body.compile();
+}
+
+void Graph::derive_accesses(TaskBuilder t, const detail::CompiledData* body) {
+    const std::uint32_t tag = d_->tag;
+    for (const SummaryPiece& p : union_of(body->accesses))
+        t.access(DataHandle(BufferId{p.buffer}, tag, p.begin, p.end), p.access, p.order);
+}
+
+const detail::CompiledData* Graph::checked_body(const CompiledGraph& body, std::string_view task) const {
+    const detail::CompiledData* data = body_data(body);
+    if (data == nullptr) throw std::invalid_argument("Graph: the body of task '" + std::string(task) + "' is a moved-from graph");
+    if (data->accesses.empty()) return nullptr;  // nothing the task's accesses must cover
+    if (data->table.get() != d_->table.get())
+        throw std::invalid_argument("Graph: the body '" + data->name + "' of task '" + std::string(task) + "' of graph '" +
+                                    d_->name +
+                                    "' annotates buffers of another graph (or of an earlier compile of this one), so "
+                                    "its accesses cannot be checked; build it with Graph::subgraph()");
+    return data;
+}
+
+void Graph::check_later(TaskBuilder t, const detail::CompiledData* body) {
+    if (body != nullptr) d_->checked_bodies.push_back({t.id().value, body});
+}
 
 CompiledGraph Graph::compile(const CompileOptions& options) {
     detail::GraphData& g = *d_;
@@ -217,12 +456,16 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     if (!g.accesses_sorted)
         std::stable_sort(g.accesses.begin(), g.accesses.end(),
                          [](const detail::BuildAccess& a, const detail::BuildAccess& b) { return a.task < b.task; });
+    check_summaries(g, tasks_);
+    const std::uint32_t tag = g.tag;
     EdgeList inferred;
     std::vector<std::uint32_t> exclusion_rep;
     if (!g.accesses.empty()) {
-        detail::DependencyInference inference(n, static_cast<std::uint32_t>(g.buffers.size()), g.accesses.size());
-        for (std::uint32_t b = 0; b < g.buffers.size(); ++b)
-            inference.plan_buffer(b, g.buffers[b].size, g.buffers[b].accesses, g.buffers[b].elements_only);
+        const std::vector<detail::BufferInfo>& buffers = g.table->buffers;
+        detail::DependencyInference inference(n, static_cast<std::uint32_t>(buffers.size()), g.accesses.size());
+        for (std::uint32_t b = 0; b < g.uses.size(); ++b)
+            if (g.uses[b].accesses != 0)
+                inference.plan_buffer(b, buffers[b].size, g.uses[b].accesses, g.uses[b].elements_only);
         // One pass over the accesses (tens of bytes each, so a pass is a stream through memory):
         // inference, and the compiled access table with its per-task offsets.
         c.access_off.assign(n + 1, 0);
@@ -235,7 +478,7 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
             }
             inference.access(a.buffer, a.begin, a.end, a.access, a.order);
             ++c.access_off[a.task + 1];
-            c.accesses.push_back({DataHandle(BufferId{a.buffer}, a.begin, a.end), a.access, a.order});
+            c.accesses.push_back({DataHandle(BufferId{a.buffer}, tag, a.begin, a.end), a.access, a.order});
         }
         prefix_sum(c.access_off);
         inferred = std::move(inference.edges());
@@ -392,11 +635,12 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
 
     // Move the tables over.
     c.name = g.name;
-    c.buffers = std::move(g.buffers);
-    for (std::uint32_t b = 0; b < c.buffers.size(); ++b)
-        if (c.buffers[b].type != nullptr) {
-            if (c.bindings.empty()) c.bindings.resize(c.buffers.size());
-            c.bindings[b].type = c.buffers[b].type;
+    c.table = g.table;
+    const std::vector<detail::BufferInfo>& table_buffers = g.table->buffers;
+    for (std::uint32_t b = 0; b < table_buffers.size(); ++b)
+        if (table_buffers[b].type != nullptr) {
+            if (c.bindings.empty()) c.bindings.resize(table_buffers.size());
+            c.bindings[b].type = table_buffers[b].type;
             c.typed_buffers.push_back(b);
         }
     c.cost = std::move(tasks_.cost);  // empty: every cost is 1
@@ -408,10 +652,25 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     c.compute_paths();
     c.build_fine_plan();
 
-    // Leave the builder empty and reusable.
-    const std::string name = g.name;
+    // Leave the builder empty and reusable. A root starts a new buffer table (its handles are
+    // stale from here on); a sub-graph keeps sharing its root's.
+    std::shared_ptr<detail::BufferTable> table = std::move(g.table);
+    const bool owns_table = g.owns_table;
+    std::string name = std::move(g.name);
     *d_ = detail::GraphData{};
-    d_->name = name;
+    d_->name = std::move(name);
+    d_->owns_table = owns_table;
+    if (owns_table) {
+        auto fresh = std::make_shared<detail::BufferTable>();
+        fresh->seed = table->seed;
+        fresh->generation = table->generation + 1;
+        table->previous.reset();  // keep one generation back, not a chain
+        fresh->previous = std::move(table);
+        d_->table = std::move(fresh);
+    } else {
+        d_->table = std::move(table);
+    }
+    d_->tag = d_->table->tag();
     tasks_ = detail::TaskTable{};
     arena_.clear();
     return CompiledGraph(std::move(out));

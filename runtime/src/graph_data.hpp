@@ -1,11 +1,26 @@
 // runtime/src/graph_data.hpp — what a Graph records while tasks are emitted, besides the task
-// columns (detail/task_table.hpp).
+// columns (detail/task_table.hpp), and the buffer table it shares with its sub-graphs.
 //
 // Accesses are appended as they are annotated and ordered by task at compile time; explicit
 // edges are kept as pairs.
+//
+// Buffer tables and handle tags. A BufferTable holds the names and sizes of the buffers
+// declared between two compiles of one root Graph; its sub-graphs (Graph::subgraph) share it,
+// so a buffer has one id inside a loop body and outside. compile() of the root gives the table
+// to the CompiledGraph and starts a new one (generation + 1). Every handle carries its table's
+// tag = seed + generation (mod 2^32), and an annotation accepts only handles of its own tag:
+//   - a handle kept across a compile of the same graph differs from the current tag by the
+//     number of compiles since (never zero before 2^32 compiles): always caught, and told
+//     apart from a foreign handle (its distance to the seed is an earlier generation);
+//   - a handle of another graph: the seed is hashed from the address of the graph's state and
+//     the clock at construction, so two graphs' tags coincide with probability about 2^-32 per
+//     pair. That is a debugging aid's miss rate, bought without any global counter or registry
+//     (house style: no global mutable state) and without growing the handle past 24 bytes (the
+//     tag sits in padding). A guaranteed check would need a process-wide id source.
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <typeinfo>
 #include <utility>
@@ -29,18 +44,53 @@ struct BuildAccess {
 struct BufferInfo {
     std::string name;
     std::uint64_t size = 0;
-    std::size_t accesses = 0;   ///< annotations of this buffer (sizes the inference's tables)
-    bool elements_only = true;  ///< every one of them is a single element
     const std::type_info* type = nullptr;  ///< element type of a typed buffer (Graph::buffer<T>)
+};
+
+/// The buffers of one root graph between two compiles, shared with its sub-graphs and with the
+/// CompiledGraphs made from them (names for DOT and errors).
+struct BufferTable {
+    std::uint32_t seed = 0;
+    std::uint32_t generation = 1;  ///< compiles of the root before this table, plus one
+    std::vector<BufferInfo> buffers;
+    /// The table of the previous generation, to name a handle kept across one compile (only
+    /// one generation back: the chain is cut at each compile).
+    std::shared_ptr<const BufferTable> previous;
+
+    [[nodiscard]] std::uint32_t tag() const noexcept { return seed + generation; }
+};
+
+/// How one graph uses one buffer (sizes the inference's tables); per graph, not per table.
+/// Carries the buffer's size too, so that an annotation touches only this, not the table.
+struct BufferUse {
+    std::uint64_t size = 0;
+    std::size_t accesses = 0;   ///< annotations of this buffer
+    bool elements_only = true;  ///< every one of them is a single element
+};
+
+/// A sub-graph body whose hand-written summary is checked at compile time (emit_loop or emit
+/// with a CompiledGraph& of this graph's table).
+struct CheckedBody {
+    std::uint32_t task = 0;
+    const void* body = nullptr;  ///< the CompiledData of the body
 };
 
 /// The builder's state besides the task columns and closures (which Graph holds inline).
 struct GraphData {
     std::string name;
+    std::shared_ptr<BufferTable> table;
+    std::uint32_t tag = 0;   ///< table->tag(), cached for TaskBuilder::access
+    bool owns_table = true;  ///< a root graph (compile starts a new table); false: a sub-graph
+    /// Per buffer id of the table: this graph's own buffers from buffer(), the others' (a
+    /// sub-graph's, the root's) added on first use.
+    std::vector<BufferUse> uses;
     std::vector<BuildAccess> accesses;
     bool accesses_sorted = true;  ///< appended in non-decreasing task order so far
     std::vector<std::pair<std::uint32_t, std::uint32_t>> explicit_edges;
-    std::vector<BufferInfo> buffers;
+    std::vector<CheckedBody> checked_bodies;
 };
+
+/// A seed for a new graph's table (see the file comment).
+std::uint32_t make_table_seed(const void* address) noexcept;
 
 }  // namespace settee::runtime::detail

@@ -144,7 +144,7 @@ void CompiledGraph::write_dot(std::ostream& out) const {
         const std::uint32_t last = d.access_off.empty() ? 0 : d.access_off[t + 1];
         for (std::uint32_t k = first; k < last; ++k) {
             const AccessRecord& a = d.accesses[k];
-            const detail::BufferInfo& b = d.buffers[a.handle.buffer().value];
+            const detail::BufferInfo& b = d.table->buffers[a.handle.buffer().value];
             label += '\n';
             label += to_string(a.access);
             if (a.access == Access::accumulate && a.order == AccumulateOrder::relaxed) label += " (relaxed)";

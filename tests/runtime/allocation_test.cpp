@@ -79,15 +79,15 @@ TEST_CASE("replay allocates nothing, for every strategy, traced or not", "[concu
 TEST_CASE("a data-dependent loop replays without allocating", "[concurrency][allocation]") {
     std::vector<double> x(16, 100.0);
     int iterations = 0;
-    Graph body("halve");
-    const DataHandle xh = body.buffer("x", 16);
+    Graph outer("outer");
+    const DataHandle xh = outer.buffer("x", 16);
+    Graph body = outer.subgraph("halve");
     for (std::uint64_t b = 0; b < 4; ++b)
         body.emit("halve", [&x, b] {
                 for (std::size_t i = 4 * b; i < 4 * b + 4; ++i) x[i] *= 0.5;
             }).read_write(xh.block(b, 4));
     CompiledGraph body_graph = body.compile();
-    Graph outer("outer");
-    outer.emit_loop("until small", body_graph, [&] { return x[0] > 1.0 && ++iterations < 1000; });
+    outer.emit_loop("until small", body_graph, [&] { return x[0] > 1.0 && ++iterations < 1000; }).read_write(xh);
     CompiledGraph c = outer.compile();
     for (const ExecutorConfig& cfg : few_executor_configs()) {
         auto exec = cfg.make();

@@ -87,28 +87,52 @@ struct Cg {
     }
 };
 
-CompiledGraph iteration_graph(Cg& cg) {
-    Graph g("cg iteration");
-    const DataHandle x = g.buffer("x", kN), r = g.buffer("r", kN), p = g.buffer("p", kN), q = g.buffer("q", kN);
-    const DataHandle pq = g.buffer("pq", kBlocks), rrp = g.buffer("rr_part", kBlocks), scal = g.buffer("scalars", 3);
-    const DataHandle alpha = scal.sub(0, 1), beta = scal.sub(1, 2), rr = scal.sub(2, 3);
+/// The buffers of the solve, declared on the outer graph: the iteration body shares them.
+struct CgBuffers {
+    DataHandle x, r, p, q, pq, rrp, alpha, beta, rr;
+
+    explicit CgBuffers(Graph& g) {
+        x = g.buffer("x", kN);
+        r = g.buffer("r", kN);
+        p = g.buffer("p", kN);
+        q = g.buffer("q", kN);
+        pq = g.buffer("pq", kBlocks);
+        rrp = g.buffer("rr_part", kBlocks);
+        const DataHandle scal = g.buffer("scalars", 3);
+        alpha = scal.sub(0, 1);
+        beta = scal.sub(1, 2);
+        rr = scal.sub(2, 3);
+    }
+};
+
+/// One CG iteration as a sub-graph of `outer`: same buffer ids inside and outside, so the loop
+/// task's accesses are derived from these annotations.
+Graph iteration_graph(Graph& outer, const CgBuffers& h, Cg& cg) {
+    Graph g = outer.subgraph("cg iteration");
     for (std::uint64_t k = 0; k < kBlocks; ++k)
-        g.emit("matvec", [&cg, k] { cg.matvec(k); }).read(p).write(q.block(k, kBlocks));
+        g.emit("matvec", [&cg, k] { cg.matvec(k); }).read(h.p).write(h.q.block(k, kBlocks));
     for (std::uint64_t k = 0; k < kBlocks; ++k)
-        g.emit("dot", [&cg, k] { cg.dot_pq(k); }).read(p.block(k, kBlocks)).read(q.block(k, kBlocks)).write(pq.sub(k, k + 1));
-    g.emit("alpha", [&cg] { cg.compute_alpha(); }).read(pq).read(rr).write(alpha);
+        g.emit("dot", [&cg, k] { cg.dot_pq(k); })
+            .read(h.p.block(k, kBlocks))
+            .read(h.q.block(k, kBlocks))
+            .write(h.pq.sub(k, k + 1));
+    g.emit("alpha", [&cg] { cg.compute_alpha(); }).read(h.pq).read(h.rr).write(h.alpha);
     for (std::uint64_t k = 0; k < kBlocks; ++k)
         g.emit("update", [&cg, k] { cg.update(k); })
-            .read(alpha)
-            .read(p.block(k, kBlocks))
-            .read(q.block(k, kBlocks))
-            .read_write(x.block(k, kBlocks))
-            .read_write(r.block(k, kBlocks))
-            .write(rrp.sub(k, k + 1));
-    g.emit("beta", [&cg] { cg.compute_beta(); }).read(rrp).read_write(rr).write(beta).cluster(1);
+            .read(h.alpha)
+            .read(h.p.block(k, kBlocks))
+            .read(h.q.block(k, kBlocks))
+            .read_write(h.x.block(k, kBlocks))
+            .read_write(h.r.block(k, kBlocks))
+            .write(h.rrp.sub(k, k + 1));
+    g.emit("beta", [&cg] { cg.compute_beta(); }).read(h.rrp).read_write(h.rr).write(h.beta).cluster(1);
     for (std::uint64_t k = 0; k < kBlocks; ++k)
-        g.emit("direction", [&cg, k] { cg.direction(k); }).read(beta).read(r.block(k, kBlocks)).read_write(p.block(k, kBlocks)).cluster(k % 2);
-    return g.compile();
+        g.emit("direction", [&cg, k] { cg.direction(k); })
+            .read(h.beta)
+            .read(h.r.block(k, kBlocks))
+            .read_write(h.p.block(k, kBlocks))
+            .cluster(k % 2);
+    return g;
 }
 
 }  // namespace
@@ -120,14 +144,19 @@ TEST_CASE("a data-dependent loop matches the serial loop bitwise", "[concurrency
         REQUIRE(reference.iterations > 5);
 
         Cg cg(scale);
-        CompiledGraph body = iteration_graph(cg);
         std::atomic<int> side_runs{0};
+        std::vector<double> x_out(kN);
         Graph outer("solve");
-        const DataHandle state = outer.buffer("cg state");
+        const CgBuffers h(outer);
         const DataHandle other = outer.buffer("other");
-        outer.emit("init", [&cg] { cg.init(); }).write(state);
-        outer.emit_loop("cg", body, [&cg] { return cg.keep_going(); }).read_write(state);
+        const DataHandle out = outer.buffer("x out", kN);
+        outer.emit("init", [&cg] { cg.init(); }).write(h.x).write(h.r).write(h.p).write(h.rr);
+        // The summary is derived from the body; the condition reads rr (and the iteration count,
+        // which beta updates along with rr).
+        outer.emit_loop("cg", iteration_graph(outer, h, cg), [&cg] { return cg.keep_going(); }).read(h.rr);
         for (int i = 0; i < 50; ++i) outer.emit("side work", [&side_runs] { side_runs.fetch_add(1); }).read_write(other);
+        // Ordered after the loop only through the derived summary (the loop writes x).
+        outer.emit("copy x", [&] { x_out = cg.x; }).read(h.x).write(out);
         CompiledGraph c = outer.compile();
 
         // Perturbed, 17 executors x every strategy x every replayed CG iteration took 70-100 s
@@ -138,10 +167,12 @@ TEST_CASE("a data-dependent loop matches the serial loop bitwise", "[concurrency
             auto exec = cfg.make();
             for (const Strategy s : all_strategies) {
                 side_runs.store(0);
+                std::fill(x_out.begin(), x_out.end(), -1.0);
                 c.run(*exec, s);
                 INFO("scale " << scale << " " << cfg.describe() << " " << to_string(s));
                 REQUIRE(cg.iterations == reference.iterations);
                 REQUIRE(std::memcmp(cg.x.data(), reference.x.data(), kN * sizeof(double)) == 0);
+                REQUIRE(std::memcmp(x_out.data(), reference.x.data(), kN * sizeof(double)) == 0);
                 REQUIRE(side_runs.load() == 50);
             }
         }
@@ -159,7 +190,7 @@ TEST_CASE("the trip count follows the data", "[loop]") {
         ++trips;
     });
     Graph outer;
-    outer.emit_loop("loop", body.compile(), [&] { return v >= 1.0; });
+    outer.emit_loop("loop", body.compile(), [&] { return v >= 1.0; });  // no accesses: nothing to check
     CompiledGraph c = outer.compile();
     v = 100;
     trips = 0;
@@ -180,19 +211,16 @@ TEST_CASE("many loop tasks wait at once without blocking their workers", "[concu
     // blocking waits (and no help) this would deadlock.
     constexpr int loops = 16;
     std::vector<int> counts(loops, 0), trips(loops, 0);
-    std::vector<CompiledGraph> bodies;
+    Graph outer;
     for (int l = 0; l < loops; ++l) {
-        Graph b;
-        const DataHandle h = b.buffer("c");
+        Graph b = outer.subgraph("body");
+        const DataHandle h = outer.buffer("c");  // one counter per loop: the loops are independent
         b.emit("a", [&counts, l] { counts[static_cast<std::size_t>(l)] += 1; }).read_write(h);
         b.emit("b", [&counts, l] { counts[static_cast<std::size_t>(l)] *= 1; }).read_write(h);
-        bodies.push_back(b.compile());
+        outer.emit_loop("loop", std::move(b), [&trips, l] { return trips[static_cast<std::size_t>(l)]++ < 50; });
     }
-    Graph outer;
-    for (int l = 0; l < loops; ++l)
-        outer.emit_loop("loop", bodies[static_cast<std::size_t>(l)],
-                        [&trips, l] { return trips[static_cast<std::size_t>(l)]++ < 50; });
     CompiledGraph c = outer.compile();
+    REQUIRE(c.edge_count() == 0);  // derived summaries on distinct buffers: no edge between loops
     for (const ExecutorConfig& cfg : few_executor_configs()) {
         auto exec = cfg.make();
         for (const Strategy s : all_strategies) {

@@ -219,16 +219,15 @@ TEST_CASE("a compiled graph is composed into another as one task", "[concurrency
     for (const ExecutorConfig& cfg : few_executor_configs()) {
         auto exec = cfg.make();
         std::vector<int> a(64, 0), b(64, 0);
-        Graph inner("inner");
-        const DataHandle ia = inner.buffer("a", 64);
+        Graph outer("outer");
+        const DataHandle oa = outer.buffer("a", 64), ob = outer.buffer("b", 64);
+        Graph inner = outer.subgraph("inner");
         for (int k = 0; k < 8; ++k)
             inner.emit("double", [&a, k] {
                      for (int i = 8 * k; i < 8 * k + 8; ++i) a[static_cast<std::size_t>(i)] *= 2;
-                 }).read_write(ia.block(static_cast<std::uint64_t>(k), 8));
+                 }).read_write(oa.block(static_cast<std::uint64_t>(k), 8));
         CompiledGraph sub = inner.compile();
 
-        Graph outer("outer");
-        const DataHandle oa = outer.buffer("a", 64), ob = outer.buffer("b", 64);
         outer.emit("init", [&a] { std::fill(a.begin(), a.end(), 3); }).write(oa);
         outer.emit("sub", sub).read_write(oa);
         outer.emit("sub again", sub).read_write(oa);  // the same graph, ordered after the first

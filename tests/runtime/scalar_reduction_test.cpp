@@ -172,8 +172,9 @@ TEST_CASE("a loop condition reads a norm reduced in the loop's body", "[concurre
 
     std::vector<double> x;
     int trips = 0;
-    Graph body("scale");
-    const DataHandle xh = body.buffer("x", n);
+    Graph outer("solve");
+    const DataHandle xh = outer.buffer("x", n);
+    Graph body = outer.subgraph("scale");
     ScalarReduction<double> norm2(body, "norm2", blocks);
     for (std::uint32_t k = 0; k < blocks; ++k) {
         const auto [lo, hi] = block_range(n, k, blocks);
@@ -187,9 +188,7 @@ TEST_CASE("a loop condition reads a norm reduced in the loop's body", "[concurre
              }).read_write(xh.block(k, blocks));
     }
     norm2.finish();
-    CompiledGraph b = body.compile();
-    Graph outer("solve");
-    outer.emit_loop("loop", b, [&trips, norm2] { return trips++ == 0 || std::sqrt(norm2.value()) > 1.0; });
+    outer.emit_loop("loop", std::move(body), [&trips, norm2] { return trips++ == 0 || std::sqrt(norm2.value()) > 1.0; });
     CompiledGraph c = outer.compile();
     for (const ExecutorConfig& cfg : few_executor_configs()) {
         auto exec = cfg.make();

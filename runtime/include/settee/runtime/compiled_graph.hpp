@@ -242,7 +242,9 @@ private:
     friend class Graph;
     friend class TaskContext;
     explicit CompiledGraph(std::unique_ptr<detail::CompiledData> d) noexcept;
-    void run_impl(scheduler::Executor& exec, const RunOptions& options);
+    /// `parent`: the graph whose task runs this one (TaskContext::run), if any; a graph built
+    /// on the same buffer table (a sub-graph body) uses the parent run's bindings.
+    void run_impl(scheduler::Executor& exec, const RunOptions& options, detail::CompiledData* parent = nullptr);
     void bind_impl(const DataHandle& buffer, const std::type_info& type, bool read_only, void* data,
                    std::uint64_t size, const void* container,
                    bool (*still)(const void*, const void*, std::uint64_t) noexcept);

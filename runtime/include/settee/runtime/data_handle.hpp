@@ -43,20 +43,26 @@ enum class AccumulateOrder : std::uint8_t {
 
 [[nodiscard]] const char* to_string(Access access) noexcept;
 
-/// A range [begin, end) of one buffer. Cheap to copy; compare with overlaps().
+/// A range [begin, end) of one buffer. Cheap to copy (24 bytes); compare with overlaps().
 ///
 ///   DataHandle x = graph.buffer("x", 1000);
 ///   graph.emit("lo", f).write(x.sub(0, 500));
 ///   graph.emit("hi", g).write(x.sub(500, 1000));   // no edge: the ranges are disjoint
+///
+/// A handle also carries the tag of the buffer table that made it: the table of one Graph (and
+/// of its sub-graphs, Graph::subgraph) between two compile() calls. Annotating with a handle of
+/// another graph, or with one kept across compile() (which starts a new table), throws
+/// std::invalid_argument. The tag is a per-graph seed plus the compile generation; see
+/// runtime/src/graph_data.hpp for why that is unique enough without a global counter.
 class DataHandle {
 public:
     /// Largest extent of a buffer whose size is not given.
     static constexpr std::uint64_t kUnbounded = std::numeric_limits<std::uint64_t>::max();
 
     DataHandle() = default;
-    DataHandle(BufferId buffer, std::uint64_t begin, std::uint64_t end) : buffer_(buffer), begin_(begin), end_(end) {
-        if (begin >= end) throw std::invalid_argument("DataHandle: empty or reversed range");
-    }
+    /// A handle of no graph (tag 0): range arithmetic works, annotating with it throws. Graphs
+    /// hand out their own handles with Graph::buffer().
+    DataHandle(BufferId buffer, std::uint64_t begin, std::uint64_t end) : DataHandle(buffer, 0, begin, end) {}
 
     [[nodiscard]] BufferId buffer() const noexcept { return buffer_; }
     [[nodiscard]] std::uint64_t begin() const noexcept { return begin_; }
@@ -68,7 +74,7 @@ public:
     /// std::out_of_range when it does not fit, std::invalid_argument when it is empty.
     [[nodiscard]] DataHandle sub(std::uint64_t begin, std::uint64_t end) const {
         if (end > size() || begin > end) throw std::out_of_range("DataHandle::sub: range outside the handle");
-        return DataHandle(buffer_, begin_ + begin, begin_ + end);
+        return DataHandle(buffer_, tag_, begin_ + begin, begin_ + end);
     }
 
     /// Block `index` of `count` nearly equal blocks (the first size() % count are one longer).
@@ -81,17 +87,29 @@ public:
         return sub(b, b + q + (index < r ? 1 : 0));
     }
 
-    /// True when both name the same buffer and their ranges intersect.
+    /// True when both name the same buffer of the same table and their ranges intersect.
     [[nodiscard]] bool overlaps(const DataHandle& o) const noexcept {
-        return buffer_ == o.buffer_ && begin_ < o.end_ && o.begin_ < end_;
+        return buffer_ == o.buffer_ && tag_ == o.tag_ && begin_ < o.end_ && o.begin_ < end_;
     }
+
+    /// The tag of the buffer table that made this handle (0: none).
+    [[nodiscard]] std::uint32_t table_tag() const noexcept { return tag_; }
 
     friend bool operator==(const DataHandle&, const DataHandle&) = default;
 
 private:
+    friend class Graph;
+    DataHandle(BufferId buffer, std::uint32_t tag, std::uint64_t begin, std::uint64_t end)
+        : buffer_(buffer), tag_(tag), begin_(begin), end_(end) {
+        if (begin >= end) throw std::invalid_argument("DataHandle: empty or reversed range");
+    }
+
     BufferId buffer_{};
+    std::uint32_t tag_ = 0;  ///< in the padding after buffer_: the handle stays 24 bytes
     std::uint64_t begin_ = 0;
     std::uint64_t end_ = 0;
 };
+
+static_assert(sizeof(DataHandle) == 24, "DataHandle is copied everywhere: keep it three words");
 
 }  // namespace settee::runtime

@@ -36,6 +36,7 @@ class Graph;
 
 namespace detail {
 struct GraphData;
+struct CompiledData;
 }
 
 /// Options of Graph::compile().
@@ -57,7 +58,8 @@ public:
     TaskBuilder& accumulate(const DataHandle& h, AccumulateOrder order = AccumulateOrder::deterministic) {
         return access(h, Access::accumulate, order);
     }
-    /// Any access. Throws std::invalid_argument for a handle of another graph or an invalid one.
+    /// Any access. Throws std::invalid_argument, naming the buffer and the graph, for an invalid
+    /// handle, a handle of another graph, or one kept across this graph's compile().
     TaskBuilder& access(const DataHandle& h, Access a, AccumulateOrder order = AccumulateOrder::deterministic);
 
     /// Explicit edge this -> `later`: `later` runs after this task. May point backwards in
@@ -95,7 +97,8 @@ public:
     Graph(const Graph&) = delete;
     Graph& operator=(const Graph&) = delete;
 
-    /// Declares a buffer; returns a handle on all of it, [0, size). The name appears in DOT.
+    /// Declares a buffer; returns a handle on all of it, [0, size). The name appears in DOT and
+    /// in errors. In a sub-graph the buffer joins the table it shares with its root.
     DataHandle buffer(std::string_view name, std::uint64_t size = DataHandle::kUnbounded);
 
     /// Declares a buffer of `size` elements of T whose storage is bound to the compiled graph
@@ -115,6 +118,18 @@ public:
         return typed_buffer(name, size, typeid(T));
     }
 
+    /// A new, empty graph that shares this graph's buffers: handles of this graph (and buffers
+    /// declared in either afterwards) are valid in both, with the same ids. Build loop bodies
+    /// and composite parts with it, then hand it to emit_loop(name, std::move(sub), c) or
+    /// emit(name, std::move(sub)), which derive the task's accesses from the body. The sharing
+    /// ends when this graph's root is compiled (its handles then belong to the compiled graph).
+    ///
+    ///   Graph body = step.subgraph("cg iteration");
+    ///   body.emit("update", [&] { ... }).read(p).read_write(x);     // x of the step graph
+    ///   step.emit_loop("cg", std::move(body), [&] { return !converged(); });
+    ///   step.emit("output", [&] { ... }).read(x);                   // ordered after the loop
+    [[nodiscard]] Graph subgraph(std::string_view name) const;
+
     /// Emits a task running `fn` (callable as fn(TaskContext&) or fn()). The closure is moved
     /// into the graph and destroyed with the CompiledGraph. A closure that throws cancels the
     /// rest of its run (see CompiledGraph::run).
@@ -122,37 +137,69 @@ public:
     TaskBuilder emit(std::string_view name, F&& fn) {
         using D = std::decay_t<F>;
         static_assert(std::is_invocable_v<D&, TaskContext&> || std::is_invocable_v<D&>,
-                      "a task closure is callable as f(TaskContext&) or f()");
+                      "a task closure is callable as f(TaskContext&) or f(); pass a sub-graph as std::move(sub)");
         void* payload = arena_.emplace(std::forward<F>(fn));
         return TaskBuilder(*this, TaskId{tasks_.add(name, &detail::invoke_closure<D>, payload)});
     }
 
-    /// Composition: one task that runs `sub` (to completion, as TaskContext::run does). `sub`
-    /// is referenced and must outlive every run of this graph.
+    /// Composition: one task that runs `sub`, a sub-graph of this graph (subgraph()), to
+    /// completion as TaskContext::run does. `sub` is compiled now; the task's accesses are the
+    /// union of its tasks' accesses (per buffer, ranges merged; a range both read and modified
+    /// becomes read_write, accumulates stay accumulates). Throws std::invalid_argument when
+    /// `sub` does not share this graph's buffers.
+    TaskBuilder emit(std::string_view name, Graph&& sub);
+
+    /// Composition with a compiled graph: one task that runs `sub`. `sub` is referenced and must
+    /// outlive every run of this graph. The task's accesses are written by hand on the returned
+    /// builder; when `sub` was compiled from a sub-graph of this graph, compile() checks them
+    /// against `sub`'s (an access of `sub` they do not cover throws std::invalid_argument naming
+    /// the task and the buffer). A `sub` with accesses on buffers of another graph throws here.
     TaskBuilder emit(std::string_view name, CompiledGraph& sub) {
-        return emit(name, [g = &sub](TaskContext& ctx) { ctx.run(*g); }).category("graph");
+        const detail::CompiledData* body = checked_body(sub, name);
+        TaskBuilder t = emit(name, [g = &sub](TaskContext& ctx) { ctx.run(*g); }).category("graph");
+        check_later(t, body);
+        return t;
     }
-    /// Composition, taking ownership of `sub`.
+    /// As above, taking ownership of `sub`.
     TaskBuilder emit(std::string_view name, CompiledGraph&& sub) {
-        return emit(name, [g = std::move(sub)](TaskContext& ctx) mutable { ctx.run(g); }).category("graph");
+        const detail::CompiledData* body = checked_body(sub, name);
+        TaskBuilder t = emit(name, [g = std::move(sub)](TaskContext& ctx) mutable { ctx.run(g); }).category("graph");
+        check_later(t, body);
+        return t;
     }
 
     /// A loop whose trip count depends on data: one task that evaluates `condition` (callable
     /// as c(TaskContext&) or c(), returning bool) and, while it is true, runs `body` and
     /// evaluates it again. Each run of `body` waits with Executor::suspend(), so the worker is
-    /// not blocked. `body` is referenced and must outlive this graph's runs.
+    /// not blocked. `body` is a sub-graph of this graph (subgraph()), compiled now; the loop's
+    /// accesses are derived from it as for emit(name, Graph&&). What `condition` reads is not
+    /// seen: annotate it on the returned builder.
+    template <class C>
+    TaskBuilder emit_loop(std::string_view name, Graph&& body, C&& condition) {
+        CompiledGraph compiled = compile_body(name, std::move(body));
+        const detail::CompiledData* data = body_data(compiled);
+        TaskBuilder t = emit_loop_task(name, std::move(compiled), std::forward<C>(condition));
+        derive_accesses(t, data);
+        return t;
+    }
+    /// A loop over a compiled body, referenced (it must outlive this graph's runs). Its accesses
+    /// are written by hand and checked as for emit(name, CompiledGraph&).
     template <class C>
     TaskBuilder emit_loop(std::string_view name, CompiledGraph& body, C&& condition) {
-        return emit(name, [g = &body, c = std::forward<C>(condition)](TaskContext& ctx) mutable {
-                   while (evaluate(c, ctx)) ctx.run(*g);
-               }).category("loop");
+        const detail::CompiledData* data = checked_body(body, name);
+        TaskBuilder t = emit(name, [g = &body, c = std::forward<C>(condition)](TaskContext& ctx) mutable {
+                            while (evaluate(c, ctx)) ctx.run(*g);
+                        }).category("loop");
+        check_later(t, data);
+        return t;
     }
     /// As above, taking ownership of `body`.
     template <class C>
     TaskBuilder emit_loop(std::string_view name, CompiledGraph&& body, C&& condition) {
-        return emit(name, [g = std::move(body), c = std::forward<C>(condition)](TaskContext& ctx) mutable {
-                   while (evaluate(c, ctx)) ctx.run(g);
-               }).category("loop");
+        const detail::CompiledData* data = checked_body(body, name);
+        TaskBuilder t = emit_loop_task(name, std::move(body), std::forward<C>(condition));
+        check_later(t, data);
+        return t;
     }
 
     /// The builder of an already emitted task, to annotate it later. Accesses are ordered by
@@ -169,14 +216,35 @@ public:
     void reserve(std::size_t tasks, std::size_t accesses = 0, std::size_t edges = 0);
 
     /// Infers the dependencies and compiles. Moves the closures into the result and leaves this
-    /// graph empty (reusable for a new stream). Throws CycleError when explicit edges close a
-    /// cycle (the graph is then left as it was).
+    /// graph empty (reusable for a new stream). A root graph also hands its buffers over: the
+    /// handles it gave out are then stale (annotating with one throws) and buffer() starts a new
+    /// table; a sub-graph keeps sharing its root's. Throws CycleError when explicit edges close
+    /// a cycle, std::invalid_argument when a hand-written loop or composite summary misses an
+    /// access of its body (the graph is then left as it was).
     [[nodiscard]] CompiledGraph compile(const CompileOptions& options = {});
 
 private:
     friend class TaskBuilder;
 
     DataHandle typed_buffer(std::string_view name, std::uint64_t size, const std::type_info& type);
+
+    template <class C>
+    TaskBuilder emit_loop_task(std::string_view name, CompiledGraph&& body, C&& condition) {
+        return emit(name, [g = std::move(body), c = std::forward<C>(condition)](TaskContext& ctx) mutable {
+                   while (evaluate(c, ctx)) ctx.run(g);
+               }).category("loop");
+    }
+
+    /// Compiles a sub-graph handed to emit/emit_loop; throws unless it shares this graph's table.
+    CompiledGraph compile_body(std::string_view task, Graph&& body);
+    /// Adds the union of `body`'s accesses to task t.
+    void derive_accesses(TaskBuilder t, const detail::CompiledData* body);
+    /// The body of a hand-summarised task, to check at compile() (null: nothing to check);
+    /// throws when it has accesses on buffers of another table.
+    const detail::CompiledData* checked_body(const CompiledGraph& body, std::string_view task) const;
+    /// Records that task t's accesses must cover `body`'s (no-op for null).
+    void check_later(TaskBuilder t, const detail::CompiledData* body);
+    static const detail::CompiledData* body_data(const CompiledGraph& g) noexcept { return g.d_.get(); }
 
     template <class C>
     static bool evaluate(C& c, TaskContext& ctx) {

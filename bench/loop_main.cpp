@@ -140,7 +140,10 @@ struct CgGraphs {
 std::shared_ptr<CgGraphs> build_graphs(Cg& cg, unsigned iterations) {
     using namespace settee::runtime;
     auto gs = std::make_shared<CgGraphs>();
-    Graph g("cg iteration");
+    Graph outer("cg");
+    // The body shares the outer graph's buffers, so the loop's hand-written accesses below are
+    // checked against it (the body stays a CompiledGraph of its own: --mode direct runs it).
+    Graph g = outer.subgraph("cg iteration");
     const std::uint64_t n = cg.n;
     const DataHandle x = g.buffer("x", n), r = g.buffer("r", n), p = g.buffer("p", n), q = g.buffer("q", n);
     const unsigned nb = cg.blocks;
@@ -167,12 +170,19 @@ std::shared_ptr<CgGraphs> build_graphs(Cg& cg, unsigned iterations) {
             .read_write(p.sub(cg.lo(k), cg.hi(k)));
     gs->body = g.compile();
 
-    Graph outer("cg");
     CgGraphs* raw = gs.get();
     outer.emit_loop("cg loop", gs->body, [&cg, raw, rr_new, iterations] {
-        if (raw->trips > 0) cg.rr = rr_new.value();  // the previous iteration's r.r
-        return raw->trips++ < iterations;
-    });
+             if (raw->trips > 0) cg.rr = rr_new.value();  // the previous iteration's r.r
+             return raw->trips++ < iterations;
+         })
+        .read_write(x)
+        .read_write(r)
+        .read_write(p)
+        .read_write(q)
+        .read_write(pq.partials())
+        .read_write(pq.result())
+        .read_write(rr_new.partials())
+        .read_write(rr_new.result());
     gs->outer = outer.compile();
     return gs;
 }

@@ -221,3 +221,32 @@ TEST_CASE("a scalar reduction rejects missing, repeated and out-of-range blocks"
     c.run(*exec);
     CHECK(r.value() == 7.0);
 }
+
+TEST_CASE("a scalar reduction can store its result into storage bound at run time", "[concurrency][reduction][binding]") {
+    constexpr std::uint32_t blocks = 8;
+    Graph g("into bound");
+    const DataHandle energies = g.buffer<double>("energies", 3);
+    ScalarReduction<double> kinetic(g, "kinetic", blocks);
+    for (std::uint32_t k = 0; k < blocks; ++k) kinetic.partial("ke", k, [k] { return value_at(k); });
+    CHECK_THROWS_AS(ScalarReduction<double>(kinetic).finish(energies.sub(0, 2)), std::invalid_argument);
+    kinetic.finish(energies.sub(1, 2));
+    double seen = 0;
+    g.emit("reader", [&seen, energies](TaskContext& ctx) { seen = ctx.data<const double>(energies)[1]; }).read(energies);
+    CompiledGraph c = g.compile();
+    std::vector<double> part(blocks);
+    for (std::uint32_t k = 0; k < blocks; ++k) part[k] = value_at(k);
+    const double want = tree(part, 0, blocks);
+    for (const ExecutorConfig& cfg : few_executor_configs()) {
+        auto exec = cfg.make();
+        for (const Strategy s : all_strategies) {
+            std::vector<double> e(3, -1.0);  // fresh storage every run
+            c.bind(energies, e);
+            c.run(*exec, s);
+            INFO(cfg.describe() << " " << to_string(s));
+            REQUIRE(same_bits(e[1], want));
+            REQUIRE(e[0] == -1.0);
+            REQUIRE(e[2] == -1.0);
+            REQUIRE(same_bits(seen, want));
+        }
+    }
+}

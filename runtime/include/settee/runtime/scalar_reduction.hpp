@@ -25,6 +25,8 @@
 // and writes `result()`; a later task of the same graph that annotates `.read(r.result())` runs
 // after the combine and may call value(). A loop condition (Graph::emit_loop) runs after each
 // run of its body has completed, so it may call value() of a reduction in the body.
+// finish(target) also stores the result into one element of a typed buffer whose storage is
+// bound at run time (CompiledGraph::bind), for results that live in the caller's data.
 //
 //   ScalarReduction<double> pq(body, "p.q", 16);
 //   for (std::uint32_t k = 0; k < 16; ++k)
@@ -148,19 +150,15 @@ public:
 
     /// Emits the combining task (named after the reduction, category "reduction"); returns its
     /// builder. Throws std::logic_error naming the first block without a partial.
-    TaskBuilder finish() {
-        State& s = *state_;
-        if (s.finished) throw std::logic_error("ScalarReduction '" + s.name + "': finish() twice");
-        for (std::uint32_t b = 0; b < s.blocks; ++b)
-            if (!s.emitted[b])
-                throw std::logic_error("ScalarReduction '" + s.name + "': block " + std::to_string(b) + " has no partial");
-        s.finished = true;
-        TaskBuilder t = graph_->emit(s.name, [state = state_] {
-            State& st = *state;
-            st.result = fold(st, 0, st.blocks);
-        });
-        t.category("reduction").read(partials_).write(result_);
-        return t;
+    TaskBuilder finish() { return finish_impl(DataHandle{}); }
+
+    /// As finish(), and the combining task also stores the result into `target`: one element of
+    /// a typed buffer of T (Graph::buffer<T>), resolved when the task runs (TaskContext::data),
+    /// so the result lands in storage bound at run time. The task writes `target`.
+    TaskBuilder finish(const DataHandle& target) {
+        if (!target.valid() || target.size() != 1)
+            throw std::invalid_argument("ScalarReduction '" + state_->name + "': the target must be one element");
+        return finish_impl(target);
     }
 
     /// The result: written by the combining task; annotate `.read(result())` to read value().
@@ -173,6 +171,23 @@ public:
     [[nodiscard]] const std::string& name() const noexcept { return state_->name; }
 
 private:
+    TaskBuilder finish_impl(const DataHandle& target) {
+        State& s = *state_;
+        if (s.finished) throw std::logic_error("ScalarReduction '" + s.name + "': finish() twice");
+        for (std::uint32_t b = 0; b < s.blocks; ++b)
+            if (!s.emitted[b])
+                throw std::logic_error("ScalarReduction '" + s.name + "': block " + std::to_string(b) + " has no partial");
+        s.finished = true;
+        TaskBuilder t = graph_->emit(s.name, [state = state_, target](TaskContext& ctx) {
+            State& st = *state;
+            st.result = fold(st, 0, st.blocks);
+            if (target.valid()) ctx.data<T>(target)[0] = st.result;
+        });
+        t.category("reduction").read(partials_).write(result_);
+        if (target.valid()) t.write(target);
+        return t;
+    }
+
     /// One partial per cache line: block tasks write theirs at the same time.
     struct alignas(64) Cell {
         T value{};

@@ -21,7 +21,8 @@
 // `tasks` = iterations, so ns_per_task is ns per iteration. Each settee row carries
 // `overhead_ns_per_iteration` = (its median - the plain loop's median) / iterations and
 // `vs_plain` = its median / the plain loop's median (both from the same invocation); the
-// targets of issue 8 are <= 2000 ns and <= 1.10 on one thread.
+// targets of issue 8 are <= 2000 ns and <= 1.10 on one thread. Static rows add the body plan's
+// `body_lists` (non-empty worker lists) and `body_cross_edges` (edges a run synchronises on).
 #include "bench_common.hpp"
 
 #ifdef SETTEE_BENCH_HAS_RUNTIME
@@ -243,6 +244,16 @@ public:
                                         cg->rr = graphs->rr_new->value();
                                     }
                                     return std::uint64_t{0};
+                                };
+                            }
+                            if (gs == runtime::Strategy::static_partition) {
+                                // The body's plan: how many lists, how many edges a run waits on.
+                                const runtime::StaticPartitionStats st =
+                                    graphs->body.static_partition_stats(exec->concurrency());
+                                c.annotate = [inner = c.annotate, st](Record& r) {
+                                    inner(r);
+                                    r.extra["body_lists"] = st.lists;
+                                    r.extra["body_cross_edges"] = st.counted_edges;
                                 };
                             }
                             cs.push_back(std::move(c));

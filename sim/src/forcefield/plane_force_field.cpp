@@ -5,9 +5,8 @@ namespace settee::sim {
 
 void PlaneForceField::init(Scene&) {
     state_ = &vec3_state_of(*this);
-    const double len = normal->norm();
-    if (!(len > 0)) throw error("field 'normal' must not be zero");
-    n_ = *normal / len;
+    if (!(normal->norm() > 0)) throw error("field 'normal' must not be zero");
+    n_ = *normal;  // as given: SOFA does not normalise it (see the header)
 }
 
 void PlaneForceField::add_forces(std::span<const Vec3> x, std::span<const Vec3> v, std::span<Vec3> f) const {
@@ -35,6 +34,32 @@ void PlaneForceField::emit_add_force(StepBuilder& sb) {
             .read(xb)
             .read(vb)
             .accumulate(fb)
+            .category("force");
+    }
+}
+
+void PlaneForceField::emit_add_dforce(StepBuilder& sb, int dx, int df, StepFactor k_factor) {
+    MechanicalObject<Vec3Types>& s = *state_;
+    const runtime::DataHandle x = sb.coord(s, vec::position), dxh = sb.deriv(s, dx), o = sb.deriv(s, df);
+    const std::uint64_t nb = sb.blocks(s.size());
+    const std::string name = StepBuilder::qualified(*this) + ".addDForce";
+    for (std::uint64_t b = 0; b < nb; ++b) {
+        const runtime::DataHandle xb = x.block(b, nb), db = dxh.block(b, nb), ob = o.block(b, nb);
+        sb.graph()
+            .emit(name, [this, xb, db, ob, k_factor](runtime::TaskContext& ctx) {
+                const double k = k_factor.at(ctx.params<const StepParams>().dt) * *stiffness;
+                const auto xs = ctx.data<const Vec3>(xb);
+                const auto ds = ctx.data<const Vec3>(db);
+                const auto os = ctx.data<Vec3>(ob);
+                for (std::size_t i = 0; i < xs.size(); ++i) {
+                    const double dist = xs[i].dot(n_) - *this->d;
+                    if (dist >= 0 && !*bilateral) continue;
+                    os[i] -= k * n_.dot(ds[i]) * n_;
+                }
+            })
+            .read(xb)
+            .read(db)
+            .accumulate(ob)
             .category("force");
     }
 }

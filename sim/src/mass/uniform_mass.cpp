@@ -57,4 +57,25 @@ void UniformMass::emit_acc_from_f(StepBuilder& sb, int force, int acc) {
     }
 }
 
+void UniformMass::emit_add_mdx(StepBuilder& sb, int dx, int df, StepFactor m_factor) {
+    MechanicalObject<Vec3Types>& s = *state_;
+    const runtime::DataHandle d = sb.deriv(s, dx), out = sb.deriv(s, df);
+    const std::uint64_t nb = sb.blocks(s.size());
+    const double m = point_mass_;
+    const std::string name = StepBuilder::qualified(*this) + ".addMDx";
+    for (std::uint64_t b = 0; b < nb; ++b) {
+        const runtime::DataHandle db = d.block(b, nb), ob = out.block(b, nb);
+        sb.graph()
+            .emit(name, [db, ob, m, m_factor](runtime::TaskContext& ctx) {
+                const double k = m * m_factor.at(ctx.params<const StepParams>().dt);
+                const auto ds = ctx.data<const Vec3>(db);
+                const auto os = ctx.data<Vec3>(ob);
+                for (std::size_t i = 0; i < ds.size(); ++i) os[i] += k * ds[i];
+            })
+            .read(db)
+            .accumulate(ob)
+            .category("mass");
+    }
+}
+
 }  // namespace settee::sim

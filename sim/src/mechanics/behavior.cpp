@@ -5,6 +5,8 @@
 
 namespace settee::sim {
 
+void ForceField::emit_add_dforce(StepBuilder&, int, int, StepFactor) {}
+
 MechanicalObject<Vec3Types>& vec3_state_of(const Object& o) {
     if (o.node())
         if (auto* s = o.node()->find<MechanicalObject<Vec3Types>>()) return *s;

@@ -8,6 +8,13 @@
 //   Fa = (ks (d - L0) + kd (vb - va).n) n,   Fb = -Fa;   springs with d < 1e-9 add nothing.
 // One task per force field: it reads both states' x and v whole and accumulates into their f
 // (springs of a block touch arbitrary points, so blocks would serialise on f anyway).
+// Stiffness for implicit solvers (addDForce), with f the spring's whole force intensity,
+// damping included, f = ks (d - L0) + kd (vb - va).n:
+//   K_s = (ks - f / d) n n^T + (f / d) I,   dfa += k K_s (dxb - dxa),   dfb -= the same;
+// the damping term's own velocity derivative is not included. That f carries the damping term
+// is SOFA's choice, confirmed by its reference trajectory of TutorialBasicPendulum (a damped
+// spring swinging at dt = 0.1): with it settee follows SOFA to every written digit (regression
+// error 0), with f = ks (d - L0) alone the error is 0.58.
 #pragma once
 
 #include <string>
@@ -36,6 +43,12 @@ public:
 
     void init(Scene& scene) override;
     void emit_add_force(StepBuilder& sb) override;
+    void emit_add_dforce(StepBuilder& sb, int dx, int df, StepFactor k_factor) override;
+
+    /// k K dx of `springs` at positions xa / xb and velocities va / vb, added into dfa / dfb.
+    static void add_dforces(const std::vector<Spring>& springs, std::span<const Vec3> xa, std::span<const Vec3> va,
+                            std::span<const Vec3> xb, std::span<const Vec3> vb, std::span<const Vec3> dxa,
+                            std::span<const Vec3> dxb, std::span<Vec3> dfa, std::span<Vec3> dfb, double k);
 
     [[nodiscard]] const std::vector<Spring>& springs() const noexcept { return springs_; }
     [[nodiscard]] MechanicalObject<Vec3Types>& state1() const noexcept { return *s1_; }

@@ -18,6 +18,7 @@ public:
     void init(Scene& scene) override;
     void emit_add_force(StepBuilder& sb) override;
     void emit_acc_from_f(StepBuilder& sb, int force, int acc) override;
+    void emit_add_mdx(StepBuilder& sb, int dx, int df, StepFactor m_factor) override;
 
     /// The mass of one point (valid after init).
     [[nodiscard]] double point_mass() const noexcept { return point_mass_; }

@@ -13,19 +13,32 @@ namespace settee::sim {
 
 class Node;
 
+/// A coefficient that depends on the step's h = dt: c0 + c1 h + c2 h^2 (implicit solvers scale
+/// stiffness and mass terms by such factors; the run's dt is only known when tasks run).
+struct StepFactor {
+    double c0 = 0, c1 = 0, c2 = 0;
+    [[nodiscard]] double at(double h) const noexcept { return c0 + (c1 + c2 * h) * h; }
+};
+
 /// Adds forces into the force vector of its state(s): f += f(x, v).
 class ForceField : public Object {
 public:
     /// Emits the tasks of addForce: read x and v, accumulate into f (vec::force).
     virtual void emit_add_force(StepBuilder& sb) = 0;
+    /// Emits addDForce: df += k K dx with K = df/dx at the current positions and k =
+    /// `k_factor` at the run's dt (derivative vectors `dx`, `df`). The default adds nothing
+    /// (a force that does not depend on positions).
+    virtual void emit_add_dforce(StepBuilder& sb, int dx, int df, StepFactor k_factor);
 };
 
 /// A mass: its addForce adds gravity (f += m g, as SOFA's masses do); acc_from_f computes
-/// a = M^-1 f.
+/// a = M^-1 f; add_mdx is df += m M dx.
 class Mass : public ForceField {
 public:
     /// Emits a(vector `acc`) = M^-1 f(vector `force`) for its state.
     virtual void emit_acc_from_f(StepBuilder& sb, int force, int acc) = 0;
+    /// Emits df += m M dx, m = `m_factor` at the run's dt.
+    virtual void emit_add_mdx(StepBuilder& sb, int dx, int df, StepFactor m_factor) = 0;
 };
 
 /// Filters a derivative vector of its state (a fixed point's acceleration, velocity and dx are

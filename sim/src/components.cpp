@@ -3,13 +3,18 @@
 
 #include <stdexcept>
 #include <string>
+#include <tuple>
 
+#include "settee/sim/collision/collision_model.hpp"
 #include "settee/sim/constraint/fixed_projective_constraint.hpp"
+#include "settee/sim/forcefield/mesh_spring_force_field.hpp"
 #include "settee/sim/core/node.hpp"
 #include "settee/sim/forcefield/plane_force_field.hpp"
 #include "settee/sim/forcefield/spring_force_field.hpp"
 #include "settee/sim/mass/uniform_mass.hpp"
+#include "settee/sim/solver/cg_linear_solver.hpp"
 #include "settee/sim/solver/euler_explicit_solver.hpp"
+#include "settee/sim/solver/euler_implicit_solver.hpp"
 #include "settee/sim/loader/mesh_loader.hpp"
 #include "settee/sim/mechanics/mechanical_state.hpp"
 #include "settee/sim/topology/mesh_topology.hpp"
@@ -58,11 +63,23 @@ ObjectFactory default_factory() {
     f.add("UniformMass", vec3_only([] { return std::make_unique<UniformMass>(); }));
     f.add("SpringForceField", vec3_only([] { return std::make_unique<SpringForceField>(); }));
     f.alias("StiffSpringForceField", "SpringForceField");
+    f.add("MeshSpringForceField", vec3_only([] { return std::make_unique<MeshSpringForceField>(); }));
     f.add("PlaneForceField", vec3_only([] { return std::make_unique<PlaneForceField>(); }));
     f.add("FixedProjectiveConstraint", vec3_only([] { return std::make_unique<FixedProjectiveConstraint>(); }));
     f.alias("FixedConstraint", "FixedProjectiveConstraint");
     f.add("EulerExplicitSolver", [](const CreationContext&) { return std::make_unique<EulerExplicitSolver>(); });
     f.alias("EulerSolver", "EulerExplicitSolver");
+    f.add("EulerImplicitSolver", [](const CreationContext&) { return std::make_unique<EulerImplicitSolver>(); });
+    f.add("CGLinearSolver", [](const CreationContext&) { return std::make_unique<CGLinearSolver>(); });
+    f.alias("CGSolver", "CGLinearSolver");
+    using Kind = CollisionModel::Kind;
+    for (const auto& [name, old, kind] : {std::tuple{"SphereCollisionModel", "SphereModel", Kind::sphere},
+                                          std::tuple{"PointCollisionModel", "PointModel", Kind::point},
+                                          std::tuple{"LineCollisionModel", "LineModel", Kind::line},
+                                          std::tuple{"TriangleCollisionModel", "TriangleModel", Kind::triangle}}) {
+        f.add(name, [k = kind](const CreationContext&) { return std::make_unique<CollisionModel>(k); });
+        f.alias(old, name);
+    }
     f.ignore("RequiredPlugin", "plugins are built in");
     f.ignore("VisualStyle", "display only");
     f.ignore("DefaultAnimationLoop", "the animation loop is settee's own");

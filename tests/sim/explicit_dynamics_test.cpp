@@ -20,6 +20,13 @@ using namespace settee::sim;
 
 namespace {
 
+#if defined(__SANITIZE_THREAD__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
+/// ThreadSanitizer and the perturbation build are ~10x slower: fewer thread counts there.
+constexpr unsigned kThreadCounts[] = {2u, 4u};
+#else
+constexpr unsigned kThreadCounts[] = {1u, 2u, 4u, 8u};
+#endif
+
 Scene build(const std::string& text) {
     return io::build_scene(io::read_scene_string(text, "t.scn"), default_factory());
 }
@@ -141,7 +148,7 @@ TEST_CASE("explicit dynamics give the same bits on every executor and strategy",
     REQUIRE(reference != run(scheduler::Strategy::serial, 1, runtime::Strategy::fine, 0));  // things moved
     for (const auto s : {scheduler::Strategy::work_stealing, scheduler::Strategy::work_stealing_locality,
                          scheduler::Strategy::central_queue})
-        for (const unsigned t : {1u, 2u, 4u, 8u})
+        for (const unsigned t : kThreadCounts)
             for (const auto gs : {runtime::Strategy::fine, runtime::Strategy::coarse, runtime::Strategy::static_partition,
                                   runtime::Strategy::affinity}) {
                 INFO(scheduler::to_string(s) << "/" << t << " " << runtime::to_string(gs));
@@ -173,4 +180,72 @@ TEST_CASE("recorded states read back as the trajectory that was simulated", "[si
         CHECK(t.frames[n].x[2] == Approx(z).epsilon(1e-6));
         CHECK(t.frames[n].v[2] == Approx(-0.1 * n).epsilon(1e-6).margin(1e-12));
     }
+}
+
+TEST_CASE("implicit Euler: free fall is exact in velocity, a stiff spring stays stable", "[sim][dynamics][implicit]") {
+    SECTION("free fall: M dv = h M g, so v_n = n h g and x as the symplectic recurrence") {
+        Scene scene = build(
+            "<Node dt=\"0.01\" gravity=\"0 -10 0\"><EulerImplicitSolver/><CGLinearSolver iterations=\"10\"/>"
+            "<MechanicalObject name=\"m\" position=\"0 0 0  1 0 0\"/><UniformMass totalMass=\"3\"/></Node>");
+        Simulation sim(scene);
+        auto exec = executor(scheduler::Strategy::work_stealing, 2);
+        for (int i = 0; i < 50; ++i) sim.step(*exec);
+        auto& m = state(scene, "m");
+        CHECK(m.velocity->at(1).y() == Approx(-0.01 * 10 * 50).epsilon(1e-9));
+        CHECK(m.position->at(1).y() == Approx(-0.0001 * 10 * 50 * 51 / 2.0).epsilon(1e-9));
+    }
+    SECTION("a step 10x past explicit Euler's stability limit") {
+        // k = 1e4, m = 1: w = 100, explicit symplectic Euler is stable only for h < 2 / w = 0.02.
+        const std::string body = "<MechanicalObject name=\"m\" position=\"0 0 0  1.5 0 0\"/><UniformMass vertexMass=\"1\"/>"
+                                 "<FixedProjectiveConstraint indices=\"0\"/><SpringForceField spring=\"0 1 10000 0 1\"/></Node>";
+        Scene implicit = build("<Node dt=\"0.2\" gravity=\"0 0 0\"><EulerImplicitSolver/><CGLinearSolver/>" + body);
+        Scene explicit_ = build("<Node dt=\"0.2\" gravity=\"0 0 0\"><EulerExplicitSolver/>" + body);
+        Simulation si(implicit), se(explicit_);
+        auto exec = executor(scheduler::Strategy::work_stealing, 2);
+        double worst = 0;
+        for (int i = 0; i < 200; ++i) {
+            si.step(*exec);
+            worst = std::max(worst, std::abs(state(implicit, "m").position->at(1).x() - 1));
+        }
+        CHECK(worst <= 0.5 + 1e-9);  // never further from rest than it started
+        CHECK(std::abs(state(implicit, "m").position->at(1).x() - 1) < 0.05);  // and damped towards rest
+        CHECK_THROWS_AS([&] { for (int i = 0; i < 200; ++i) se.step(*exec); }(), io::SceneError);
+    }
+}
+
+TEST_CASE("implicit dynamics (CG loops, reductions) give the same bits on every executor and strategy",
+          "[sim][dynamics][implicit][determinism]") {
+    std::string pos, springs;
+    const int n = 16;
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+            pos += std::to_string(i * 0.1) + " 1 " + std::to_string(j * 0.1) + " ";
+            if (i + 1 < n) springs += std::to_string(j * n + i) + " " + std::to_string(j * n + i + 1) + " 500 1 0.1 ";
+            if (j + 1 < n) springs += std::to_string(j * n + i) + " " + std::to_string((j + 1) * n + i) + " 500 1 0.1 ";
+        }
+    const std::string text = "<Node dt=\"0.01\"><EulerImplicitSolver rayleighStiffness=\"0.1\" rayleighMass=\"0.1\"/>"
+                             "<CGLinearSolver iterations=\"25\" tolerance=\"1e-9\" threshold=\"1e-12\"/>"
+                             "<Node name=\"a\"><MechanicalObject position=\"" + pos +
+                             "\"/><UniformMass totalMass=\"1\"/><FixedProjectiveConstraint indices=\"0 15\"/>"
+                             "<SpringForceField spring=\"" + springs + "\"/>"
+                             "<PlaneForceField normal=\"0 1 0\" d=\"0.9\" stiffness=\"1000\"/></Node>"
+                             "<Node name=\"b\"><MechanicalObject position=\"" + pos +
+                             "\"/><UniformMass totalMass=\"2\"/><SpringForceField spring=\"" + springs + "\"/></Node></Node>";
+    const auto run = [&](scheduler::Strategy s, unsigned threads, runtime::Strategy gs, int steps = 20) {
+        Scene scene = build(text);
+        Simulation sim(scene, 64);  // 256 points: 4 blocks each, 8 pieces per dot product
+        auto exec = executor(s, threads);
+        for (int i = 0; i < steps; ++i) sim.step(*exec, gs);
+        return sim.state_hash();
+    };
+    const std::uint64_t reference = run(scheduler::Strategy::serial, 1, runtime::Strategy::fine);
+    REQUIRE(reference != run(scheduler::Strategy::serial, 1, runtime::Strategy::fine, 0));
+    for (const auto s : {scheduler::Strategy::work_stealing, scheduler::Strategy::work_stealing_locality,
+                         scheduler::Strategy::central_queue})
+        for (const unsigned t : kThreadCounts)
+            for (const auto gs : {runtime::Strategy::fine, runtime::Strategy::coarse, runtime::Strategy::static_partition,
+                                  runtime::Strategy::affinity}) {
+                INFO(scheduler::to_string(s) << "/" << t << " " << runtime::to_string(gs));
+                CHECK(run(s, t, gs) == reference);
+            }
 }

@@ -58,7 +58,7 @@ void emit_project(StepBuilder& sb, Node& node, int id) {
     for (ProjectiveConstraint* c : collect<ProjectiveConstraint>(node)) c->emit_project(sb, id);
 }
 
-void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, double factor) {
+void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, StepFactor factor) {
     for (MechanicalObject<Vec3Types>* s : vec3_states(node)) {
         const runtime::DataHandle yh = sb.deriv(*s, y), xh = sb.deriv(*s, x);
         const std::uint64_t nb = sb.blocks(s->size());
@@ -67,7 +67,7 @@ void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, double factor) {
             const runtime::DataHandle yb = yh.block(b, nb), xb = xh.block(b, nb);
             sb.graph()
                 .emit(name, [yb, xb, factor](runtime::TaskContext& ctx) {
-                    const double h = ctx.params<const StepParams>().dt * factor;
+                    const double h = factor.at(ctx.params<const StepParams>().dt);
                     const auto ys = ctx.data<Vec3>(yb);
                     const auto xs = ctx.data<const Vec3>(xb);
                     for (std::size_t i = 0; i < ys.size(); ++i) ys[i] += h * xs[i];
@@ -79,7 +79,7 @@ void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, double factor) {
     }
 }
 
-void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, double factor) {
+void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, StepFactor factor) {
     for (MechanicalObject<Vec3Types>* s : vec3_states(node)) {
         const runtime::DataHandle xh = sb.coord(*s, x), vh = sb.deriv(*s, v);
         const std::uint64_t nb = sb.blocks(s->size());
@@ -88,7 +88,7 @@ void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, double factor) {
             const runtime::DataHandle xb = xh.block(b, nb), vb = vh.block(b, nb);
             sb.graph()
                 .emit(name, [xb, vb, factor](runtime::TaskContext& ctx) {
-                    const double h = ctx.params<const StepParams>().dt * factor;
+                    const double h = factor.at(ctx.params<const StepParams>().dt);
                     const auto xs = ctx.data<Vec3>(xb);
                     const auto vs = ctx.data<const Vec3>(vb);
                     for (std::size_t i = 0; i < xs.size(); ++i) xs[i] += h * vs[i];
@@ -98,6 +98,15 @@ void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, double factor) {
                 .category("vector");
         }
     }
+}
+
+std::vector<StateBlock> state_blocks(StepBuilder& sb, Node& node) {
+    std::vector<StateBlock> out;
+    for (MechanicalObject<Vec3Types>* s : vec3_states(node)) {
+        const std::uint64_t nb = sb.blocks(s->size());
+        for (std::uint64_t b = 0; b < nb; ++b) out.push_back({s, b, nb});
+    }
+    return out;
 }
 
 }  // namespace settee::sim

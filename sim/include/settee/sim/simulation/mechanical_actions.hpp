@@ -28,9 +28,16 @@ void emit_compute_force(StepBuilder& sb, Node& node);
 void emit_acc_from_f(StepBuilder& sb, Node& node, int force, int acc);
 /// Projection of derivative vector `id` by every projective constraint.
 void emit_project(StepBuilder& sb, Node& node, int id);
-/// y += h * x for two derivative vectors of every state, h = dt of the run times `factor`.
-void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, double factor);
-/// x += h * v (positions from a derivative vector), h = dt of the run times `factor`.
-void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, double factor);
+/// y += k x for two derivative vectors of every state, k = `factor` at the run's dt.
+void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, StepFactor factor);
+/// x += k v (positions from a derivative vector), k = `factor` at the run's dt.
+void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, StepFactor factor);
+/// The (state, block) pieces of the subtree's Vec3 states, in visiting order: what dot products
+/// over all of them are split into.
+struct StateBlock {
+    MechanicalObject<Vec3Types>* state;
+    std::uint64_t block, blocks;
+};
+std::vector<StateBlock> state_blocks(StepBuilder& sb, Node& node);
 
 }  // namespace settee::sim

@@ -18,6 +18,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -39,9 +40,29 @@ class StepBuilder {
 public:
     /// `block_size`: elements per block of a per-element task (a state of n points gets
     /// ceil(n / block_size) blocks).
-    explicit StepBuilder(runtime::Graph& graph, std::size_t block_size = 256) : graph_(graph), block_size_(block_size) {}
+    explicit StepBuilder(runtime::Graph& graph, std::size_t block_size = 256)
+        : graph_(&graph), block_size_(block_size), entries_(std::make_shared<std::vector<Entry>>()) {}
 
-    [[nodiscard]] runtime::Graph& graph() noexcept { return graph_; }
+    [[nodiscard]] runtime::Graph& graph() noexcept { return *graph_; }
+
+    /// The same builder emitting into `sub`, a sub-graph of this builder's graph
+    /// (Graph::subgraph): vectors keep their handles, bindings stay with the root's list.
+    [[nodiscard]] StepBuilder on(runtime::Graph& sub) const {
+        StepBuilder b = *this;
+        b.graph_ = &sub;
+        return b;
+    }
+
+    /// A typed buffer over `storage` owned by a component (a solver's scalars), bound with the
+    /// state vectors.
+    template <class T>
+    runtime::DataHandle storage(const std::string& name, std::vector<T>& storage) {
+        const runtime::DataHandle h = graph_->buffer<T>(name, storage.size());
+        entries_->push_back({&storage, 2, 0, h, [v = &storage](runtime::CompiledGraph& c, const runtime::DataHandle& handle) {
+                                 c.bind(handle, *v);
+                             }});
+        return h;
+    }
 
     /// The handle of coordinate vector `id` of `state` (a typed buffer declared on first use).
     template <class DataTypes>
@@ -78,20 +99,20 @@ private:
 
     template <class Get>
     runtime::DataHandle vector(const void* state, int kind, int id, Get get, const std::string& name) {
-        for (const Entry& e : entries_)
+        for (const Entry& e : *entries_)
             if (e.state == state && e.kind == kind && e.id == id) return e.handle;
         auto* v = get();
         using Element = typename std::remove_reference_t<decltype(*v)>::value_type;
-        const runtime::DataHandle h = graph_.buffer<Element>(name, std::max<std::size_t>(v->size(), 1));
-        entries_.push_back({state, kind, id, h, [v](runtime::CompiledGraph& c, const runtime::DataHandle& handle) {
+        const runtime::DataHandle h = graph_->buffer<Element>(name, std::max<std::size_t>(v->size(), 1));
+        entries_->push_back({state, kind, id, h, [v](runtime::CompiledGraph& c, const runtime::DataHandle& handle) {
                                 c.bind(handle, *v);
                             }});
         return h;
     }
 
-    runtime::Graph& graph_;
+    runtime::Graph* graph_;
     std::size_t block_size_;
-    std::vector<Entry> entries_;
+    std::shared_ptr<std::vector<Entry>> entries_;  // shared by the builders of one step graph
 };
 
 }  // namespace settee::sim

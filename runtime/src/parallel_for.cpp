@@ -11,8 +11,8 @@
 // block (or per element); combining per-block partials in block order is deterministic.
 //
 // Claiming: the blocks' state (a claim counter, the first exception, the trace slots) lives in
-// a frame on the calling task's stack. The caller submits h = min(blocks - 1, concurrency())
-// helper jobs, also embedded in that frame, then claims blocks itself:
+// a frame on the calling task's stack. The caller submits h = min(blocks - 1, concurrency() - 1)
+// helper jobs (one per other thread), also embedded in that frame, then claims blocks itself:
 //
 //   caller:  submit helper 0..h-1; loop { k = next++; if k >= blocks break; run block k }
 //            take back the helpers nobody started (each counts as done); suspend(done)
@@ -130,7 +130,9 @@ void TaskContext::parallel_for_impl(std::string_view name, std::size_t count, co
     scheduler::Executor& exec = *run.exec;
     detail::TraceSlot slots[kMaxBlocks];
     Helper helpers[kMaxBlocks - 1];
-    const auto h = static_cast<std::uint32_t>(std::min<std::size_t>(blocks - 1, exec.concurrency()));
+    // One helper per other thread of the executor: more would only wake idle workers.
+    const unsigned others = exec.concurrency() > 0 ? exec.concurrency() - 1 : 0;
+    const auto h = static_cast<std::uint32_t>(std::min<std::size_t>(blocks - 1, others));
     scheduler::WaitCounter done(exec, h);
     Frame f;
     f.run = &run;

@@ -75,13 +75,13 @@ public:
     /// Runs fn over [0, count) split into parallel_for_blocks(count, options) nearly equal
     /// blocks (the first count % blocks one longer, as DataHandle::block), as part of this task:
     /// fn(begin, end) or fn(begin, end, block) once per block, on this thread and on others of
-    /// the executor. The split depends on the count and the options only, never on the
-    /// workers, so per-block partials combined in block order are deterministic. Returns when
-    /// every block has run; waits without blocking the worker (Executor::suspend, as run());
-    /// the task may continue on another thread. A block that throws makes the blocks not yet
-    /// started skip, and parallel_for rethrows the first exception (then the task fails as any
-    /// task does). Traced runs show each block as a "parallel_for" event. No allocation, except
-    /// in traced runs.
+    /// the executor (up to concurrency() - 1 helper jobs). The split depends on the count and
+    /// the options only, never on the workers, so per-block partials combined in block order
+    /// are deterministic. Returns when every block has run; waits without blocking the worker
+    /// (Executor::suspend, as run()); the task may continue on another thread. A block that
+    /// throws makes the blocks not yet started skip, and parallel_for rethrows the first
+    /// exception (then the task fails as any task does). Traced runs show each block as a
+    /// "parallel_for" event. No allocation, except in traced runs.
     ///
     ///   ctx.parallel_for("narrow phase", pairs.size(), [&](std::size_t b, std::size_t e) {
     ///       for (std::size_t i = b; i < e; ++i) test_pair(pairs[i]);

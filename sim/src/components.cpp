@@ -16,6 +16,7 @@
 #include "settee/sim/solver/euler_explicit_solver.hpp"
 #include "settee/sim/solver/euler_implicit_solver.hpp"
 #include "settee/sim/loader/mesh_loader.hpp"
+#include "settee/sim/mapping/subset_mapping.hpp"
 #include "settee/sim/mechanics/mechanical_state.hpp"
 #include "settee/sim/topology/mesh_topology.hpp"
 
@@ -67,6 +68,8 @@ ObjectFactory default_factory() {
     f.add("PlaneForceField", vec3_only([] { return std::make_unique<PlaneForceField>(); }));
     f.add("FixedProjectiveConstraint", vec3_only([] { return std::make_unique<FixedProjectiveConstraint>(); }));
     f.alias("FixedConstraint", "FixedProjectiveConstraint");
+    f.add("IdentityMapping", vec3_only([] { return std::make_unique<IdentityMapping>(); }));
+    f.add("SubsetMapping", vec3_only([] { return std::make_unique<SubsetMapping>(); }));
     f.add("EulerExplicitSolver", [](const CreationContext&) { return std::make_unique<EulerExplicitSolver>(); });
     f.alias("EulerSolver", "EulerExplicitSolver");
     f.add("EulerImplicitSolver", [](const CreationContext&) { return std::make_unique<EulerImplicitSolver>(); });

@@ -212,6 +212,7 @@ TEST_CASE("links resolve as in SOFA", "[sim][scene]") {
 }
 
 TEST_CASE("init runs depth first, a node's objects before its children", "[sim][scene]") {
+    // (All test components have the default init priority: element order within a node.)
     std::vector<std::string> order;
     Scene s = build(
         "<Node>\n"

@@ -1,6 +1,7 @@
 // Object, FieldBase registration, Node and Scene (object.hpp, field.hpp, node.hpp, scene.hpp).
 #include "settee/sim/core/object.hpp"
 
+#include <algorithm>
 #include <stdexcept>
 
 #include "settee/sim/core/node.hpp"
@@ -156,7 +157,18 @@ std::vector<Object*> Scene::objects_in_order() const {
 }
 
 void Scene::init() {
-    for (Object* o : objects_in_order()) o->init(*this);
+    std::vector<const Node*> stack{root_};
+    std::vector<Object*> objects;
+    while (!stack.empty()) {
+        const Node* n = stack.back();
+        stack.pop_back();
+        objects.assign(n->objects().begin(), n->objects().end());
+        std::stable_sort(objects.begin(), objects.end(),
+                         [](const Object* a, const Object* b) { return a->init_priority() < b->init_priority(); });
+        for (Object* o : objects) o->init(*this);
+        const auto kids = n->children();
+        for (auto it = kids.rbegin(); it != kids.rend(); ++it) stack.push_back(*it);
+    }
 }
 
 }  // namespace settee::sim

@@ -122,6 +122,14 @@ void MechanicalObject<DataTypes>::init(Scene& scene) {
 }
 
 template <class DataTypes>
+void MechanicalObject<DataTypes>::resize(std::size_t n) {
+    position.value().resize(n, zero<Coord>());
+    rest_position.value().resize(n, zero<Coord>());
+    for (auto* f : {&velocity, &force, &external_force, &deriv_x}) f->value().resize(n, zero<Deriv>());
+    for (auto& [id, v] : work_) v.resize(n, zero<Deriv>());
+}
+
+template <class DataTypes>
 std::vector<typename DataTypes::Coord>& MechanicalObject<DataTypes>::coord(int id) {
     if (id == vec::position) return position.value();
     if (id == vec::rest_position) return rest_position.value();

@@ -26,8 +26,40 @@ template std::vector<ProjectiveConstraint*> collect<ProjectiveConstraint>(Node&)
 template std::vector<OdeSolver*> collect<OdeSolver>(Node&);
 template std::vector<BaseMechanicalState*> collect<BaseMechanicalState>(Node&);
 template std::vector<MechanicalObject<Vec3Types>*> collect<MechanicalObject<Vec3Types>>(Node&);
+template std::vector<Mapping*> collect<Mapping>(Node&);
 
 std::vector<MechanicalObject<Vec3Types>*> vec3_states(Node& node) { return collect<MechanicalObject<Vec3Types>>(node); }
+
+namespace {
+
+bool is_mapped(const BaseMechanicalState& s, const std::vector<Mapping*>& mappings) {
+    for (const Mapping* m : mappings)
+        if (&m->output() == &s) return true;
+    return false;
+}
+
+}  // namespace
+
+std::vector<MechanicalObject<Vec3Types>*> independent_vec3_states(Node& node) {
+    const std::vector<Mapping*> maps = collect<Mapping>(node);
+    std::vector<MechanicalObject<Vec3Types>*> out;
+    for (MechanicalObject<Vec3Types>* s : vec3_states(node))
+        if (!is_mapped(*s, maps)) out.push_back(s);
+    return out;
+}
+
+void emit_propagate(StepBuilder& sb, Node& node) {
+    for (Mapping* m : collect<Mapping>(node)) m->emit_apply(sb);
+}
+
+void emit_propagate_deriv(StepBuilder& sb, Node& node, int id) {
+    for (Mapping* m : collect<Mapping>(node)) m->emit_apply_j(sb, id);
+}
+
+void emit_accumulate_up(StepBuilder& sb, Node& node, int id) {
+    const std::vector<Mapping*> maps = collect<Mapping>(node);
+    for (auto it = maps.rbegin(); it != maps.rend(); ++it) (*it)->emit_apply_jt(sb, id);
+}
 
 void emit_reset(StepBuilder& sb, Node& node, int id) {
     for (MechanicalObject<Vec3Types>* s : vec3_states(node)) {
@@ -48,10 +80,15 @@ void emit_reset(StepBuilder& sb, Node& node, int id) {
 
 void emit_compute_force(StepBuilder& sb, Node& node) {
     for (ForceField* f : collect<ForceField>(node)) f->emit_add_force(sb);
+    emit_accumulate_up(sb, node, vec::force);
 }
 
 void emit_acc_from_f(StepBuilder& sb, Node& node, int force, int acc) {
-    for (Mass* m : collect<Mass>(node)) m->emit_acc_from_f(sb, force, acc);
+    const std::vector<Mapping*> maps = collect<Mapping>(node);
+    for (Mass* m : collect<Mass>(node)) {
+        if (is_mapped(m->mass_state(), maps)) throw m->error("a mass on a mapped state is not supported yet");
+        m->emit_acc_from_f(sb, force, acc);
+    }
 }
 
 void emit_project(StepBuilder& sb, Node& node, int id) {
@@ -59,7 +96,7 @@ void emit_project(StepBuilder& sb, Node& node, int id) {
 }
 
 void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, StepFactor factor) {
-    for (MechanicalObject<Vec3Types>* s : vec3_states(node)) {
+    for (MechanicalObject<Vec3Types>* s : independent_vec3_states(node)) {
         const runtime::DataHandle yh = sb.deriv(*s, y), xh = sb.deriv(*s, x);
         const std::uint64_t nb = sb.blocks(s->size());
         const std::string name = StepBuilder::qualified(*s) + ".peq";
@@ -80,7 +117,7 @@ void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, StepFactor factor
 }
 
 void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, StepFactor factor) {
-    for (MechanicalObject<Vec3Types>* s : vec3_states(node)) {
+    for (MechanicalObject<Vec3Types>* s : independent_vec3_states(node)) {
         const runtime::DataHandle xh = sb.coord(*s, x), vh = sb.deriv(*s, v);
         const std::uint64_t nb = sb.blocks(s->size());
         const std::string name = StepBuilder::qualified(*s) + ".integrate";
@@ -102,7 +139,7 @@ void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, StepFactor factor
 
 std::vector<StateBlock> state_blocks(StepBuilder& sb, Node& node) {
     std::vector<StateBlock> out;
-    for (MechanicalObject<Vec3Types>* s : vec3_states(node)) {
+    for (MechanicalObject<Vec3Types>* s : independent_vec3_states(node)) {
         const std::uint64_t nb = sb.blocks(s->size());
         for (std::uint64_t b = 0; b < nb; ++b) out.push_back({s, b, nb});
     }

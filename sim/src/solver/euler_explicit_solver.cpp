@@ -6,6 +6,7 @@
 namespace settee::sim {
 
 void EulerExplicitSolver::emit_solve(StepBuilder& sb, Node& node) {
+    emit_propagate(sb, node);
     emit_reset(sb, node, vec::force);
     emit_compute_force(sb, node);
     emit_acc_from_f(sb, node, vec::force, vec::acceleration);
@@ -17,6 +18,7 @@ void EulerExplicitSolver::emit_solve(StepBuilder& sb, Node& node) {
         emit_coord_peq(sb, node, vec::position, vec::velocity, StepFactor{0, 1, 0});
         emit_deriv_peq(sb, node, vec::velocity, vec::acceleration, StepFactor{0, 1, 0});
     }
+    emit_propagate(sb, node);
 }
 
 }  // namespace settee::sim

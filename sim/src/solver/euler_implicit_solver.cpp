@@ -40,9 +40,11 @@ runtime::ScalarReduction<double> emit_dot(StepBuilder& sb, Node& node, const std
 
 /// q = A p = ((1 + h rM) M - h (h + rK) K) p, projected.
 void emit_product(StepBuilder& sb, Node& node, int p, int q, double rk, double rm) {
+    emit_propagate_deriv(sb, node, p);
     emit_reset(sb, node, q);
     for (Mass* m : collect<Mass>(node)) m->emit_add_mdx(sb, p, q, StepFactor{1, rm, 0});
     for (ForceField* f : collect<ForceField>(node)) f->emit_add_dforce(sb, p, q, StepFactor{0, -rk, -1});
+    emit_accumulate_up(sb, node, q);
     emit_project(sb, node, q);
 }
 
@@ -62,12 +64,14 @@ void EulerImplicitSolver::emit_solve(StepBuilder& sb, Node& node) {
     const runtime::DataHandle cg = sb.storage(base + ".cg", cg_);
     CgState* state = cg_.data();
 
-    // f(x_n, v_n)
+    // f(x_n, v_n), mapped states first brought up to date
+    emit_propagate(sb, node);
     emit_reset(sb, node, vec::force);
     emit_compute_force(sb, node);
     // r = b = h (f + (h + rK) K v - rM M v), projected; x = dv = 0; p = 0.
     emit_reset(sb, node, kR);
     for (ForceField* f : collect<ForceField>(node)) f->emit_add_dforce(sb, vec::velocity, kR, StepFactor{0, rk, 1});
+    emit_accumulate_up(sb, node, kR);
     for (Mass* m : collect<Mass>(node)) m->emit_add_mdx(sb, vec::velocity, kR, StepFactor{0, -rm, 0});
     emit_deriv_peq(sb, node, kR, vec::force, StepFactor{0, 1, 0});
     emit_project(sb, node, kR);
@@ -156,6 +160,7 @@ void EulerImplicitSolver::emit_solve(StepBuilder& sb, Node& node) {
     // v += dv; x += h v.
     emit_deriv_peq(sb, node, vec::velocity, vec::dx, StepFactor{1, 0, 0});
     emit_coord_peq(sb, node, vec::position, vec::velocity, StepFactor{0, 1, 0});
+    emit_propagate(sb, node);
 }
 
 }  // namespace settee::sim

@@ -47,6 +47,10 @@ public:
     /// Throws SceneError.
     virtual void parsed(Scene& scene);
 
+    /// Init order inside a node: lower first, element order among equals. States (-2) and
+    /// mappings (-1, which size their output) come before the components that use them (0).
+    [[nodiscard]] virtual int init_priority() const noexcept { return 0; }
+
     /// Called once per object after the whole scene is created, parents before children and in
     /// element order within a node: resolve links, read files, check values. Throws SceneError.
     virtual void init(Scene& scene);

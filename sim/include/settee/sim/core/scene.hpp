@@ -84,7 +84,8 @@ public:
 
     /// Every object in scene order: depth first, a node's objects before its children.
     [[nodiscard]] std::vector<Object*> objects_in_order() const;
-    /// Calls Object::init on every object in scene order.
+    /// Calls Object::init on every object: nodes depth first (parents before children), a
+    /// node's objects by init_priority, then element order.
     void init();
 
 private:

@@ -20,6 +20,8 @@ public:
     void emit_acc_from_f(StepBuilder& sb, int force, int acc) override;
     void emit_add_mdx(StepBuilder& sb, int dx, int df, StepFactor m_factor) override;
 
+    [[nodiscard]] const BaseMechanicalState& mass_state() const override { return *state_; }
+
     /// The mass of one point (valid after init).
     [[nodiscard]] double point_mass() const noexcept { return point_mass_; }
 

@@ -39,6 +39,8 @@ public:
     virtual void emit_acc_from_f(StepBuilder& sb, int force, int acc) = 0;
     /// Emits df += m M dx, m = `m_factor` at the run's dt.
     virtual void emit_add_mdx(StepBuilder& sb, int dx, int df, StepFactor m_factor) = 0;
+    /// The state this mass weighs.
+    [[nodiscard]] virtual const BaseMechanicalState& mass_state() const = 0;
 };
 
 /// Filters a derivative vector of its state (a fixed point's acceleration, velocity and dx are
@@ -54,6 +56,22 @@ class OdeSolver : public Object {
 public:
     /// Emits one step of the subtree rooted at `node` (the solver's node).
     virtual void emit_solve(StepBuilder& sb, Node& node) = 0;
+};
+
+/// Links a state (input) to another (output) whose positions follow it: x_out = J(x_in), and
+/// carries derivatives down (v, dx: out = J in) and forces up (in += J^T out). The output is a
+/// "mapped" state: solvers integrate only the states that no mapping outputs.
+class Mapping : public Object {
+public:
+    [[nodiscard]] int init_priority() const noexcept override { return -1; }
+    [[nodiscard]] virtual BaseMechanicalState& input() const = 0;
+    [[nodiscard]] virtual BaseMechanicalState& output() const = 0;
+    /// Emits x_out = J(x_in) and v_out = J v_in.
+    virtual void emit_apply(StepBuilder& sb) = 0;
+    /// Emits out.deriv(id) = J in.deriv(id).
+    virtual void emit_apply_j(StepBuilder& sb, int id) = 0;
+    /// Emits in.deriv(id) += J^T out.deriv(id).
+    virtual void emit_apply_jt(StepBuilder& sb, int id) = 0;
 };
 
 /// The Vec3 state of `o`'s node: throws o's SceneError when there is none.

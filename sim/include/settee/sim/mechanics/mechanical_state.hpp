@@ -44,6 +44,8 @@ inline constexpr int kFirstWork = 8;     ///< first id free for a solver's own v
 /// What every mechanical state offers, whatever its template.
 class BaseMechanicalState : public Object {
 public:
+    [[nodiscard]] int init_priority() const noexcept override { return -2; }
+
     /// Number of elements (points or frames).
     [[nodiscard]] virtual std::size_t size() const noexcept = 0;
     /// "Vec3d" or "Rigid3d".
@@ -68,6 +70,10 @@ public:
     void flatten_velocity(std::vector<double>& out) const override;
 
     void init(Scene& scene) override;
+
+    /// Sets the number of elements: every vector is resized (new elements zero). For mappings,
+    /// whose output takes its size from the input.
+    void resize(std::size_t n);
 
     /// Coordinate vector `id` (vec::position, vec::rest_position).
     [[nodiscard]] std::vector<Coord>& coord(int id);

@@ -23,3 +23,9 @@ if(TARGET settee)
     add_test(NAME sim.command.missing_scene_fails COMMAND settee run "${CMAKE_CURRENT_BINARY_DIR}/no-such-scene.scn")
     set_tests_properties(sim.command.missing_scene_fails PROPERTIES LABELS sim TIMEOUT 60 WILL_FAIL TRUE)
 endif()
+if(TARGET settee)
+    add_test(NAME sim.command.many_cubes
+             COMMAND settee run "${PROJECT_SOURCE_DIR}/scenes/many_cubes.scn" --steps 100 --threads 2 --strategy coarse)
+    set_tests_properties(sim.command.many_cubes PROPERTIES
+        LABELS sim TIMEOUT 120 PASS_REGULAR_EXPRESSION "100 steps of 0.01 s.*1088 tasks")
+endif()

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <bit>
 #include <cassert>
+#include <thread>
 #include <utility>
 
 #include "idle_loop.hpp"
@@ -24,6 +25,29 @@ struct RunningJob {
     bool counted = false;
 };
 thread_local RunningJob tls_running;
+
+/// The outside seat this thread holds (outside_seats.hpp), of the innermost executor that gave one.
+thread_local SeatRecord tls_seat;
+
+/// Holds a seat of `owner` for a scope and makes it the thread's current one.
+class SeatScope {
+public:
+    SeatScope(const void* owner, OutsideSeats& seats, unsigned seat) noexcept
+        : seats_(seats), saved_(tls_seat) {
+        tls_seat = {owner, seat};
+    }
+    ~SeatScope() {
+        const unsigned seat = tls_seat.seat;
+        tls_seat = saved_;
+        seats_.release(seat);
+    }
+    SeatScope(const SeatScope&) = delete;
+    SeatScope& operator=(const SeatScope&) = delete;
+
+private:
+    OutsideSeats& seats_;
+    const SeatRecord saved_;
+};
 
 }  // namespace
 
@@ -61,8 +85,10 @@ CentralQueueExecutor::~CentralQueueExecutor() {
     stop_.store(true, std::memory_order_seq_cst);
     idle_.notify_all();
     for (std::thread& t : threads_) t.join();
-    // No background workers left: run what is left here. Not counted in inside_: a job that
-    // waits registers its wait as an outside thread's.
+    // No background workers left: run what is left here, on an outside seat unless this thread
+    // has one. Not counted in inside_: a job that waits registers its wait as an outside thread's.
+    const bool seated = tls_central_owner == this || tls_seat.owner == this;
+    const unsigned seat = seated ? 0 : seats_.claim();
     for (;;) {
         Entry e;
         {
@@ -71,8 +97,12 @@ CentralQueueExecutor::~CentralQueueExecutor() {
             publish();
         }
         if (e.job == nullptr) break;
+        const SeatRecord saved = tls_seat;
+        if (!seated) tls_seat = {this, seat};
         run_job(e, false);
+        tls_seat = saved;
     }
+    if (!seated) seats_.release(seat);
 }
 
 // ---- bookkeeping (under mutex_) ----
@@ -219,6 +249,22 @@ void CentralQueueExecutor::run_job(Entry e, bool counted) noexcept {
 
 void CentralQueueExecutor::wait(const WaitCounter& counter) noexcept {
     if (counter.is_zero()) return;
+    if (tls_central_owner == this || tls_seat.owner == this) {
+        wait_seated(counter);
+        return;
+    }
+    // An outside thread's outermost wait: take a seat (its slot) first. All taken: wait for one
+    // or for the counter, helping with nothing (outside_seats.hpp).
+    unsigned seat = 0;
+    while (!seats_.try_claim(seat)) {
+        if (counter.is_zero()) return;
+        std::this_thread::yield();
+    }
+    const SeatScope scope(this, seats_, seat);
+    wait_seated(counter);
+}
+
+void CentralQueueExecutor::wait_seated(const WaitCounter& counter) noexcept {
     Frame f;
     f.level = level_here();
     f.counter = &counter;
@@ -231,6 +277,12 @@ void CentralQueueExecutor::wait(const WaitCounter& counter) noexcept {
 
 int CentralQueueExecutor::current_worker() const noexcept {
     return tls_central_owner == this ? tls_central_worker : -1;
+}
+
+int CentralQueueExecutor::current_worker_slot() const noexcept {
+    if (tls_central_owner == this) return tls_central_worker;
+    if (tls_seat.owner != this) return -1;
+    return tls_seat.seat == 0 ? 0 : static_cast<int>(threads_count_ + tls_seat.seat - 1);
 }
 
 template <class Done>
@@ -275,6 +327,19 @@ std::vector<WorkerStats> CentralQueueExecutor::worker_stats() const {
 void CentralQueueExecutor::reset_stats() noexcept {
     for (Counters& c : stats_)
         for (std::atomic<std::uint64_t>* p : {&c.jobs, &c.parks, &c.idle_ns}) p->store(0, std::memory_order_relaxed);
+}
+
+void SerialExecutor::submit(Job& job) noexcept {
+    if (tls_seat.owner == this) {  // inside a job of ours: already seated
+        job.fn(job);
+        return;
+    }
+    const SeatScope scope(this, seats_, seats_.claim());
+    job.fn(job);
+}
+
+int SerialExecutor::current_worker_slot() const noexcept {
+    return tls_seat.owner == this ? static_cast<int>(tls_seat.seat) : -1;
 }
 
 void SerialExecutor::wait(const WaitCounter& counter) noexcept {

@@ -117,6 +117,7 @@
 
 #include "event_count.hpp"
 #include "level_queues.hpp"
+#include "outside_seats.hpp"
 #include "settee/scheduler/executor.hpp"
 #include "settee/scheduler/scheduler.hpp"
 
@@ -137,6 +138,10 @@ public:
     void wait(const WaitCounter& counter) noexcept override;
     [[nodiscard]] unsigned concurrency() const noexcept override { return threads_count_; }
     [[nodiscard]] int current_worker() const noexcept override;
+    /// Workers 1..threads-1 are slots 1..threads-1; outside threads inside wait() (or the
+    /// destructor's drain) take one of the OutsideSeats: seat 0 is slot 0, seat j slot threads + j - 1.
+    [[nodiscard]] unsigned worker_slots() const noexcept override { return threads_count_ + OutsideSeats::kSeats - 1; }
+    [[nodiscard]] int current_worker_slot() const noexcept override;
     void notify_waiters() noexcept override { idle_.notify_all_after_fence(); }
     [[nodiscard]] std::vector<WorkerStats> worker_stats() const override;
     void reset_stats() noexcept override;
@@ -171,6 +176,7 @@ private:
     template <class Done>
     void run_until(Frame& f, bool thread_counted, Done done, unsigned worker) noexcept;
     void run_job(Entry e, bool counted) noexcept;
+    void wait_seated(const WaitCounter& counter) noexcept;
 
     const Options options_;
     const unsigned threads_count_;
@@ -195,18 +201,26 @@ private:
         std::atomic<std::uint64_t> jobs{0}, parks{0}, idle_ns{0};
     };
     std::vector<Counters> stats_;
+    OutsideSeats seats_;
 };
 
 /// Runs every job inline, in submit(). concurrency() == 1; wait() returns at once (the work is
 /// done) and asserts if it is not.
+/// Several threads may submit at once, each running its jobs itself: each holds one of the
+/// OutsideSeats (its slot) while it does.
 class SerialExecutor final : public Executor {
 public:
-    void submit(Job& job) noexcept override { job.fn(job); }
+    void submit(Job& job) noexcept override;
     void wait(const WaitCounter& counter) noexcept override;
     [[nodiscard]] unsigned concurrency() const noexcept override { return 1; }
     [[nodiscard]] int current_worker() const noexcept override { return 0; }
+    [[nodiscard]] unsigned worker_slots() const noexcept override { return OutsideSeats::kSeats; }
+    [[nodiscard]] int current_worker_slot() const noexcept override;
     void notify_waiters() noexcept override {}
     [[nodiscard]] const char* name() const noexcept override { return "serial"; }
+
+private:
+    OutsideSeats seats_;
 };
 
 }  // namespace settee::scheduler::detail

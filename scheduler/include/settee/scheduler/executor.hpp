@@ -78,6 +78,20 @@ public:
     /// Index of the calling thread among this executor's workers, or -1 for other threads.
     [[nodiscard]] virtual int current_worker() const noexcept = 0;
 
+    /// Number of slot indices current_worker_slot() can return; constant for the executor's life.
+    /// Size per-thread scratch with it.
+    [[nodiscard]] virtual unsigned worker_slots() const noexcept { return concurrency(); }
+
+    /// The calling thread's slot, in [0, worker_slots()), while it runs a job of this executor:
+    /// no other thread running a job of this executor at the same moment has the same one.
+    /// Threads outside the pool that run jobs (in wait(), attached, the serial executor's
+    /// submitters) hold one too. -1 on a thread that is not running one of its jobs. A job that
+    /// suspends may continue on another thread, with another slot: read it again afterwards.
+    /// The default, current_worker(), is right for an executor on which only threads with
+    /// distinct worker indices run jobs. The work-stealing pool is one: an outside thread runs
+    /// jobs only while it holds slot 0 (in wait() or attached), which no background worker has.
+    [[nodiscard]] virtual int current_worker_slot() const noexcept { return current_worker(); }
+
     /// Wakes threads sleeping in wait(); called by WaitCounter::done() on reaching zero. Cheap
     /// (one load) when nobody sleeps.
     virtual void notify_waiters() noexcept = 0;

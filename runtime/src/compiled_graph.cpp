@@ -345,6 +345,11 @@ const RunStats& CompiledGraph::last_run_stats() const noexcept { return d_->last
 
 scheduler::Executor& TaskContext::executor() const noexcept { return *run_->exec; }
 int TaskContext::worker() const noexcept { return run_->exec->current_worker(); }
+unsigned TaskContext::slot() const noexcept {
+    // An executor keeping the seam's contract never answers -1 inside a job.
+    return static_cast<unsigned>(run_->exec->current_worker_slot());
+}
+unsigned TaskContext::worker_slots() const noexcept { return run_->exec->worker_slots(); }
 Strategy TaskContext::strategy() const noexcept { return run_->strategy; }
 bool TaskContext::cancelled() const noexcept {
     // relaxed: a hint, as in execute_task.

@@ -48,7 +48,20 @@ public:
     /// The executor the run is on.
     [[nodiscard]] scheduler::Executor& executor() const noexcept;
     /// The calling worker's index (Executor::current_worker(); -1 on a thread outside the pool).
+    /// For per-worker scratch use slot(), which every thread running a task has.
     [[nodiscard]] int worker() const noexcept;
+    /// The calling thread's slot in [0, worker_slots()) (Executor::current_worker_slot): while this
+    /// task runs, no other task on the executor (of any graph) runs with the same slot, so
+    /// scratch[ctx.slot()] is this task's. Threads outside the pool that help (the caller of
+    /// run(), attached threads, central-queue waiters, serial submitters) have slots too. After
+    /// ctx.run() the task may be on another thread: read the slot again, and do not keep using
+    /// a slot's scratch across the call.
+    ///
+    ///   std::vector<Scratch> scratch(exec.worker_slots());
+    ///   g.emit("narrow phase", [&](TaskContext& ctx) { collide(pairs, scratch[ctx.slot()]); });
+    [[nodiscard]] unsigned slot() const noexcept;
+    /// Executor::worker_slots() of the run's executor.
+    [[nodiscard]] unsigned worker_slots() const noexcept;
     /// The running task.
     [[nodiscard]] TaskId task() const noexcept { return task_; }
     /// The strategy of the run.

@@ -14,6 +14,7 @@
 namespace settee::bench {
 void register_embed(CLI::App& app, BenchContext& ctx);  // bench/embed_main.cpp
 void register_loop(CLI::App& app, BenchContext& ctx);   // bench/loop_main.cpp
+void register_recompile(CLI::App& app, BenchContext& ctx);  // bench/recompile_main.cpp
 }
 #endif
 
@@ -35,6 +36,7 @@ int main(int argc, char** argv) {
 #ifdef SETTEE_BENCH_HAS_RUNTIME
     settee::bench::register_embed(app, ctx);
     settee::bench::register_loop(app, ctx);
+    settee::bench::register_recompile(app, ctx);
 #endif
 
     CLI11_PARSE(app, argc, argv);

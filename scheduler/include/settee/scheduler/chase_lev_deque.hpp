@@ -47,6 +47,30 @@
 //    read before the barrier (so the owner takes the last element only through the CAS). It
 //    holds for one element per steal, so steals take one element.
 //
+//  * Batches leave through the owner (reserve_oldest). A thief cannot safely take k > 1
+//    elements with one CAS top t -> t+k: between its read of bottom and its CAS the owner may
+//    pop several elements without a CAS (its pops only CAS for the last one) down into
+//    [t, t+k), and both would have them. The owner can: it knows bottom exactly (it is the
+//    only writer) and its own pops are sequenced with the batch. reserve_oldest() claims
+//    [t, t+k), k <= (b - t) / 2, with one CAS top t -> t+k and returns a Reservation; one
+//    other thread later take()s it, copying the k elements out of the buffer itself (so the
+//    owner touches neither the elements nor the receiver's memory), and ends it.
+//    Exactly once: every index below top was claimed by exactly one successful CAS on top (a
+//    thief's t -> t+1, the owner's last-element t -> t+1 or a reservation's t -> t+k; top only
+//    grows, so no index is claimed twice), and the owner pops without a CAS only an index >=
+//    the top it reads after its own reservation CAS, which that read sees (program order on
+//    one variable). A reservation leaves at least k >= 1 elements, so the last-element race
+//    and the fence argument above are unchanged: to a thief it is k successful steals in a row.
+//    The reserved slots stay intact until take() ends the reservation (release store of
+//    reserved_ = kNone): the owner overwrites a slot only when pushing one ring length past
+//    it, and it measures the ring's room from top_cache_, which never exceeds the reserved
+//    start while a reservation is open (reserved at t, when top_cache_ <= top <= t; refreshed
+//    only in push_full(), as min(top, reserved_) with acquire loads); a buffer grown out of
+//    meanwhile is retired and freed only once reserved_ reads kNone (acquire, in
+//    try_reclaim()), so take() may read the buffer the reservation names. One reservation is
+//    open at a time (reserve_oldest() returns an empty one until the last was taken). Used by
+//    the pool to hand a hungry thief half of a long deque at once (work_stealing_pool.hpp).
+//
 // Hazards: T must be trivially copyable and lock-free as std::atomic<T> (pointers, integers).
 #pragma once
 
@@ -104,6 +128,7 @@ template <class T, class Fences = SymmetricFences>
 class ChaseLevDeque {
     static_assert(std::is_trivially_copyable_v<T>, "elements are copied through atomics");
     static_assert(std::atomic<T>::is_always_lock_free, "elements must be lock-free atomics");
+    struct Buffer;
 
 public:
     explicit ChaseLevDeque(std::size_t initial_capacity = 256, Fences fences = {}) : fences_(fences) {
@@ -117,6 +142,25 @@ public:
         free_list(retired_);
         Buffer::destroy(buffer_.load(std::memory_order_relaxed));
     }
+
+    /// Oldest elements the owner set aside for one other thread (Owner::reserve_oldest). Pass it
+    /// to that thread with a happens-before edge (release/acquire, a mutex); it must call take()
+    /// exactly once (for an empty one, never), and the deque must outlive it.
+    class Reservation {
+    public:
+        Reservation() = default;
+        [[nodiscard]] std::size_t size() const noexcept { return count_; }
+        /// Copies the size() elements into out[0..size()), oldest first, and ends the
+        /// reservation. Never blocks.
+        void take(T* out) noexcept { d_->take_reserved(*this, out); }
+
+    private:
+        friend class ChaseLevDeque;
+        ChaseLevDeque* d_ = nullptr;
+        Buffer* buf_ = nullptr;  // the buffer the elements are in
+        std::int64_t first_ = 0;
+        std::size_t count_ = 0;
+    };
 
     /// The owner's end. Exactly one thread uses it at a time (handing it to another thread needs
     /// a happens-before edge, e.g. a mutex or a release/acquire pair).
@@ -134,6 +178,15 @@ public:
         SETTEE_DEQUE_INLINE bool pop(T& out) noexcept { return d_->pop(out); }
         /// Racy element count, exact when no thief is active.
         [[nodiscard]] std::size_t size_hint() const noexcept { return d_->size_hint(); }
+        /// Sets aside the oldest min(max, n / 2) of the n elements present for one other thread
+        /// and returns them as a Reservation; an empty one when n < 2 or the last reservation
+        /// has not been taken yet. The elements are out of the deque for everybody else from
+        /// here on (the newest stay, so the owner's next pop still finds one). Lock-free: one
+        /// CAS on top per try, retried only when a thief took an element meanwhile.
+        ///
+        ///   auto r = owner.reserve_oldest(64);   // hand r to a thief (release/acquire) ...
+        ///   T batch[64]; r.take(batch);          // ... which copies r.size() elements out
+        Reservation reserve_oldest(std::size_t max) noexcept { return d_->reserve_oldest(max); }
         [[nodiscard]] std::size_t capacity() const noexcept { return d_->capacity(); }
         /// Buffers grown out of but not yet freed (waiting for a moment without thieves).
         [[nodiscard]] std::size_t retired_buffers() const noexcept { return d_->retired_count(); }
@@ -152,6 +205,8 @@ public:
         Steal<T> steal() noexcept { return d_->steal(); }
         /// Racy: true when the deque looked empty.
         [[nodiscard]] bool empty_hint() const noexcept { return d_->size_hint() == 0; }
+        /// Racy element count (two relaxed loads).
+        [[nodiscard]] std::size_t size_hint() const noexcept { return d_->size_hint(); }
 
     private:
         friend class ChaseLevDeque;
@@ -213,6 +268,12 @@ private:
         // acquire: pairs with the thieves' CAS on top_, so slots they consumed may be reused.
         SETTEE_SYNC_POINT();
         top_cache_ = top_.load(std::memory_order_acquire);
+        // acquire: pairs with the release store in take_reserved(), so reserved slots are
+        // reused only after the taker read them; while a reservation is open, its slots count
+        // as occupied (design note).
+        SETTEE_SYNC_POINT();
+        const std::int64_t r = reserved_.load(std::memory_order_acquire);
+        if (r != kNone && r < top_cache_) top_cache_ = r;
         if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) buf = grow(buf, top_cache_, b);
         SETTEE_SYNC_POINT();
         buf->store(b, value);
@@ -299,6 +360,51 @@ private:
         return result;
     }
 
+    // The owner's batch claim; the argument is in the design note ("Batches leave through the
+    // owner").
+    SETTEE_DEQUE_COLD Reservation reserve_oldest(std::size_t max) noexcept {
+        // acquire: pairs with the release store in take_reserved() (the previous reservation's
+        // slots were read before a later push may reuse them).
+        SETTEE_SYNC_POINT();
+        if (reserved_.load(std::memory_order_acquire) != kNone) return {};
+        const std::int64_t b = bottom_.load(std::memory_order_relaxed);  // owner is the only writer
+        Buffer* buf = buffer_.load(std::memory_order_relaxed);
+        // relaxed: only a first guess for the CAS, which reads top_ again atomically.
+        SETTEE_SYNC_POINT();
+        std::int64_t t = top_.load(std::memory_order_relaxed);
+        for (;;) {
+            const std::int64_t n = b - t;
+            if (n < 2 || max == 0) return {};
+            const std::int64_t k =
+                static_cast<std::int64_t>(max) < n / 2 ? static_cast<std::int64_t>(max) : n / 2;
+            // seq_cst like every CAS on top_. Failure: relaxed, t is re-read and k recomputed.
+            SETTEE_SYNC_POINT();
+            if (top_.compare_exchange_strong(t, t + k, std::memory_order_seq_cst, std::memory_order_relaxed)) {
+                // relaxed: read back only by this thread (push_full, try_reclaim, above); the
+                // taker's store of kNone comes later in its modification order, since the taker
+                // receives the reservation through a happens-before edge from here.
+                reserved_.store(t, std::memory_order_relaxed);
+                Reservation r;
+                r.d_ = this;
+                r.buf_ = buf;
+                r.first_ = t;
+                r.count_ = static_cast<std::size_t>(k);
+                return r;
+            }
+        }
+    }
+
+    void take_reserved(const Reservation& r, T* out) noexcept {
+        for (std::size_t i = 0; i < r.count_; ++i) {
+            SETTEE_SYNC_POINT();
+            out[i] = r.buf_->load(r.first_ + static_cast<std::int64_t>(i));
+        }
+        // release: our slot reads happen-before the owner reuses the slots (acquire load in
+        // push_full()) or frees a buffer they are in (acquire load in try_reclaim()).
+        SETTEE_SYNC_POINT();
+        reserved_.store(kNone, std::memory_order_release);
+    }
+
     SETTEE_DEQUE_COLD Buffer* grow(Buffer* old, std::int64_t t, std::int64_t b) noexcept {
         Buffer* bigger = Buffer::make((old->mask + 1) * 2);
         for (std::int64_t i = t; i < b; ++i) {
@@ -320,6 +426,10 @@ private:
         // decrement.
         SETTEE_SYNC_POINT();
         if (thieves_.load(std::memory_order_seq_cst) != 0) return;
+        // acquire: pairs with the release store in take_reserved(); an open reservation may
+        // name a retired buffer.
+        SETTEE_SYNC_POINT();
+        if (reserved_.load(std::memory_order_acquire) != kNone) return;
         SETTEE_SYNC_POINT();
         free_list(retired_);
         retired_ = nullptr;
@@ -349,9 +459,13 @@ private:
 
     static constexpr std::size_t kLine = 64;
 
+    static constexpr std::int64_t kNone = -1;
+
     // Written by thieves (and by the owner's last-element CAS).
     alignas(kLine) std::atomic<std::int64_t> top_{0};
     std::atomic<std::uint32_t> thieves_{0};
+    // Start of the open reservation or kNone: set by the owner, cleared by the taker.
+    std::atomic<std::int64_t> reserved_{kNone};
     // Written by the owner only.
     alignas(kLine) std::atomic<std::int64_t> bottom_{0};
     std::atomic<Buffer*> buffer_{nullptr};

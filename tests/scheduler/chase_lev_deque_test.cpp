@@ -341,3 +341,46 @@ TEMPLATE_TEST_CASE("deque: reservations taken by another thread race thieves, po
         }
     }
 }
+
+namespace {
+struct PokeCount {
+    int calls = 0;
+    std::size_t size_seen = 0;
+    ChaseLevDeque<std::uint64_t>::Owner* owner = nullptr;
+    static void hook(void* self) {
+        auto* p = static_cast<PokeCount*>(self);
+        ++p->calls;
+        p->size_seen = p->owner->size_hint();  // runs after the push that noticed the poke
+    }
+};
+}  // namespace
+
+TEST_CASE("deque: a poke calls the owner's hook from its next push, once", "[deque]") {
+    ChaseLevDeque<std::uint64_t> dq(4);
+    auto owner = dq.owner();
+    auto thief = dq.stealer();
+    PokeCount count;
+    count.owner = &owner;
+    owner.on_poke(&PokeCount::hook, &count);
+    // No poke: pushes through growth (the cold path) never call the hook.
+    for (std::uint64_t i = 1; i <= 20; ++i) owner.push(i);
+    CHECK(count.calls == 0);
+    thief.poke();
+    CHECK(count.calls == 0);  // nothing happens until the owner pushes
+    CHECK(*owner.pop() == 20);
+    CHECK(count.calls == 0);  // pops do not look
+    owner.push(21);
+    CHECK(count.calls == 1);
+    CHECK(count.size_seen == 20);  // after the push completed
+    owner.push(22);
+    CHECK(count.calls == 1);  // consumed: one call per poke
+    thief.poke();
+    thief.poke();
+    owner.push(23);
+    owner.push(24);
+    CHECK(count.calls == 2);  // two pokes before one push: one call
+    // The ring's room is still measured right after a poke: everything comes back in order.
+    for (std::uint64_t i = 24; i >= 21; --i) CHECK(*owner.pop() == i);
+    for (std::uint64_t i = 19; i >= 1; --i) CHECK(*owner.pop() == i);
+    CHECK_FALSE(owner.pop().has_value());
+}

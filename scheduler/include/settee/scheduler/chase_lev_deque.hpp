@@ -71,6 +71,15 @@
 //    open at a time (reserve_oldest() returns an empty one until the last was taken). Used by
 //    the pool to hand a hungry thief half of a long deque at once (work_stealing_pool.hpp).
 //
+//  * Poking the owner. A thief that wants the owner's attention (the pool's batch request) calls
+//    Stealer::poke(); the owner's next push() then takes its cold path, which calls the hook the
+//    owner installed with on_poke(). The push fast path tests `b >= push_limit_` instead of
+//    `b - top_cache_ > mask` (the same test while push_limit_ = top_cache_ + capacity, one
+//    load either way), and a poke stores kPoked (below every index), so a poke costs the owner
+//    nothing until it happens. push_full() refreshes the limit with an exchange: a poke stored
+//    before it is returned by it (and reported once), a poke after it makes the next push slow
+//    again; the limit is never above top_cache_ + capacity, so the room argument is unchanged.
+//
 // Hazards: T must be trivially copyable and lock-free as std::atomic<T> (pointers, integers).
 #pragma once
 
@@ -135,6 +144,7 @@ public:
         std::size_t cap = 2;
         while (cap < initial_capacity) cap *= 2;
         buffer_.store(Buffer::make(cap), std::memory_order_relaxed);
+        push_limit_.store(static_cast<std::int64_t>(cap), std::memory_order_relaxed);
     }
     ChaseLevDeque(const ChaseLevDeque&) = delete;
     ChaseLevDeque& operator=(const ChaseLevDeque&) = delete;
@@ -188,6 +198,12 @@ public:
         ///   T batch[64]; r.take(batch);          // ... which copies r.size() elements out
         Reservation reserve_oldest(std::size_t max) noexcept { return d_->reserve_oldest(max); }
         [[nodiscard]] std::size_t capacity() const noexcept { return d_->capacity(); }
+        /// Installs the hook a poke() calls: from the owner's next push, on the owner's thread,
+        /// after that push completed. Set it before any thief can poke; nullptr: pokes are ignored.
+        void on_poke(void (*hook)(void*), void* context) noexcept {
+            d_->poke_hook_ = hook;
+            d_->poke_context_ = context;
+        }
         /// Buffers grown out of but not yet freed (waiting for a moment without thieves).
         [[nodiscard]] std::size_t retired_buffers() const noexcept { return d_->retired_count(); }
 
@@ -205,6 +221,13 @@ public:
         Steal<T> steal() noexcept { return d_->steal(); }
         /// Racy: true when the deque looked empty.
         [[nodiscard]] bool empty_hint() const noexcept { return d_->size_hint() == 0; }
+        /// Makes the owner's next push() call the on_poke() hook (design note). Never blocks.
+        void poke() noexcept {
+            // release: pairs with the acquire exchange in push_full(), so what the caller wrote
+            // before the poke (the pool's request word) is visible to the hook.
+            SETTEE_SYNC_POINT();
+            d_->push_limit_.store(kPoked, std::memory_order_release);
+        }
         /// Racy element count (two relaxed loads).
         [[nodiscard]] std::size_t size_hint() const noexcept { return d_->size_hint(); }
 
@@ -247,7 +270,8 @@ private:
         SETTEE_SYNC_POINT();
         const std::int64_t b = bottom_.load(std::memory_order_relaxed);
         Buffer* buf = buffer_.load(std::memory_order_relaxed);  // owner is the only writer
-        if (b - top_cache_ > static_cast<std::int64_t>(buf->mask)) [[unlikely]] {
+        // relaxed: our own store or a thief's poke; push_full() re-reads it with an exchange.
+        if (b >= push_limit_.load(std::memory_order_relaxed)) [[unlikely]] {
             push_full(value);
             return;
         }
@@ -280,6 +304,12 @@ private:
         // release: as in push().
         SETTEE_SYNC_POINT();
         bottom_.store(b + 1, std::memory_order_release);
+        // acquire: pairs with the release store in poke(). The exchange returns a poke stored
+        // since our last refresh exactly once (design note).
+        SETTEE_SYNC_POINT();
+        const std::int64_t old =
+            push_limit_.exchange(top_cache_ + static_cast<std::int64_t>(buf->mask) + 1, std::memory_order_acquire);
+        if (old == kPoked && poke_hook_ != nullptr) poke_hook_(poke_context_);
     }
 
     SETTEE_DEQUE_INLINE bool pop(T& out) noexcept {
@@ -460,6 +490,7 @@ private:
     static constexpr std::size_t kLine = 64;
 
     static constexpr std::int64_t kNone = -1;
+    static constexpr std::int64_t kPoked = INT64_MIN;
 
     // Written by thieves (and by the owner's last-element CAS).
     alignas(kLine) std::atomic<std::int64_t> top_{0};
@@ -470,6 +501,10 @@ private:
     alignas(kLine) std::atomic<std::int64_t> bottom_{0};
     std::atomic<Buffer*> buffer_{nullptr};
     std::int64_t top_cache_ = 0;  // owner's last view of top_ (top_ only grows)
+    // top_cache_ + capacity, or kPoked: the push fast path's bound (poke()).
+    std::atomic<std::int64_t> push_limit_{0};
+    void (*poke_hook_)(void*) = nullptr;
+    void* poke_context_ = nullptr;
     Buffer* retired_ = nullptr;
     bool owner_taken_ = false;
     [[no_unique_address]] Fences fences_;

@@ -5,6 +5,7 @@
 
 #include "idle_loop.hpp"
 #include "process_barrier.hpp"
+#include "settee/scheduler/detail/sync_point.hpp"
 #include "settee/scheduler/wait_counter.hpp"
 
 #if defined(SETTEE_HAVE_FIBERS)
@@ -49,6 +50,20 @@ void bump(std::atomic<std::uint64_t>& c, std::uint64_t by = 1) noexcept {
     c.store(c.load(std::memory_order_relaxed) + by, std::memory_order_relaxed);
 }
 
+// Batch hand-over (design note in work_stealing_pool.hpp).
+// A thief asks a victim's owner for a batch only when the victim holds at least this many jobs;
+// below it, single steals as before (fork-join deques stay short, and their oldest job is
+// already a large piece of work).
+constexpr std::size_t kBatchFrom = 64;
+// Most jobs one answer moves (half of the owner's deque when that is less).
+constexpr std::size_t kBatchMax = 256;
+// How long a thief waits for an answer before it withdraws its request and steals singly. An
+// owner in its push/pop loop answers within a few hundred nanoseconds; one in a long job (or a
+// thread that left slot 0) never does.
+constexpr std::uint64_t kAnswerWaitNs = 5000;
+// After a victim did not answer in time: single steals only from it, for this long.
+constexpr std::uint64_t kSilentBackoffNs = 20000;
+
 std::uint64_t splitmix(std::uint64_t& x) noexcept {
     std::uint64_t z = (x += 0x9e3779b97f4a7c15ull);
     z = (z ^ (z >> 30)) * 0xbf58476d1ce4e5b9ull;
@@ -71,7 +86,11 @@ struct WorkStealingPool::Fiber {
 struct alignas(64) WorkStealingPool::Slot {
     using Deque = ChaseLevDeque<Job*, PoolFences>;
     Slot(WorkStealingPool& p, unsigned i, PoolFences fences)
-        : pool(&p), index(i), deque(256, fences), owner(deque.owner()), stealer(deque.stealer()) {}
+        : pool(&p), index(i), deque(256, fences), owner(deque.owner()), stealer(deque.stealer()) {
+        // A thief's poke (request_batch) makes our next push answer its request.
+        owner.on_poke([](void* slot) { static_cast<Slot*>(slot)->pool->answer_request(*static_cast<Slot*>(slot)); },
+                      this);
+    }
 
     WorkStealingPool* const pool;
     const unsigned index;
@@ -79,6 +98,22 @@ struct alignas(64) WorkStealingPool::Slot {
     Deque::Owner owner;
     Deque::Stealer stealer;
     JobQueue mailbox;
+    // Batch hand-over. `request`: 0, or 1 + the index of the slot whose thread asks this slot's
+    // owner for a batch; written by thieves (post, withdraw) and the owner (take), read by the
+    // owner on every push and pop, so it has a line of its own. `answer`: written by the owner
+    // that took this slot's thread's request (once per request; a thread has at most one
+    // request out and waits for its answer), read by this slot's thread.
+    struct alignas(64) Request {
+        std::atomic<unsigned> from{0};
+    } request;
+    struct alignas(64) Answer {
+        std::atomic<std::uint32_t> count{0};  // bumped after each answer (release)
+        Deque::Reservation batch;             // written before the bump; may be empty
+    } answer;
+    // This slot's thread only: the last victim that did not answer in time, and until when
+    // this thread only steals singly from it.
+    unsigned silent_victim = ~0u;
+    std::uint64_t silent_until_ns = 0;
     std::vector<unsigned> victims;  // other slots, nearest first (locality) or index order
     std::vector<unsigned> groups;   // distance class of each victim
     std::uint64_t rng = 0;
@@ -177,7 +212,7 @@ void WorkStealingPool::submit(Job& job) noexcept {
     // Direct TLS read (not current_slot()): no fiber switch can happen inside this function.
     Slot* s = tls_slot;
     if (s != nullptr && s->pool == this && job.fn != &resume_fiber) [[likely]] {
-        s->owner.push(&job);
+        s->owner.push(&job);  // answers a pending batch request (the deque's poke hook)
         idle_.notify_hint();
         return;
     }
@@ -312,6 +347,9 @@ const char* WorkStealingPool::name() const noexcept { return locality_ ? "ws-loc
 // Finding and running work
 
 Job* WorkStealingPool::find_work(Slot& s) noexcept {
+    // relaxed: a hint, as in submit().
+    if (s.request.from.load(std::memory_order_relaxed) != 0) [[unlikely]]
+        answer_request(s);
     Job* mine = nullptr;
     if (s.owner.size_hint() != 0 && s.owner.pop(mine)) return mine;
     if (Job* j = s.mailbox.pop()) return j;
@@ -338,6 +376,8 @@ Job* WorkStealingPool::steal(Slot& s) noexcept {
         const std::size_t width = class_end - class_begin;
         for (std::size_t i = 0; i < width; ++i, ++k) {
             Slot& victim = *slots_[s.victims[class_begin + (start - class_begin + i) % width]];
+            if (victim.stealer.size_hint() >= kBatchFrom)
+                if (Job* j = request_batch(s, victim)) return j;
             for (int attempt = 0; attempt < 4; ++attempt) {
                 if (victim.stealer.empty_hint()) break;
                 bump(s.steal_attempts);
@@ -355,6 +395,78 @@ Job* WorkStealingPool::steal(Slot& s) noexcept {
     for (std::size_t i = 0; i < n; ++i)
         if (Job* j = slots_[s.victims[i]]->mailbox.pop()) return j;
     return nullptr;
+}
+
+void WorkStealingPool::answer_request(Slot& s) noexcept {
+    // acquire: pairs with the release CAS that posted the request in request_batch(): the
+    // thief's reads of its previous answer happen before our write of the next one. The
+    // exchange decides against a concurrent withdrawal: exactly one of the two clears the word.
+    SETTEE_SYNC_POINT();
+    const unsigned from = s.request.from.exchange(0, std::memory_order_acquire);
+    if (from == 0) return;  // withdrawn meanwhile
+    Slot::Answer& a = slots_[from - 1]->answer;
+    // The oldest jobs, claimed with one CAS on top; the thief copies them out of our buffer
+    // itself. Empty when we hold fewer than two or the last batch has not been taken yet: the
+    // thief then steals singly.
+    a.batch = s.owner.reserve_oldest(kBatchMax);
+    // release: pairs with the acquire load in request_batch(); the batch (and the jobs it
+    // names, which we pushed) is visible to the thief that sees the new count.
+    SETTEE_SYNC_POINT();
+    a.count.fetch_add(1, std::memory_order_release);
+}
+
+Job* WorkStealingPool::request_batch(Slot& s, Slot& victim) noexcept {
+    if (victim.index == s.silent_victim && now_ns() < s.silent_until_ns) return nullptr;
+    // relaxed: a hint, so a thief does not write a word that holds another thief's request.
+    SETTEE_SYNC_POINT();
+    if (victim.request.from.load(std::memory_order_relaxed) != 0) return nullptr;
+    // relaxed: only answers to our own requests change it, and none is outstanding.
+    const std::uint32_t seen = s.answer.count.load(std::memory_order_relaxed);
+    const unsigned me = s.index + 1;
+    unsigned expected = 0;
+    // release: pairs with the acquire exchange in answer_request() (our reads of the previous
+    // answer happen before the owner writes the next). Failure: relaxed, we steal singly.
+    SETTEE_SYNC_POINT();
+    if (!victim.request.from.compare_exchange_strong(expected, me, std::memory_order_release,
+                                                     std::memory_order_relaxed))
+        return nullptr;
+    // The owner's next push answers (poke hook); its next scan of the pool loop too (find_work).
+    victim.stealer.poke();
+    bump(s.steal_attempts);
+    const std::uint64_t deadline = now_ns() + kAnswerWaitNs;
+    // acquire: pairs with the release increment in answer_request().
+    SETTEE_SYNC_POINT();
+    while (s.answer.count.load(std::memory_order_acquire) == seen) {
+        if (now_ns() < deadline) {
+            for (int i = 0; i < 8; ++i) cpu_relax();
+            continue;
+        }
+        expected = me;
+        // relaxed: a withdrawal publishes nothing. Success: nobody will answer this request.
+        SETTEE_SYNC_POINT();
+        if (victim.request.from.compare_exchange_strong(expected, 0, std::memory_order_relaxed)) {
+            s.silent_victim = victim.index;
+            s.silent_until_ns = now_ns() + kSilentBackoffNs;
+            return nullptr;
+        }
+        // The owner took the request: its answer is two steps of straight-line code away. Wait
+        // for it (yielding, in case its thread lost its CPU there).
+        // acquire: as above.
+        SETTEE_SYNC_POINT();
+        while (s.answer.count.load(std::memory_order_acquire) == seen) std::this_thread::yield();
+        break;
+    }
+    Slot::Deque::Reservation batch = s.answer.batch;
+    const std::size_t k = batch.size();
+    if (k == 0) return nullptr;
+    Job* jobs[kBatchMax];
+    batch.take(jobs);
+    // Run the newest, queue the others on our own deque, oldest deepest, so other thieves take
+    // the oldest (in a fork-join shape the largest piece) and our pops cost no RMW.
+    for (std::size_t i = 0; i + 1 < k; ++i) s.owner.push(jobs[i]);
+    bump(s.steals, k);
+    if (k > 1) idle_.notify_hint();
+    return jobs[k - 1];
 }
 
 bool WorkStealingPool::work_visible(const Slot& s) const noexcept {

@@ -15,9 +15,77 @@
 //   submit() from anywhere else            -> the injection queue (mutex), full notify
 //   submit_to(job, w) for another worker   -> w's mailbox (mutex), full notify
 //
-// Where a worker looks, in order: own deque (LIFO), own mailbox, injection queue, then steals
-// FIFO from the other slots — random start (ws-random) or nearest first by hwloc distance,
+// Where a worker looks, in order: own deque (LIFO), own mailbox, injection queue, then takes
+// from the other slots' deques — random start (ws-random) or nearest first by hwloc distance,
 // random start within each distance class (ws-locality) — then other workers' mailboxes.
+//
+// Taking from another deque: a batch asked of its owner when the deque holds kBatchFrom jobs or
+// more, else a single steal (FIFO). One steal costs a process barrier with the asymmetric fences
+// (~7 us across the two vCPUs here, and an interrupt on the victim's CPU), and with either
+// policy a transfer of the owner's bottom_ line, which its next push must then take back; N
+// tiny tasks spawned by one thread cannot pay that one by one (a second worker made flat
+// spawn 2-4x slower per task). A thief must not take k > 1 with one CAS on top
+// (chase_lev_deque.hpp, "Batches leave through the owner"), so it asks the owner, which is
+// normally in its push/pop loop and can reserve the oldest jobs with one CAS of its own:
+//
+//   thief T (in steal(), nothing else to run)        owner V (pushing and popping)
+//   -----------------------------------------        -----------------------------
+//   V holds >= kBatchFrom, V.request == 0
+//   CAS V.request 0 -> T+1 (release)                 next push: the poke sends it down the
+//   poke V's deque (release)                           deque's cold path, whose hook calls
+//   spin on T.answer.count (acquire),                  answer_request(); and every scan of
+//     at most kAnswerWaitNs                            the pool loop (find_work) loads
+//                                                      V.request (relaxed). answer_request():
+//                                                    from = exchange(V.request, 0) (acquire)
+//                                                      0: withdrawn, nothing to do
+//                                                    T.answer.batch = reserve_oldest(kBatchMax)
+//                                                      (min(kBatchMax, n/2) oldest, one CAS on
+//                                                      top, nothing copied; may be empty)
+//                                                    T.answer.count += 1 (release)
+//   count changed: take() copies the batch out of V's buffer; run the newest, push the others
+//     onto T's own deque (others take them from there; T's pops cost no RMW), notify_hint()
+//   no answer in time: CAS V.request T+1 -> 0 (withdraw). Success: nobody answers this
+//     request; single steals (and no requests to V for kSilentBackoffNs). Failure: V took it,
+//     its answer is two straight-line steps away: wait for it (yielding).
+//
+// The owner's hot paths pay nothing for this: the poke turns the push fast path's existing
+// bound check into a miss (chase_lev_deque.hpp, "Poking the owner"), so submit() tests no flag
+// (an explicit test of the word on every push and pop cost fib, skynet and nqueens 6%), and
+// try_take_back() does not look at all: an owner that only joins answers at its next push or
+// scan, else the thief times out.
+// Orderings. The request word only arbitrates: exchange and withdrawal are RMWs on one word, so
+// exactly one of them reads T+1 and clears it (modification order). The post is a release and
+// the exchange an acquire so that T's reads of its previous answer happen before the next owner
+// writes T.answer.batch (the answer slot is reused; without it, a write-after-read race). The
+// count's release increment / acquire load carries the batch and the jobs it names (V pushed
+// them: V's writes happen before its increment). The withdrawal is relaxed: it publishes
+// nothing. The hint loads are relaxed: a stale one only delays an answer or skips a batch. The poke
+// is a release store after the post, read by the owner's acquire exchange in push_full(), so a
+// hook that runs because of it sees the posted word (a poke seen without it would only delay).
+// Exactly once: a job leaves V's deque once (the deque's argument: V's pop, a single steal, or
+// one reservation), and a reservation is written into the answer of the one thief whose T+1
+// the exchange read; that thief is waiting at that moment (it leaves request_batch() only after
+// an answer or a successful withdrawal, and its withdrawal cannot succeed once the exchange read
+// T+1) and takes it right away. No lost job: a reserved batch is always held by an awake thief
+// that is about to push it; no lost wake-up: a thread never sleeps with a request out (it spins,
+// bounded), an owner never needs waking to answer (if it sleeps, the thief times out), and the
+// pushes of a taken batch notify like any push onto a worker's own deque (a worker that went to
+// sleep while the batch was in transit is signalled by them). Progress when V never answers
+// (one long job, or slot 0 left by its thread): T withdraws after kAnswerWaitNs and steals
+// singly as before. The one unbounded wait is after a failed withdrawal, while V runs the two
+// steps between its exchange and its increment. Two threads asking each other do not deadlock:
+// neither answers while it waits, and a thief's own deque is empty (it looks elsewhere only
+// then), so nobody asks it. A request crosses no slot-0 hand-over: the thread on slot 0 leaves
+// steal() only when its request is settled. Fork-join deques rarely reach kBatchFrom, so
+// fib/skynet keep single steals of their oldest (largest) job. Statistics: a batch of k counts
+// k steals; a request counts one steal attempt.
+// Known limit: flat spawn on two workers is still slower per task than on one (34 against 19
+// ns here, from 67 before batches): the thief keeps up with the spawner and takes nearly every
+// job, so each task's frame crosses between the two caches twice (the thief runs it, the
+// spawner joins it), and the spawner's frame stores slow down beside the thief's traffic.
+// The hand-over adds no sleep/wake handshake (nobody sleeps inside it), so the event-count
+// model (tests/scheduler/event_count_model_test.cpp) is unchanged; the request/answer
+// arbitration itself is explored exhaustively in tests/scheduler/batch_handover_model_test.cpp.
 //
 // Waiting is help-first: wait(counter) runs jobs until the counter is zero, spins for spin_us
 // when there is nothing to run, then sleeps on the event count idle_ (idle_loop.hpp is the loop;
@@ -111,6 +179,8 @@ private:
     [[gnu::noinline]] static void put_back(Slot& s, Job* job) noexcept;
     Job* find_work(Slot& s) noexcept;
     Job* steal(Slot& s) noexcept;
+    [[gnu::noinline, gnu::cold]] void answer_request(Slot& s) noexcept;
+    Job* request_batch(Slot& s, Slot& victim) noexcept;
     bool work_visible(const Slot& s) const noexcept;
     void worker_main(unsigned index);
     void fiber_loop();

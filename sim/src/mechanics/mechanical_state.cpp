@@ -98,7 +98,8 @@ template <class DataTypes>
 void MechanicalObject<DataTypes>::init(Scene& scene) {
     std::vector<Coord>& x = position.value();
     if (x.empty()) {
-        const Topology* topo = node() ? node()->find<Topology>() : nullptr;
+        const Node* here = this->node();
+        const Topology* topo = here ? here->template find<Topology>() : nullptr;
         if constexpr (std::is_same_v<Coord, Vec3>) {
             if (topo && !topo->points().empty()) x.assign(topo->points().begin(), topo->points().end());
         }

@@ -13,7 +13,7 @@ else()
     include(Catch)
 endif()
 
-foreach(layer IN ITEMS scheduler runtime sim)
+foreach(layer IN ITEMS scheduler runtime sim fuzz)
     if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${layer}/CMakeLists.txt")
         add_subdirectory(${layer})
     endif()

@@ -19,6 +19,30 @@ DependencyInference::DependencyInference(std::uint32_t tasks, std::uint32_t buff
     edges_.reserve(accesses_hint);
 }
 
+void DependencyInference::reset(std::uint32_t tasks, std::uint32_t buffers, std::size_t accesses_hint) {
+    std::vector<Tree> trees = std::move(trees_);
+    std::vector<Leaf> leaves = std::move(leaves_);
+    std::vector<Inner> inners = std::move(inners_);
+    std::vector<ListNode> nodes = std::move(nodes_);
+    std::vector<Edge> edges = std::move(edges_);
+    // Everything else as new; the constructor's reservations are made with the kept capacity.
+    *this = DependencyInference(tasks, 0, 0);
+    trees.clear();
+    trees.resize(buffers);
+    for (std::uint32_t b = 0; b < buffers; ++b) trees[b].id = static_cast<std::int32_t>(b);
+    trees_ = std::move(trees);
+    leaves.clear();
+    leaves_ = std::move(leaves);
+    inners.clear();
+    inners_ = std::move(inners);
+    nodes.clear();
+    nodes.reserve(accesses_hint);
+    nodes_ = std::move(nodes);
+    edges.clear();
+    edges.reserve(accesses_hint);
+    edges_ = std::move(edges);
+}
+
 void DependencyInference::plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses,
                                       bool elements_only) {
     // Below a few leaves' worth the tree is as cheap as either table.

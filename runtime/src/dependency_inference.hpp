@@ -103,6 +103,11 @@ public:
     /// `accesses_hint`: expected number of accesses (sizes the pools up front; 0 if unknown).
     DependencyInference(std::uint32_t tasks, std::uint32_t buffers, std::size_t accesses_hint = 0);
 
+    /// Starts over as a new DependencyInference(tasks, buffers, accesses_hint) would, but keeps
+    /// the memory of the per-buffer table and the pools (leaves, inner nodes, list nodes), so
+    /// that a recompile of a graph of the same size touches no fresh page.
+    void reset(std::uint32_t tasks, std::uint32_t buffers, std::size_t accesses_hint = 0);
+
     /// Optional, before the first access of `buffer`: its size, how many accesses it will get
     /// and whether each of them is one element. Sizes a table of lookup hints (positions ->
     /// leaf) for buffers accessed often, or, for element-only buffers not much larger than

@@ -462,7 +462,12 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     std::vector<std::uint32_t> exclusion_rep;
     if (!g.accesses.empty()) {
         const std::vector<detail::BufferInfo>& buffers = g.table->buffers;
-        detail::DependencyInference inference(n, static_cast<std::uint32_t>(buffers.size()), g.accesses.size());
+        if (g.inference == nullptr)
+            g.inference = std::make_unique<detail::DependencyInference>(n, static_cast<std::uint32_t>(buffers.size()),
+                                                                        g.accesses.size());
+        else
+            g.inference->reset(n, static_cast<std::uint32_t>(buffers.size()), g.accesses.size());
+        detail::DependencyInference& inference = *g.inference;
         for (std::uint32_t b = 0; b < g.uses.size(); ++b)
             if (g.uses[b].accesses != 0)
                 inference.plan_buffer(b, buffers[b].size, g.uses[b].accesses, g.uses[b].elements_only);
@@ -501,7 +506,12 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     for (const auto& e : inferred) pred[pred_off[e.second]++] = e.first;
     for (const auto& e : expl) pred[pred_off[e.second]++] = e.first;
     unshift(pred_off);
-    EdgeList().swap(inferred);
+    if (g.inference != nullptr) {
+        inferred.clear();
+        g.inference->edges().swap(inferred);  // its memory, for the next compile
+    } else {
+        EdgeList().swap(inferred);
+    }
     std::vector<std::uint32_t> mark;  // per-successor stamps, reused by the reduction
     bool forward = true;
     std::uint32_t max_indeg = 0;
@@ -655,11 +665,13 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     // Leave the builder empty and reusable. A root starts a new buffer table (its handles are
     // stale from here on); a sub-graph keeps sharing its root's.
     std::shared_ptr<detail::BufferTable> table = std::move(g.table);
+    std::unique_ptr<detail::DependencyInference> inference = std::move(g.inference);
     const bool owns_table = g.owns_table;
     std::string name = std::move(g.name);
     *d_ = detail::GraphData{};
     d_->name = std::move(name);
     d_->owns_table = owns_table;
+    d_->inference = std::move(inference);
     if (owns_table) {
         auto fresh = std::make_shared<detail::BufferTable>();
         fresh->seed = table->seed;

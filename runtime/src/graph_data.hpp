@@ -26,6 +26,7 @@
 #include <utility>
 #include <vector>
 
+#include "dependency_inference.hpp"
 #include "settee/runtime/data_handle.hpp"
 #include "settee/runtime/detail/task_table.hpp"
 
@@ -88,6 +89,8 @@ struct GraphData {
     bool accesses_sorted = true;  ///< appended in non-decreasing task order so far
     std::vector<std::pair<std::uint32_t, std::uint32_t>> explicit_edges;
     std::vector<CheckedBody> checked_bodies;
+    /// The previous compile's inference, kept for its memory (DependencyInference::reset).
+    std::unique_ptr<DependencyInference> inference;
 };
 
 /// A seed for a new graph's table (see the file comment).

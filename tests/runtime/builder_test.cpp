@@ -102,3 +102,47 @@ TEST_CASE("closures: captures, mutable state, move-only and large ones, destroye
     }
     CHECK(alive.use_count() == 1);
 }
+
+TEST_CASE("a recompile on the same graph gives the edges of a fresh graph", "[builder]") {
+    // The Graph keeps its dependency inference's memory between compiles: reusing it must not
+    // leak state from one stream into the next (sizes grow, shrink and grow again).
+    auto emit = [](Graph& g, std::uint32_t seed, int tasks) {
+        std::uint32_t s = seed;
+        auto next = [&s] { return (s = s * 1664525u + 1013904223u) >> 8; };
+        std::vector<DataHandle> bufs;
+        for (int b = 0; b < 1 + tasks / 20; ++b) bufs.push_back(g.buffer("b", 256));
+        for (int t = 0; t < tasks; ++t) {
+            TaskBuilder tb = g.emit("t", [] {});
+            for (int k = 0; k < 3; ++k) {
+                const DataHandle& h = bufs[next() % bufs.size()];
+                const std::uint64_t lo = next() % 250, len = 1 + next() % 6;
+                const int kind = static_cast<int>(next() % 5);
+                const DataHandle r = h.sub(lo, lo + len);
+                if (kind == 0) tb.read(r);
+                else if (kind == 1) tb.write(r);
+                else if (kind == 2) tb.read_write(r);
+                else if (kind == 3) tb.accumulate(r);
+                else tb.accumulate(r, AccumulateOrder::relaxed);
+            }
+        }
+    };
+    auto edges = [](const CompiledGraph& c) {
+        std::vector<std::pair<std::uint32_t, std::uint32_t>> out;
+        for (std::uint32_t t = 0; t < c.task_count(); ++t)
+            for (const std::uint32_t s : c.successors(TaskId{t})) out.emplace_back(t, s);
+        return out;
+    };
+    Graph reused("reused");
+    for (const int tasks : {400, 30, 1200, 5, 900}) {
+        for (std::uint32_t seed = 1; seed <= 3; ++seed) {
+            emit(reused, seed * 7919u + static_cast<std::uint32_t>(tasks), tasks);
+            const CompiledGraph a = reused.compile();
+            Graph fresh("fresh");
+            emit(fresh, seed * 7919u + static_cast<std::uint32_t>(tasks), tasks);
+            const CompiledGraph b = fresh.compile();
+            INFO(tasks << " tasks, seed " << seed);
+            CHECK(edges(a) == edges(b));
+            CHECK(a.stats().edges > 0);
+        }
+    }
+}

@@ -220,7 +220,9 @@ public:
     /// handles it gave out are then stale (annotating with one throws) and buffer() starts a new
     /// table; a sub-graph keeps sharing its root's. Throws CycleError when explicit edges close
     /// a cycle, std::invalid_argument when a hand-written loop or composite summary misses an
-    /// access of its body (the graph is then left as it was).
+    /// access of its body (the graph is then left as it was). The graph keeps the memory of
+    /// the dependency inference for its next compile (a recompile of a same-sized graph then
+    /// faults in no fresh pages); destroying the Graph frees it.
     [[nodiscard]] CompiledGraph compile(const CompileOptions& options = {});
 
 private:

@@ -95,45 +95,41 @@ void emit_project(StepBuilder& sb, Node& node, int id) {
     for (ProjectiveConstraint* c : collect<ProjectiveConstraint>(node)) c->emit_project(sb, id);
 }
 
+namespace {
+
+/// y += k x per block of one state, k = `factor` at the run's dt (y a position or a derivative
+/// vector; both are Vec3 for these states).
+void emit_peq_blocks(StepBuilder& sb, const MechanicalObject<Vec3Types>& s, const runtime::DataHandle& yh,
+                     const runtime::DataHandle& xh, const std::string& name, StepFactor factor) {
+    const std::uint64_t nb = sb.blocks(s.size());
+    for (std::uint64_t b = 0; b < nb; ++b) {
+        const runtime::DataHandle yb = yh.block(b, nb), xb = xh.block(b, nb);
+        sb.graph()
+            .emit(name, [yb, xb, factor](runtime::TaskContext& ctx) {
+                const double h = factor.at(ctx.params<const StepParams>().dt);
+                const auto ys = ctx.data<Vec3>(yb);
+                const auto xs = ctx.data<const Vec3>(xb);
+                for (std::size_t i = 0; i < ys.size(); ++i) ys[i] += h * xs[i];
+            })
+            .read(xb)
+            .read_write(yb)
+            .category("vector");
+    }
+}
+
+}  // namespace
+
 void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, StepFactor factor) {
     for (MechanicalObject<Vec3Types>* s : independent_vec3_states(node)) {
-        const runtime::DataHandle yh = sb.deriv(*s, y), xh = sb.deriv(*s, x);
-        const std::uint64_t nb = sb.blocks(s->size());
-        const std::string name = StepBuilder::qualified(*s) + ".peq";
-        for (std::uint64_t b = 0; b < nb; ++b) {
-            const runtime::DataHandle yb = yh.block(b, nb), xb = xh.block(b, nb);
-            sb.graph()
-                .emit(name, [yb, xb, factor](runtime::TaskContext& ctx) {
-                    const double h = factor.at(ctx.params<const StepParams>().dt);
-                    const auto ys = ctx.data<Vec3>(yb);
-                    const auto xs = ctx.data<const Vec3>(xb);
-                    for (std::size_t i = 0; i < ys.size(); ++i) ys[i] += h * xs[i];
-                })
-                .read(xb)
-                .read_write(yb)
-                .category("vector");
-        }
+        const runtime::DataHandle yh = sb.deriv(*s, y), xh = sb.deriv(*s, x);  // declared in this order
+        emit_peq_blocks(sb, *s, yh, xh, StepBuilder::qualified(*s) + ".peq", factor);
     }
 }
 
 void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, StepFactor factor) {
     for (MechanicalObject<Vec3Types>* s : independent_vec3_states(node)) {
         const runtime::DataHandle xh = sb.coord(*s, x), vh = sb.deriv(*s, v);
-        const std::uint64_t nb = sb.blocks(s->size());
-        const std::string name = StepBuilder::qualified(*s) + ".integrate";
-        for (std::uint64_t b = 0; b < nb; ++b) {
-            const runtime::DataHandle xb = xh.block(b, nb), vb = vh.block(b, nb);
-            sb.graph()
-                .emit(name, [xb, vb, factor](runtime::TaskContext& ctx) {
-                    const double h = factor.at(ctx.params<const StepParams>().dt);
-                    const auto xs = ctx.data<Vec3>(xb);
-                    const auto vs = ctx.data<const Vec3>(vb);
-                    for (std::size_t i = 0; i < xs.size(); ++i) xs[i] += h * vs[i];
-                })
-                .read(vb)
-                .read_write(xb)
-                .category("vector");
-        }
+        emit_peq_blocks(sb, *s, xh, vh, StepBuilder::qualified(*s) + ".integrate", factor);
     }
 }
 

@@ -42,6 +42,42 @@ MechanicalObject<Vec3Types>& state(Scene& s, const char* name) {
     return dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().object(name));
 }
 
+/// The positions and springs ("i j ks kd L0" each) of an n x n grid of points 0.1 apart at
+/// y = 1, each joined to its right and upper neighbour.
+std::pair<std::string, std::string> spring_grid(int n) {
+    std::string pos, springs;
+    for (int j = 0; j < n; ++j)
+        for (int i = 0; i < n; ++i) {
+            pos += std::to_string(i * 0.1) + " 1 " + std::to_string(j * 0.1) + " ";
+            if (i + 1 < n) springs += std::to_string(j * n + i) + " " + std::to_string(j * n + i + 1) + " 500 1 0.1 ";
+            if (j + 1 < n) springs += std::to_string(j * n + i) + " " + std::to_string((j + 1) * n + i) + " 500 1 0.1 ";
+        }
+    return {pos, springs};
+}
+
+/// Runs `text` for `steps` steps (blocks of 64 points) on the serial executor and on every
+/// executor strategy, thread count and graph strategy, and checks the state hashes are equal
+/// (and that the state moved).
+void same_bits_everywhere(const std::string& text, int steps) {
+    const auto run = [&](scheduler::Strategy s, unsigned threads, runtime::Strategy gs, int n) {
+        Scene scene = build(text);
+        Simulation sim(scene, 64);
+        auto exec = executor(s, threads);
+        for (int i = 0; i < n; ++i) sim.step(*exec, gs);
+        return sim.state_hash();
+    };
+    const std::uint64_t reference = run(scheduler::Strategy::serial, 1, runtime::Strategy::fine, steps);
+    REQUIRE(reference != run(scheduler::Strategy::serial, 1, runtime::Strategy::fine, 0));  // things moved
+    for (const auto s : {scheduler::Strategy::work_stealing, scheduler::Strategy::work_stealing_locality,
+                         scheduler::Strategy::central_queue})
+        for (const unsigned t : kThreadCounts)
+            for (const auto gs : {runtime::Strategy::fine, runtime::Strategy::coarse, runtime::Strategy::static_partition,
+                                  runtime::Strategy::affinity}) {
+                INFO(scheduler::to_string(s) << "/" << t << " " << runtime::to_string(gs));
+                CHECK(run(s, t, gs, steps) == reference);
+            }
+}
+
 }  // namespace
 
 TEST_CASE("explicit free fall follows the symplectic Euler recurrence", "[sim][dynamics]") {
@@ -123,37 +159,14 @@ TEST_CASE("a diverging simulation stops with an error naming the object and the 
 
 TEST_CASE("explicit dynamics give the same bits on every executor and strategy", "[sim][dynamics][determinism]") {
     // A cloth-like grid of springs between many points, several blocks per state.
-    std::string pos, springs;
-    const int n = 24;
-    for (int j = 0; j < n; ++j)
-        for (int i = 0; i < n; ++i) {
-            pos += std::to_string(i * 0.1) + " 1 " + std::to_string(j * 0.1) + " ";
-            if (i + 1 < n) springs += std::to_string(j * n + i) + " " + std::to_string(j * n + i + 1) + " 500 1 0.1 ";
-            if (j + 1 < n) springs += std::to_string(j * n + i) + " " + std::to_string((j + 1) * n + i) + " 500 1 0.1 ";
-        }
+    const auto [pos, springs] = spring_grid(24);
     const std::string text = "<Node dt=\"0.001\"><EulerExplicitSolver/><Node name=\"a\"><MechanicalObject position=\"" + pos +
                              "\"/><UniformMass totalMass=\"1\"/><FixedProjectiveConstraint indices=\"0 23\"/>"
                              "<SpringForceField spring=\"" + springs + "\"/>"
                              "<PlaneForceField normal=\"0 1 0\" d=\"0.8\" stiffness=\"1000\"/></Node>"
                              "<Node name=\"b\"><MechanicalObject position=\"" + pos +
                              "\"/><UniformMass totalMass=\"2\"/><SpringForceField spring=\"" + springs + "\"/></Node></Node>";
-    const auto run = [&](scheduler::Strategy s, unsigned threads, runtime::Strategy gs, int steps = 50) {
-        Scene scene = build(text);
-        Simulation sim(scene, 64);  // 576 points: 9 blocks per per-point task
-        auto exec = executor(s, threads);
-        for (int i = 0; i < steps; ++i) sim.step(*exec, gs);
-        return sim.state_hash();
-    };
-    const std::uint64_t reference = run(scheduler::Strategy::serial, 1, runtime::Strategy::fine);
-    REQUIRE(reference != run(scheduler::Strategy::serial, 1, runtime::Strategy::fine, 0));  // things moved
-    for (const auto s : {scheduler::Strategy::work_stealing, scheduler::Strategy::work_stealing_locality,
-                         scheduler::Strategy::central_queue})
-        for (const unsigned t : kThreadCounts)
-            for (const auto gs : {runtime::Strategy::fine, runtime::Strategy::coarse, runtime::Strategy::static_partition,
-                                  runtime::Strategy::affinity}) {
-                INFO(scheduler::to_string(s) << "/" << t << " " << runtime::to_string(gs));
-                CHECK(run(s, t, gs) == reference);
-            }
+    same_bits_everywhere(text, 50);  // 576 points: 9 blocks of 64 per per-point task
 }
 
 TEST_CASE("recorded states read back as the trajectory that was simulated", "[sim][dynamics][io]") {
@@ -215,14 +228,7 @@ TEST_CASE("implicit Euler: free fall is exact in velocity, a stiff spring stays 
 
 TEST_CASE("implicit dynamics (CG loops, reductions) give the same bits on every executor and strategy",
           "[sim][dynamics][implicit][determinism]") {
-    std::string pos, springs;
-    const int n = 16;
-    for (int j = 0; j < n; ++j)
-        for (int i = 0; i < n; ++i) {
-            pos += std::to_string(i * 0.1) + " 1 " + std::to_string(j * 0.1) + " ";
-            if (i + 1 < n) springs += std::to_string(j * n + i) + " " + std::to_string(j * n + i + 1) + " 500 1 0.1 ";
-            if (j + 1 < n) springs += std::to_string(j * n + i) + " " + std::to_string((j + 1) * n + i) + " 500 1 0.1 ";
-        }
+    const auto [pos, springs] = spring_grid(16);
     const std::string text = "<Node dt=\"0.01\"><EulerImplicitSolver rayleighStiffness=\"0.1\" rayleighMass=\"0.1\"/>"
                              "<CGLinearSolver iterations=\"25\" tolerance=\"1e-9\" threshold=\"1e-12\"/>"
                              "<Node name=\"a\"><MechanicalObject position=\"" + pos +
@@ -231,21 +237,5 @@ TEST_CASE("implicit dynamics (CG loops, reductions) give the same bits on every 
                              "<PlaneForceField normal=\"0 1 0\" d=\"0.9\" stiffness=\"1000\"/></Node>"
                              "<Node name=\"b\"><MechanicalObject position=\"" + pos +
                              "\"/><UniformMass totalMass=\"2\"/><SpringForceField spring=\"" + springs + "\"/></Node></Node>";
-    const auto run = [&](scheduler::Strategy s, unsigned threads, runtime::Strategy gs, int steps = 20) {
-        Scene scene = build(text);
-        Simulation sim(scene, 64);  // 256 points: 4 blocks each, 8 pieces per dot product
-        auto exec = executor(s, threads);
-        for (int i = 0; i < steps; ++i) sim.step(*exec, gs);
-        return sim.state_hash();
-    };
-    const std::uint64_t reference = run(scheduler::Strategy::serial, 1, runtime::Strategy::fine);
-    REQUIRE(reference != run(scheduler::Strategy::serial, 1, runtime::Strategy::fine, 0));
-    for (const auto s : {scheduler::Strategy::work_stealing, scheduler::Strategy::work_stealing_locality,
-                         scheduler::Strategy::central_queue})
-        for (const unsigned t : kThreadCounts)
-            for (const auto gs : {runtime::Strategy::fine, runtime::Strategy::coarse, runtime::Strategy::static_partition,
-                                  runtime::Strategy::affinity}) {
-                INFO(scheduler::to_string(s) << "/" << t << " " << runtime::to_string(gs));
-                CHECK(run(s, t, gs) == reference);
-            }
+    same_bits_everywhere(text, 20);  // 256 points: 4 blocks of 64 each, 8 pieces per dot product
 }

@@ -8,8 +8,10 @@
 #include "settee/sim/core/object_factory.hpp"
 #include "settee/sim/core/scene.hpp"
 #include "settee/sim/io/scene_builder.hpp"
+#include "sim_test_data.hpp"
 
 using namespace settee::sim;
+using settee::sim::test::error_of;
 
 namespace {
 
@@ -71,15 +73,6 @@ Scene build(const char* text, std::vector<std::string>* order = nullptr) {
     return io::build_scene(io::read_scene_string(text, "t.scn"), test_factory(order));
 }
 
-io::SceneError error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const io::SceneError& e) {
-        return e;
-    }
-    FAIL("no SceneError thrown");
-    throw;
-}
 
 }  // namespace
 

@@ -8,20 +8,11 @@
 #include "sim_test_data.hpp"
 
 using namespace settee::sim;
+using settee::sim::test::error_of;
 using settee::sim::test::ScratchDir;
 
 namespace {
 
-/// The SceneError `f` throws (fails the test when it throws nothing).
-io::SceneError error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const io::SceneError& e) {
-        return e;
-    }
-    FAIL("no SceneError thrown");
-    throw;  // unreachable
-}
 
 const io::SceneElement* child(const io::SceneElement& e, std::string_view tag, std::string_view name = {}) {
     for (const io::SceneElement& c : e.children)

@@ -1,7 +1,10 @@
 // Helpers of the sim tests: SOFA's example data (SETTEE_DATA_PATH) and scratch files.
 #pragma once
 
+#include <catch2/catch.hpp>
+
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <optional>
 #include <random>
@@ -9,6 +12,7 @@
 #include <string_view>
 
 #include "settee/sim/io/data_path.hpp"
+#include "settee/sim/io/scene_error.hpp"
 
 namespace settee::sim::test {
 
@@ -21,6 +25,17 @@ inline std::optional<std::filesystem::path> sofa_data(std::string_view relative)
 inline std::string no_data(std::string_view relative) {
     return "skipped: " + std::string(relative) +
            " not found along SETTEE_DATA_PATH (set it to <sofa-data>:<sofa-data>/scenes)";
+}
+
+/// The SceneError `f` throws (fails the test when it throws nothing).
+inline io::SceneError error_of(const std::function<void()>& f) {
+    try {
+        f();
+    } catch (const io::SceneError& e) {
+        return e;
+    }
+    FAIL("no SceneError thrown");
+    throw;  // unreachable: FAIL throws
 }
 
 /// A fresh folder under the system temp directory, removed with the object.

@@ -301,8 +301,8 @@ void BenchContext::add_common_options(CLI::App& app) {
         ->check(CLI::IsMember({"settee", "tbb", "omp", "serial"}))
         ->capture_default_str();
     app.add_option("--fences", options_.fences,
-                   "Work-stealing deque fences, comma-separated: asym (the default executor: fence-free "
-                   "pops, a process-wide barrier per steal) and/or sym (a fence in every pop and steal)")
+                   "Work-stealing deque fences, comma-separated: sym (the default executor: a fence in every "
+                   "pop and steal) and/or asym (fence-free pops, a process-wide barrier per steal)")
         ->delimiter(',')
         ->check(CLI::IsMember({"asym", "sym"}))
         ->capture_default_str();
@@ -367,11 +367,11 @@ std::vector<BenchContext::SetteeConfig> BenchContext::settee_configs() const {
         const bool stealing =
             s == scheduler::ExecutorKind::work_stealing || s == scheduler::ExecutorKind::work_stealing_locality;
         if (!stealing) {
-            out.push_back({s, true, scheduler::to_string(s)});
+            out.push_back({s, false, scheduler::to_string(s)});
             continue;
         }
         for (const std::string& f : options_.fences)
-            out.push_back({s, f == "asym", std::string(scheduler::to_string(s)) + (f == "asym" ? "" : "/sym-fences")});
+            out.push_back({s, f == "asym", std::string(scheduler::to_string(s)) + (f == "asym" ? "/asym-fences" : "")});
     }
     return out;
 }

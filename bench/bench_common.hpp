@@ -186,7 +186,7 @@ struct CommonOptions {
     double budget_s = 10;                  ///< cap on one configuration's timed repetitions; 0: none
     std::vector<std::string> strategies;   ///< settee strategies; default all four
     std::vector<std::string> runtimes;     ///< settee, tbb, omp, serial; default all
-    std::vector<std::string> fences{"asym"};  ///< work-stealing deque fences to run: asym, sym
+    std::vector<std::string> fences{"sym"};  ///< work-stealing deque fences to run: sym, asym
     std::string root = "task";             ///< how the settee root runs: "task" or "direct"
     bool sequential = false;               ///< run_contenders: no interleaving
     bool table = false;
@@ -223,11 +223,11 @@ public:
     /// A settee executor for one configuration (`threads` counts the calling thread's slot).
     /// `asymmetric_fences`: Options::asymmetric_fences (work stealing only).
     [[nodiscard]] std::unique_ptr<scheduler::Executor> make_executor(scheduler::ExecutorKind kind, unsigned threads,
-                                                                     bool asymmetric_fences = true) const;
+                                                                     bool asymmetric_fences = false) const;
 
     /// The settee configurations --strategy and --fences select: each strategy once, and the
     /// work-stealing ones once per --fences value. `name` is the row's strategy field: the
-    /// strategy's name, with "/sym-fences" appended for symmetric fences.
+    /// strategy's name, with "/asym-fences" appended for asymmetric fences.
     struct SetteeConfig {
         scheduler::ExecutorKind kind;
         bool asymmetric_fences;

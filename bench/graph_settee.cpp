@@ -80,7 +80,7 @@ void write_trace(const RunSpec& spec, SetteeState& st, Checker& checker, schedul
     st.current = checker.body();
     st.compiled.run(exec, options);
     check_or_abort(*spec.gc, checker, 1, "settee traced run");
-    std::string executor_file = executor_name;  // "ws-random/sym-fences" -> "ws-random-sym-fences"
+    std::string executor_file = executor_name;  // "ws-random/asym-fences" -> "ws-random-asym-fences"
     std::replace(executor_file.begin(), executor_file.end(), '/', '-');
     const std::string path = spec.settee->trace_dir + "/graph_" + runtime::to_string(g.shape) + "_" +
                              std::to_string(g.size()) + "_" + runtime::to_string(gs) + "_" + executor_file +

@@ -48,9 +48,13 @@ struct Options {
     /// Work stealing: move the deque's store-load fence from the owner's pop to the thieves
     /// (asymmetric fence; Linux membarrier, Windows FlushProcessWriteBuffers). The owner's
     /// push/pop then has no locked instruction, and each steal attempt costs a system call
-    /// (~8 us here). Right when steals are rare next to spawns (fork-join); falls back to the
-    /// symmetric fences where the platform has no process-wide barrier.
-    bool asymmetric_fences = true;
+    /// (~8 us here). Off by default: measured on a quiet 2-vCPU machine, graph replays, scene
+    /// steps and an attached stepping thread were faster with the symmetric fences (up to 2.5x,
+    /// 2.3x and 4x at 2 threads), fork-join and flat spawn slower (10-25% and up to 1.8x);
+    /// README.md, "Scheduler trade-offs", has the numbers. Turn it on for fork-join programs
+    /// whose steals are rare next to their spawns. Falls back to the symmetric fences where the
+    /// platform has no process-wide barrier.
+    bool asymmetric_fences = false;
     /// Seed for victim selection.
     std::uint64_t seed = 0x5e77ee;
 };

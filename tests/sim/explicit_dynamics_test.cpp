@@ -149,6 +149,75 @@ TEST_CASE("a diverging simulation stops with an error naming the object and the 
     }
 }
 
+TEST_CASE("divergence is caught by the step's check tasks: the object that diverged, at the same step everywhere",
+          "[sim][dynamics]") {
+    // Three objects under one solver; only "bad" has a spring stiff enough to explode at this
+    // time step. The check runs as one task per state inside the step graph, so on several
+    // workers it must still name "bad" (not the first or the last state) and stop at the step a
+    // plain serial loop of the same integrator stops at.
+    const std::string text =
+        "<Node dt=\"0.5\" gravity=\"0 0 0\"><EulerExplicitSolver/>"
+        "<Node name=\"a\"><MechanicalObject name=\"good1\" position=\"0 0 0  2 0 0\"/><UniformMass vertexMass=\"1\"/>"
+        "<SpringForceField spring=\"0 1 1 0 2\"/></Node>"
+        "<Node name=\"b\"><MechanicalObject name=\"bad\" position=\"0 0 0  2 0 0\"/><UniformMass vertexMass=\"1\"/>"
+        "<SpringForceField spring=\"0 1 1000000 0 1\"/></Node>"
+        "<Node name=\"c\"><MechanicalObject name=\"good2\" position=\"0 0 0  2 0 0\"/><UniformMass vertexMass=\"1\"/>"
+        "<SpringForceField spring=\"0 1 1 0 2\"/></Node></Node>";
+    const auto in = [](Scene& sc, const char* node, const char* name) -> MechanicalObject<Vec3Types>& {
+        return dynamic_cast<MechanicalObject<Vec3Types>&>(*sc.root().child(node)->object(name));
+    };
+    // The reference: the first step at which the serial executor's run reports divergence, and
+    // independently the first step at which any of bad's components is no longer finite.
+    std::uint64_t reference_step = 0;
+    {
+        Scene scene = build(text);
+        Simulation sim(scene);
+        auto exec = executor(scheduler::ExecutorKind::serial, 1);
+        auto& bad = in(scene, "b", "bad");
+        for (std::uint64_t i = 1; i <= 1000 && reference_step == 0; ++i) {
+            bool threw = false;
+            try {
+                sim.step(*exec);
+            } catch (const io::SceneError&) {
+                threw = true;
+            }
+            bool all_finite = true;
+            for (const Vec3& x : *bad.position) all_finite = all_finite && x.allFinite();
+            for (const Vec3& v : *bad.velocity) all_finite = all_finite && v.allFinite();
+            REQUIRE(threw == !all_finite);  // it throws exactly at the first non-finite step
+            if (threw) reference_step = i;
+        }
+        REQUIRE(reference_step > 1);
+    }
+    for (const auto& [kind, threads] : {std::pair{scheduler::ExecutorKind::work_stealing, 2u},
+                                        std::pair{scheduler::ExecutorKind::work_stealing, 4u},
+                                        std::pair{scheduler::ExecutorKind::central_queue, 2u}}) {
+        for (const runtime::Strategy strategy : {runtime::Strategy::fine, runtime::Strategy::static_partition}) {
+            Scene scene = build(text);
+            Simulation sim(scene);
+            auto exec = executor(kind, threads);
+            std::uint64_t stopped = 0;
+            std::string element, message;
+            for (std::uint64_t i = 1; i <= reference_step && stopped == 0; ++i) {
+                try {
+                    sim.step(*exec, strategy);
+                } catch (const io::SceneError& e) {
+                    stopped = i;
+                    element = e.element();
+                    message = e.message();
+                }
+            }
+            CAPTURE(threads, message);
+            CHECK(stopped == reference_step);
+            CHECK(element == "<MechanicalObject name=\"bad\">");
+            CHECK(message.find("diverged at step " + std::to_string(reference_step)) != std::string::npos);
+            // The good objects stayed finite: the error was not a false alarm on them.
+            for (const auto& [node, name] : {std::pair{"a", "good1"}, std::pair{"c", "good2"}})
+                for (const Vec3& x : *in(scene, node, name).position) CHECK(x.allFinite());
+        }
+    }
+}
+
 TEST_CASE("explicit dynamics give the same bits on every executor and strategy", "[sim][dynamics][determinism]") {
     // A cloth-like grid of springs between many points, several blocks per state.
     const auto [pos, springs] = spring_grid(24);

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <type_traits>
+#include <variant>
 
 #include "settee/runtime/graph.hpp"
 #include "settee/sim/collision/collision_pipeline.hpp"
@@ -48,6 +50,39 @@ void update_visuals(StepBuilder& sb, Node& node) {
     for (Node* c : node.children()) update_visuals(sb, *c);
 }
 
+bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
+bool finite(const RigidCoord& c) {
+    return finite(c.center) && std::isfinite(c.orientation.x()) && std::isfinite(c.orientation.y()) &&
+           std::isfinite(c.orientation.z()) && std::isfinite(c.orientation.w());
+}
+bool finite(const RigidDeriv& d) { return finite(d.linear) && finite(d.angular); }
+
+/// Last in the step: per state, a task reading its positions and velocities sets its flag
+/// (1: every component finite). The tasks only read the states, after every write of the step.
+void emit_finite_checks(StepBuilder& sb, const std::vector<BaseMechanicalState*>& states,
+                        const runtime::DataHandle& flags) {
+    for (std::size_t k = 0; k < states.size(); ++k)
+        std::visit(
+            [&](auto* s) {
+                using State = std::remove_pointer_t<decltype(s)>;
+                const runtime::DataHandle xh = sb.coord(*s, vec::position), vh = sb.deriv(*s, vec::velocity);
+                const runtime::DataHandle fk = flags.sub(k, k + 1);
+                sb.graph()
+                    .emit(StepBuilder::qualified(*s) + ".check_finite",
+                          [xh, vh, fk](runtime::TaskContext& ctx) {
+                              bool ok = true;
+                              for (const auto& x : ctx.data<const typename State::Coord>(xh)) ok = ok && finite(x);
+                              for (const auto& v : ctx.data<const typename State::Deriv>(vh)) ok = ok && finite(v);
+                              ctx.data<std::uint8_t>(fk)[0] = ok ? 1 : 0;
+                          })
+                    .read(xh)
+                    .read(vh)
+                    .write(fk)
+                    .category("check");
+            },
+            state_ref(*states[k]));
+}
+
 std::uint64_t mix(std::uint64_t h, double v) {
     std::uint64_t bits = 0;
     std::memcpy(&bits, &v, sizeof bits);
@@ -70,6 +105,9 @@ void Simulation::rebuild() {
     emit_explicit_interactions(sb, scene_.root());
     animate(sb, scene_.root());
     update_visuals(sb, scene_.root());
+    states_ = collect<BaseMechanicalState>(scene_.root());
+    finite_.assign(states_.size(), 1);
+    if (!states_.empty()) emit_finite_checks(sb, states_, sb.storage("step.finite", finite_));
     // Detection last: on the positions the next step starts from (the solves wrote them).
     if (pipeline_) pipeline_->emit_detection(sb);
     graph_ = g.compile();
@@ -114,8 +152,11 @@ void Simulation::step(scheduler::Executor& exec, const runtime::RunOptions& opti
 }
 
 void Simulation::check_finite() const {
-    std::vector<double> flat;
-    for (BaseMechanicalState* s : collect<BaseMechanicalState>(scene_.root())) {
+    for (std::size_t k = 0; k < states_.size(); ++k) {
+        if (finite_[k] != 0) continue;
+        // Rare: find the first bad component again for the message.
+        BaseMechanicalState* s = states_[k];
+        std::vector<double> flat;
         s->flatten_position(flat);
         for (std::size_t i = 0; i < flat.size(); ++i)
             if (!std::isfinite(flat[i]))
@@ -126,6 +167,8 @@ void Simulation::check_finite() const {
             if (!std::isfinite(flat[i]))
                 throw s->error("diverged at step " + std::to_string(steps_) + " (t = " + std::to_string(time_) +
                                "): velocity component " + std::to_string(i) + " is " + std::to_string(flat[i]));
+        throw s->error("diverged at step " + std::to_string(steps_) + " (t = " + std::to_string(time_) +
+                       "): its check task found a non-finite value that is gone now");
     }
 }
 

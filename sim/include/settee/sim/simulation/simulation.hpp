@@ -5,8 +5,11 @@
 // solver emits its solve of that subtree and the visit does not go below; elsewhere it goes on
 // into the children. The emitted graph is compiled and its state vectors bound once; step()
 // replays it with the step's parameters (dt, gravity). A structure change calls rebuild() (the
-// count is reported). After each step every state is checked: a NaN or an infinity stops the
-// run with an error naming the object and the step.
+// count is reported). Every state is checked after each step: the step graph ends with one task
+// per mechanical state that tests its positions and velocities and sets the state's flag, so the
+// check runs in parallel on the workers that wrote the states, and the thread that stepped only
+// reads one flag per state; a NaN or an infinity stops the run with an error naming the object,
+// the step and the first bad component (found again, serially, only then).
 //
 // Collision (a CollisionPipeline at the root, collision/collision_pipeline.hpp): the step graph
 // ends with the detection tasks, and after each run the contact manager updates the scene (a
@@ -21,6 +24,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <vector>
 
 #include "settee/runtime/compiled_graph.hpp"
 #include "settee/runtime/strategy.hpp"
@@ -39,6 +43,9 @@ class Simulation {
 public:
     /// Builds and compiles the step graph of `scene` (which must outlive the simulation).
     explicit Simulation(Scene& scene, std::size_t block_size = 256);
+    // The step graph is bound to members of this object (the finite flags): it stays in place.
+    Simulation(const Simulation&) = delete;
+    Simulation& operator=(const Simulation&) = delete;
 
     /// One step of dt (the scene's unless given). Throws SceneError when a state diverges.
     void step(scheduler::Executor& exec, runtime::Strategy strategy = runtime::Strategy::fine);
@@ -61,6 +68,7 @@ public:
     [[nodiscard]] std::uint64_t state_hash() const;
 
 private:
+    /// Throws for the first state whose flag the step's check tasks cleared.
     void check_finite() const;
     /// Detection on the current state (the detection-only graph), then the response.
     void detect(scheduler::Executor& exec, const runtime::RunOptions& options);
@@ -70,6 +78,8 @@ private:
     StepParams params_;
     runtime::CompiledGraph graph_;
     CollisionPipeline* pipeline_ = nullptr;
+    std::vector<BaseMechanicalState*> states_;  // every mechanical state, depth-first (rebuild)
+    std::vector<std::uint8_t> finite_;          // per state of states_: 1 when all finite (step graph)
     runtime::CompiledGraph detection_;   // compiled on first use after each rebuild
     bool detection_compiled_ = false;
     bool detected_ = false;              // contacts are those of the state with detected_hash_

@@ -306,6 +306,10 @@ void BenchContext::add_common_options(CLI::App& app) {
         ->delimiter(',')
         ->check(CLI::IsMember({"asym", "sym"}))
         ->capture_default_str();
+    app.add_option("--spin-us", options_.spin_us,
+                   "How long an idle settee worker spins before it sleeps, in microseconds "
+                   "(Options::spin_us; default: the executor's)")
+        ->check(CLI::Range(0, 1000000));
     app.add_option("--root", options_.root,
                    "How the settee root runs: task (forked and joined from the main thread) or direct "
                    "(called on the main thread)")
@@ -358,6 +362,7 @@ std::unique_ptr<scheduler::Executor> BenchContext::make_executor(scheduler::Exec
     o.kind = kind;
     o.threads = threads;
     o.asymmetric_fences = asymmetric_fences;
+    if (options_.spin_us >= 0) o.spin_us = static_cast<unsigned>(options_.spin_us);
     return scheduler::make_executor(o);
 }
 

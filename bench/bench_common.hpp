@@ -188,6 +188,7 @@ struct CommonOptions {
     std::vector<std::string> runtimes;     ///< settee, tbb, omp, serial; default all
     std::vector<std::string> fences{"sym"};  ///< work-stealing deque fences to run: sym, asym
     std::string root = "task";             ///< how the settee root runs: "task" or "direct"
+    int spin_us = -1;                      ///< Options::spin_us of every settee executor; -1: its default
     bool sequential = false;               ///< run_contenders: no interleaving
     bool table = false;
     bool json = false;

@@ -64,6 +64,8 @@ struct RunState {
     /// inside a task of a graph on the same buffer table, that graph's (the body has no way to
     /// be bound on its own once a loop owns it).
     CompiledData* bindings = nullptr;
+    /// bindings' table as TaskContext::data reads it inline (set with `bindings`).
+    BindingView view;
 
     /// Completion units outstanding (sink nodes or task lists). Written by every finishing
     /// unit: on its own cache line.

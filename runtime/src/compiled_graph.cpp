@@ -143,6 +143,12 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
     run.record_worker = record_worker;
     run.params = options.params;
     run.bindings = bindings;
+    // The inline lookup's table: empty when the buffer table is gone, so every lookup takes the
+    // checked path and throws. Bindings change only between runs (bind() refuses a running graph).
+    run.view = bindings->table != nullptr && !bindings->bindings.empty()
+                   ? detail::BindingView{bindings->bindings.data(), static_cast<std::uint32_t>(bindings->bindings.size()),
+                                         bindings->table->tag()}
+                   : detail::BindingView{};
     run.cancelled.store(false, std::memory_order_relaxed);  // relaxed: published by the submits below
     run.failed.store(false, std::memory_order_relaxed);     // relaxed: as above
     run.error = nullptr;

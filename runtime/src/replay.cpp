@@ -189,7 +189,7 @@ SETTEE_RUNTIME_NOINLINE void execute_recorded(RunState& run, std::uint32_t t, in
     const int worker = run.trace || me == -2 ? run.exec->current_worker() : me;
     const std::int64_t start = run.trace ? now_ns() : 0;
     bool moved = false;
-    TaskContext ctx(run, t, &moved);
+    TaskContext ctx(run, run.view, t, &moved);
     const TaskFn f = g.tasks.fns[t];
     try {
         f.invoke(f.payload, ctx);
@@ -212,7 +212,7 @@ inline void execute_task(RunState& run, std::uint32_t t, const TaskFn f, int& me
         execute_recorded(run, t, me);
         return;
     }
-    TaskContext ctx(run, t);
+    TaskContext ctx(run, run.view, t);
     try {
         f.invoke(f.payload, ctx);
     } catch (...) {

@@ -103,6 +103,32 @@ TEST_CASE("binding and reaching storage check type, size and constness, naming t
     CHECK(az[0] == 1);
 }
 
+TEST_CASE("inside a task, data() refuses a handle of another graph and an untyped buffer", "[binding]") {
+    // Both graphs' first buffer has index 0, of the same element type and size: only the
+    // handle's table tag tells them apart, so the lookup must check it (also on its inline path).
+    Graph a("a");
+    const DataHandle xa = a.buffer<double>("xa", 4);
+    a.emit("touch", [](TaskContext&) {}).read(xa);
+    Graph b("b");
+    const DataHandle xb = b.buffer<double>("xb", 4);
+    const DataHandle untyped = b.buffer("untyped", 4);
+    bool foreign = true;
+    b.emit("reads", [&foreign, xa, xb, untyped](TaskContext& ctx) {
+         if (foreign) (void)ctx.data<const double>(xa);
+         else (void)ctx.data<const double>(untyped);
+         (void)ctx.data<const double>(xb);
+     })
+        .read(xb)
+        .read(untyped);
+    CompiledGraph cb = b.compile();
+    std::vector<double> storage(4, 1.0);
+    cb.bind(xb, storage);
+    auto exec = ExecutorConfig{settee::scheduler::ExecutorKind::work_stealing, 2}.make();
+    CHECK_THROWS_WITH(cb.run(*exec), Catch::Contains("of another graph"));
+    foreign = false;
+    CHECK_THROWS_WITH(cb.run(*exec), Catch::Contains("'untyped'") && Catch::Contains("element type"));
+}
+
 TEST_CASE("a reduction without a pointer adds into the storage bound at run time", "[concurrency][binding][accumulate]") {
     constexpr std::size_t n = 40;
     Graph g("reduce bound");

@@ -29,10 +29,12 @@ if(TARGET settee)
     set_tests_properties(sim.command.missing_scene_fails PROPERTIES LABELS sim TIMEOUT 60 WILL_FAIL TRUE)
 endif()
 if(TARGET settee)
+    # 64 independent cubes x 18 tasks each (settee graph --dot lists them): 17 of the implicit
+    # step and the state's divergence check.
     add_test(NAME sim.command.many_cubes
              COMMAND settee run "${PROJECT_SOURCE_DIR}/scenes/many_cubes.scn" --steps 100 --threads 2 --strategy coarse)
     set_tests_properties(sim.command.many_cubes PROPERTIES
-        LABELS sim TIMEOUT 120 PASS_REGULAR_EXPRESSION "100 steps of 0.01 s.*1088 tasks")
+        LABELS sim TIMEOUT 120 PASS_REGULAR_EXPRESSION "100 steps of 0.01 s.*1152 tasks")
 endif()
 if(TARGET settee)
     add_test(NAME sim.command.cloth

@@ -131,16 +131,28 @@ public:
     /// does not check that the task annotated an access to `h`: annotate it as usual.
     template <class T>
     [[nodiscard]] std::span<T> data(const DataHandle& h) const {
+        // Inline, the checks that pass: a handle of this run's table, in range, of a typed
+        // buffer of T (the same type_info object, as in one program; else compared by name),
+        // writable if T is. Anything else goes to the checked path, which throws the message.
+        using U = std::remove_cv_t<T>;
+        const std::uint32_t i = h.buffer().value;
+        if (h.table_tag() == view_->tag && i < view_->count && h.valid()) [[likely]] {
+            const detail::Binding& b = view_->bindings[i];
+            if (b.type != nullptr && (b.type == &typeid(U) || *b.type == typeid(U)) && h.end() <= b.size &&
+                (std::is_const_v<T> || !b.read_only)) [[likely]]
+                return {static_cast<T*>(b.data) + h.begin(), static_cast<std::size_t>(h.size())};
+        }
         const detail::Binding& b = binding(h);
-        if (*b.type != typeid(std::remove_cv_t<T>) || (b.read_only && !std::is_const_v<T>))
-            throw_bad_data(h, typeid(std::remove_cv_t<T>));
+        if (*b.type != typeid(U) || (b.read_only && !std::is_const_v<T>)) throw_bad_data(h, typeid(U));
         return {static_cast<T*>(b.data) + h.begin(), static_cast<std::size_t>(h.size())};
     }
 
     /// Built by the runtime for each task it runs. `moved`, if given, is set when the task may
     /// have continued on another thread (it ran a graph, which may suspend its fiber).
-    TaskContext(detail::RunState& run, std::uint32_t task, bool* moved = nullptr) noexcept
-        : run_(&run), task_{task}, moved_(moved) {}
+    /// `view`: the run's binding table (RunState::view), read by data<T>() inline.
+    TaskContext(detail::RunState& run, const detail::BindingView& view, std::uint32_t task,
+                bool* moved = nullptr) noexcept
+        : run_(&run), view_(&view), task_{task}, moved_(moved) {}
 
 private:
     using BlockFn = void (*)(void* fn, std::size_t begin, std::size_t end, std::uint32_t block);
@@ -151,6 +163,7 @@ private:
     [[noreturn]] void throw_bad_data(const DataHandle& h, const std::type_info& wanted) const;
 
     detail::RunState* run_;
+    const detail::BindingView* view_;
     TaskId task_;
     bool* moved_;
     mutable std::uint32_t sub_runs_ = 0;  ///< sub-graph runs so far (traced runs number their events)

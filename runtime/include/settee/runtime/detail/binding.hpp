@@ -20,4 +20,13 @@ struct Binding {
     bool (*still)(const void* container, const void* data, std::uint64_t size) noexcept = nullptr;
 };
 
+/// The binding table of one run as TaskContext::data<T>() reads it inline: `count` bindings
+/// (one per buffer of the table whose tag is `tag`), set at the run's start. An empty view
+/// (count 0) sends every lookup to the checked path, which throws with the buffer's name.
+struct BindingView {
+    const Binding* bindings = nullptr;
+    std::uint32_t count = 0;
+    std::uint32_t tag = 0;
+};
+
 }  // namespace settee::runtime::detail

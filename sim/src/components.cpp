@@ -108,7 +108,9 @@ ObjectFactory default_factory() {
                 throw c.element.error(e.what());
             }
         }
-        return std::make_unique<RigidMapping>();
+        // Onto the node's mechanical state when it has one already, else onto its visual model.
+        if (c.node.find<BaseMechanicalState>()) return std::make_unique<RigidMapping>();
+        return std::make_unique<VisualRigidMapping>();
     });
     f.add("EulerExplicitSolver", [](const CreationContext&) { return std::make_unique<EulerExplicitSolver>(); });
     f.alias("EulerSolver", "EulerExplicitSolver");

@@ -482,11 +482,12 @@ TEST_CASE("SOFA's collision tutorials load and run", "[sim][collision][sofa]") {
 
 namespace {
 
-/// SOFA's Demos/chainAll.scn without its Visu nodes: they only draw (and a RigidMapping onto an
-/// OglModel is not supported).
-Scene chain_all(const std::filesystem::path& file) {
+/// SOFA's Demos/chainAll.scn, as shipped or without its Visu nodes (they only draw: OglModels
+/// moved by barycentric and rigid mappings).
+Scene chain_all(const std::filesystem::path& file, bool with_visuals = false) {
     const io::DataPath roots = io::DataPath::from_environment();
     io::SceneDocument doc = io::read_scene_file(file, roots);
+    if (with_visuals) return io::build_scene(doc, default_factory(), roots);
     std::function<void(io::SceneElement&)> strip = [&](io::SceneElement& e) {
         auto& c = e.children;
         c.erase(std::remove_if(c.begin(), c.end(),
@@ -503,17 +504,17 @@ Scene chain_all(const std::filesystem::path& file) {
 TEST_CASE("SOFA's chainAll with its contacts follows SOFA's trajectory step by step", "[sim][collision][sofa-reference]") {
     // The torus chain: 21 objects (FEM, spring, FFD and rigid tori, each with triangle, line and
     // point models on a mapped surface) falling onto each other and onto two fixed tori; real
-    // contacts from the first step on. Its Visu nodes are left out: they only draw (and a
-    // RigidMapping onto an OglModel is not supported). Every solved state, mapped ones
-    // included, is compared with SOFA's file of it at every step (6 significant digits, so
-    // differences of 1e-4 are the files' rounding).
+    // contacts from the first step on. The file as shipped, with its Visu nodes (OglModels on
+    // barycentric and rigid mappings). Every solved state, mapped ones included, is compared
+    // with SOFA's file of it at every step (6 significant digits, so differences of 1e-4 are
+    // the files' rounding).
     const std::string rel = "scenes/Demos/chainAll.scn";
     const auto file = test::sofa_data(rel);
     if (!file) {
         WARN(test::no_data(rel));
         return;
     }
-    Scene scene = chain_all(*file);
+    Scene scene = chain_all(*file, true);
     Simulation sim(scene);
     test::ScratchDir dir;
     StateRecorder rec(scene, dir.path());

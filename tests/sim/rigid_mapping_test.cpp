@@ -15,6 +15,7 @@
 #include "settee/sim/mapping/rigid_mapping.hpp"
 #include "settee/sim/mechanics/mechanical_state.hpp"
 #include "settee/sim/simulation/simulation.hpp"
+#include "settee/sim/visual/visual_model.hpp"
 #include "sim_test_data.hpp"
 #include "sim_test_support.hpp"
 
@@ -99,6 +100,73 @@ TEST_CASE("a spinning body's mapped points keep their mutual distances and their
     CHECK(worst < 1e-13);
     CHECK(t.frames->velocity->at(0).angular == Vec3(1, -2, 0.5));  // no torque: the spin is kept
     CHECK(1 - std::abs(t.frames->position->at(1).orientation.dot(f0[1].orientation)) > 1e-3);  // it did turn
+}
+
+TEST_CASE("a RigidMapping onto a visual model places its points by the frames, every step", "[sim][rigid][mapping][visual]") {
+    // The visual model's points are local coordinates, as SOFA's Demos/chainAll.scn writes its
+    // OglModels: "-1 0 0" on a frame at (3, 0, 0) shows at (2, 0, 0) from the start.
+    Scene one = build("<Node><MechanicalObject template=\"Rigid3\" position=\"3 0 0  0 0 0 1\"/>"
+                      "<Node name=\"Visu\"><OglModel name=\"Visual\" position=\"-1 0 0\"/>"
+                      "<RigidMapping input=\"@..\" output=\"@Visual\"/></Node></Node>");
+    CHECK(dynamic_cast<VisualModel&>(*one.root().child("Visu")->object("Visual")).position->at(0) == Vec3(2, 0, 0));
+
+    // Two spinning frames; an OglModel with local points split between them. After each step
+    // every visual point must be c + R p of its frame's new placement (R from the rotation
+    // matrix here, not the quaternion product the mapping uses), and a frame's points keep
+    // their mutual distances.
+    std::mt19937 rng(11);
+    std::uniform_real_distribution<double> u(-1, 1);
+    std::vector<Vec3> local;
+    std::string pts, idx;
+    for (int i = 0; i < 10; ++i) {
+        local.emplace_back(u(rng), u(rng), u(rng));
+        pts += std::to_string(local.back().x()) + " " + std::to_string(local.back().y()) + " " +
+               std::to_string(local.back().z()) + "  ";
+        idx += std::to_string(i % 2) + " ";
+    }
+    Scene scene = build(
+        "<Node gravity=\"0 -9.81 0\"><EulerExplicitSolver/><Node name=\"body\">"
+        "<MechanicalObject name=\"frames\" template=\"Rigid3\" position=\"1 2 3  0.2 -0.3 0.1 0.9273618  "
+        "-1 0 0.5  0 0.6 0 0.8\" velocity=\"0.1 0.2 0.3  1 -2 0.5  0 0 0  0 0 3\"/>"
+        "<UniformMass vertexMass=\"1 1 [1 0 0,0 2 0,0 0 3]\"/>"
+        "<Node name=\"Visu\"><OglModel name=\"Visual\" position=\"" + pts + "\"/>"
+        "<RigidMapping input=\"@..\" output=\"@Visual\" rigidIndexPerPoint=\"" + idx + "\"/></Node></Node></Node>");
+    Node* body = scene.root().child("body");
+    auto& frames = dynamic_cast<MechanicalObject<Rigid3Types>&>(*body->object("frames"));
+    auto& visual = dynamic_cast<VisualModel&>(*body->child("Visu")->object("Visual"));
+    // The points as parsed (to_string's 6 decimals), the mapping's local coordinates.
+    const std::vector<Vec3> p = *visual.position;
+    for (std::size_t i = 0; i < p.size(); ++i) {
+        const RigidCoord& c = frames.position->at(i % 2);
+        local[i] = c.orientation.conjugate() * (p[i] - c.center);
+    }
+    Simulation sim(scene);
+    auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
+    double worst = 0, worst_distance = 0;
+    for (int step = 0; step < 200; ++step) {
+        sim.step(*exec);
+        const std::vector<Vec3>& x = *visual.position;
+        REQUIRE(x.size() == local.size());
+        for (std::size_t i = 0; i < x.size(); ++i) {
+            const RigidCoord& c = frames.position->at(i % 2);
+            worst = std::max(worst, (x[i] - (c.center + c.orientation.toRotationMatrix() * local[i])).norm());
+            for (std::size_t j = i + 2; j < x.size(); j += 2)
+                worst_distance =
+                    std::max(worst_distance, std::abs((x[i] - x[j]).norm() - (local[i] - local[j]).norm()));
+        }
+    }
+    CHECK(worst < 1e-12);
+    CHECK(worst_distance < 1e-12);
+    CHECK(frames.position->at(0).center.y() < 2 - 1);  // it fell (0.5 g t^2 = 19.6 over 2 s)
+
+    // Errors: an output that names no visual model, and a mapping declared before its node's state.
+    const io::SceneError e = error_of([] {
+        (void)build("<Node><MechanicalObject template=\"Rigid3\" position=\"0 0 0  0 0 0 1\"/><Node name=\"Visu\">\n"
+                    "<OglModel name=\"Visual\" position=\"0 0 0\"/>\n<RigidMapping name=\"m\" output=\"@Nothing\"/></Node></Node>");
+    });
+    CHECK(e.where().line == 3);
+    CHECK(e.element() == "<RigidMapping name=\"m\">");
+    CHECK_THAT(e.message(), Catch::Contains("@Nothing"));
 }
 
 TEST_CASE("applyJT gives the force and torque of a brute-force sum", "[sim][rigid][mapping]") {

@@ -30,34 +30,66 @@ MechanicalObject<Rigid3Types>& linked_rigid_state(Scene& scene, const Object& as
 
 }  // namespace
 
-void RigidMapping::init(Scene& scene) {
+template <class Base>
+void RigidPointMap<Base>::init_map(Scene& scene, const std::vector<Vec3>& output_points) {
     in_ = &linked_rigid_state(scene, *this, "input", *input_link);
-    out_ = &linked_vec3_state(scene, *this, "output", *output_link);
-    if (filename.is_set() && !filename->empty()) throw error("field 'filename' is not supported yet");
-    if (*use_x0) throw error("field 'useX0' is not supported yet");
-    if (*geometric_stiffness != 0) throw error("field 'geometricStiffness': only 0 (none) is supported");
-    points_ = initial_points->empty() ? *out_->position : *initial_points;
-    if (points_.empty()) throw error("no points to map: the output state is empty and initialPoints is not set");
+    if (filename.is_set() && !filename->empty()) throw this->error("field 'filename' is not supported yet");
+    if (*use_x0) throw this->error("field 'useX0' is not supported yet");
+    if (*geometric_stiffness != 0) throw this->error("field 'geometricStiffness': only 0 (none) is supported");
+    points_ = initial_points->empty() ? output_points : *initial_points;
+    if (points_.empty()) throw this->error("no points to map: the output is empty and initialPoints is not set");
     const std::size_t frames = in_->size();
     frame_.assign(points_.size(), 0);
     if (rigid_index_per_point->size() == points_.size()) {
         for (std::size_t i = 0; i < points_.size(); ++i) frame_[i] = (*rigid_index_per_point)[i];
     } else {
         if (*index >= frames)
-            throw error("field 'index': " + std::to_string(*index) + " is not a frame of the " + std::to_string(frames) +
-                        "-frame input");
+            throw this->error("field 'index': " + std::to_string(*index) + " is not a frame of the " +
+                              std::to_string(frames) + "-frame input");
         const std::uint32_t k = *index_from_end ? static_cast<std::uint32_t>(frames - 1 - *index) : *index;
         frame_.assign(points_.size(), k);
     }
     for (std::uint32_t k : frame_)
         if (k >= frames)
-            throw error("field 'rigidIndexPerPoint': " + std::to_string(k) + " is not a frame of the " +
-                        std::to_string(frames) + "-frame input");
+            throw this->error("field 'rigidIndexPerPoint': " + std::to_string(k) + " is not a frame of the " +
+                              std::to_string(frames) + "-frame input");
     if (*global_to_local)
         for (std::size_t i = 0; i < points_.size(); ++i) {
             const RigidCoord& c = in_->position->at(frame_[i]);
             points_[i] = c.orientation.conjugate() * (points_[i] - c.center);
         }
+}
+
+template <class Base>
+void RigidPointMap<Base>::emit_positions(StepBuilder& sb, const std::string& name, std::size_t n,
+                                         const runtime::DataHandle& out, const char* category) const {
+    const runtime::DataHandle xi = sb.coord(*in_, vec::position);
+    const std::uint64_t nb = sb.blocks(n);
+    for (std::uint64_t b = 0; b < nb; ++b) {
+        const runtime::DataHandle ob = out.block(b, nb);
+        sb.graph()
+            .emit(name,
+                  [this, xi, ob](runtime::TaskContext& ctx) {
+                      const auto x_in = ctx.data<const RigidCoord>(xi);
+                      const auto x_out = ctx.data<Vec3>(ob);
+                      for (std::size_t j = 0; j < x_out.size(); ++j) {
+                          const std::size_t i = ob.begin() + j;
+                          const RigidCoord& c = x_in[frame_[i]];
+                          x_out[j] = c.center + c.orientation * points_[i];
+                      }
+                  })
+            .read(xi)
+            .write(ob)
+            .category(category);
+    }
+}
+
+template class RigidPointMap<Mapping>;
+template class RigidPointMap<VisualMapping>;
+
+void RigidMapping::init(Scene& scene) {
+    out_ = &linked_vec3_state(scene, *this, "output", *output_link);
+    init_map(scene, *out_->position);
     // The output follows its frames from the start.
     const std::vector<Vec3> rest = *out_->rest_position;
     out_->resize(points_.size());
@@ -190,6 +222,32 @@ void RigidMapping::emit_apply_jt(StepBuilder& sb, int id) {
         .read(ph)
         .accumulate(di)
         .category("mapping");
+}
+
+void VisualRigidMapping::init(Scene& scene) {
+    if (node()->find<BaseMechanicalState>())
+        throw error("the node's mechanical state comes after the mapping: declare its MechanicalObject before the "
+                    "RigidMapping");
+    if (output_link->empty() || output_link->front() != '@')
+        throw error("output=\"" + *output_link + "\": a link starts with '@' (e.g. \"@Visual\")");
+    const LinkTarget t = scene.resolve_link(*node(), *output_link);
+    if (t.object) out_ = dynamic_cast<VisualModel*>(t.object);
+    if (!out_ && t.node) out_ = t.node->find<VisualModel>();
+    if (!out_) throw error("output=\"" + *output_link + "\" names no mechanical state or visual model (OglModel)");
+    init_map(scene, *out_->position);
+    // The model shows the frames' placement from the start.
+    std::vector<Vec3>& points = out_->position.value();
+    points.resize(points_.size());
+    for (std::size_t i = 0; i < points_.size(); ++i) {
+        const RigidCoord& c = in_->position->at(frame_[i]);
+        points[i] = c.center + c.orientation * points_[i];
+    }
+}
+
+void VisualRigidMapping::emit_update_visual(StepBuilder& sb) {
+    std::vector<Vec3>& points = out_->position.value();
+    emit_positions(sb, StepBuilder::qualified(*this) + ".updateVisual", points.size(),
+                   sb.storage(StepBuilder::qualified(*out_) + ".position", points), "visual");
 }
 
 }  // namespace settee::sim

@@ -1,6 +1,7 @@
 // CollisionPipeline and its components (collision_pipeline.hpp).
 #include "settee/sim/collision/collision_pipeline.hpp"
 
+#include <algorithm>
 #include <string>
 #include <unordered_map>
 
@@ -38,50 +39,78 @@ Aabb element_box(const CollisionElement& e, std::span<const Vec3> x) {
     return b;
 }
 
-/// The narrow phase of elements [begin, end) of the pair's first model against all of the second.
+/// A model's boxes as its box task writes them: [0] the model's (the broad phase's), [1 + j] its
+/// element j's, grown by the element's radius (the narrow phase's).
+void refit(const CollisionModel& m, std::span<const Vec3> x, std::span<Aabb> boxes) {
+    boxes[0] = m.bounding_box(x);
+    const std::span<const CollisionElement> e = m.elements();
+    for (std::size_t j = 0; j < e.size(); ++j) boxes[1 + j] = element_box(e[j], x);
+}
+
+/// The narrow phase of elements [begin, end) of the pair's first model against all of the second;
+/// `boxes1` and `boxes2` are the models' element boxes (refit's [1..]).
 void narrow_block(const ModelPair& p, double alarm, std::size_t begin, std::size_t end, std::span<const Vec3> x1,
-                  std::span<const Vec3> x2, std::vector<Contact>& out) {
+                  std::span<const Vec3> x2, std::span<const Aabb> boxes1, std::span<const Aabb> boxes2,
+                  std::vector<Contact>& out) {
     const std::span<const CollisionElement> e1 = p.first->elements(), e2 = p.second->elements();
     if (begin == end) return;
     Aabb mine;
     for (std::size_t i = begin; i < end; ++i) {
-        const Aabb b = element_box(e1[i], x1);
-        mine.add(b.min);
-        mine.add(b.max);
+        mine.add(boxes1[i].min);
+        mine.add(boxes1[i].max);
     }
     std::vector<std::uint32_t> near;  // the second model's elements that may touch this block
     std::vector<Aabb> near_box;
     for (std::uint32_t j = 0; j < e2.size(); ++j) {
-        const Aabb b = element_box(e2[j], x2);
-        if (b.near(mine, alarm)) {
+        if (boxes2[j].near(mine, alarm)) {
             near.push_back(j);
-            near_box.push_back(b);
+            near_box.push_back(boxes2[j]);
         }
     }
     if (near.empty()) return;
+    // Sweep on x: the near elements sorted by their boxes' lower x; element i's candidates are
+    // those whose lower x lies within [i's lower x - alarm - widest, i's upper x + alarm], found
+    // by binary search, then tested in their original order, so the contacts come out in the
+    // order of the plain double loop (the response keeps the first of equally close ones).
+    std::vector<std::uint32_t> by_x(near.size());
+    double widest = 0;
+    for (std::uint32_t c = 0; c < near.size(); ++c) {
+        by_x[c] = c;
+        widest = std::max(widest, near_box[c].max.x() - near_box[c].min.x());
+    }
+    std::sort(by_x.begin(), by_x.end(), [&](std::uint32_t a, std::uint32_t b) {
+        return near_box[a].min.x() < near_box[b].min.x() || (near_box[a].min.x() == near_box[b].min.x() && a < b);
+    });
+    std::vector<double> lower_x(near.size());
+    for (std::size_t k = 0; k < by_x.size(); ++k) lower_x[k] = near_box[by_x[k]].min.x();
+    std::vector<std::uint32_t> candidates;
+    const auto candidates_of = [&](const Aabb& bi) -> const std::vector<std::uint32_t>& {
+        candidates.clear();
+        const auto first = std::lower_bound(lower_x.begin(), lower_x.end(), bi.min.x() - alarm - widest);
+        const auto last = std::upper_bound(first, lower_x.end(), bi.max.x() + alarm);
+        for (auto it = first; it != last; ++it) {
+            const std::uint32_t c = by_x[static_cast<std::size_t>(it - lower_x.begin())];
+            if (bi.near(near_box[c], alarm)) candidates.push_back(c);
+        }
+        std::sort(candidates.begin(), candidates.end());
+        return candidates;
+    };
     const ElementKind k1 = p.first->element_kind(), k2 = p.second->element_kind();
     if (k1 == ElementKind::triangle && k2 == ElementKind::triangle) {
         const std::span<const std::uint8_t> f1 = p.first->triangle_flags(), f2 = p.second->triangle_flags();
-        for (std::size_t i = begin; i < end; ++i) {
-            const Aabb bi = element_box(e1[i], x1);
-            for (std::size_t c = 0; c < near.size(); ++c)
-                if (bi.near(near_box[c], alarm))
-                    triangle_triangle(e1[i], f1[i], static_cast<std::uint32_t>(i), e1.size(), x1, e2[near[c]], f2[near[c]],
-                                      near[c], x2, alarm, out);
-        }
+        for (std::size_t i = begin; i < end; ++i)
+            for (const std::uint32_t c : candidates_of(boxes1[i]))
+                triangle_triangle(e1[i], f1[i], static_cast<std::uint32_t>(i), e1.size(), x1, e2[near[c]], f2[near[c]],
+                                  near[c], x2, alarm, out);
         return;
     }
-    for (std::size_t i = begin; i < end; ++i) {
-        const Aabb bi = element_box(e1[i], x1);
-        for (std::size_t c = 0; c < near.size(); ++c) {
-            if (!bi.near(near_box[c], alarm)) continue;
+    for (std::size_t i = begin; i < end; ++i)
+        for (const std::uint32_t c : candidates_of(boxes1[i]))
             if (proximity(k1, e1[i], x1, k2, e2[near[c]], x2, alarm, out)) {
                 out.back().element1 = static_cast<std::uint32_t>(i);
                 out.back().element2 = near[c];
                 out.back().id = p.id_from_first ? out.back().element1 : out.back().element2;
             }
-        }
-    }
 }
 
 /// The pair's response contacts from its blocks' (ModelPair::contacts): one per id, the closest.
@@ -153,9 +182,11 @@ void CollisionPipeline::prepare() {
     prepared_ = true;
     models_.clear();
     gather(*node(), models_);
-    boxes_.assign(models_.size(), std::vector<Aabb>(1));
-    for (std::size_t i = 0; i < models_.size(); ++i)
-        if (!*models_[i]->moving) boxes_[i][0] = models_[i]->bounding_box(*models_[i]->state().position);
+    boxes_.resize(models_.size());
+    for (std::size_t i = 0; i < models_.size(); ++i) {
+        boxes_[i].assign(1 + models_[i]->elements().size(), Aabb{});
+        if (!*models_[i]->moving) refit(*models_[i], *models_[i]->state().position, boxes_[i]);
+    }
     pairs_.clear();
     const ProximityOptions o = intersection_->options();
     for (std::size_t i = 0; i < models_.size(); ++i)
@@ -204,7 +235,7 @@ void CollisionPipeline::emit_detection(StepBuilder& sb) {
         const runtime::DataHandle x = sb.coord(m->state(), vec::position), bh = box[i];
         sb.graph()
             .emit(StepBuilder::qualified(*m) + ".boundingBox", [m, x, bh](runtime::TaskContext& ctx) {
-                ctx.data<Aabb>(bh)[0] = m->bounding_box(ctx.data<const Vec3>(x));
+                refit(*m, ctx.data<const Vec3>(x), ctx.data<Aabb>(bh));
             })
             .read(x)
             .write(bh)
@@ -217,11 +248,11 @@ void CollisionPipeline::emit_detection(StepBuilder& sb) {
         const runtime::DataHandle b1 = box[index(p->first)], b2 = box[index(p->second)];
         const runtime::DataHandle ov = sb.storage(name + ".near", p->overlap);
         sb.graph()
-            .emit(name + ".broad", [b1, b2, ov, alarm](runtime::TaskContext& ctx) {
+            .emit(name + ".broad", [b1 = b1.sub(0, 1), b2 = b2.sub(0, 1), ov, alarm](runtime::TaskContext& ctx) {
                 ctx.data<PairOverlap>(ov)[0].near = ctx.data<const Aabb>(b1)[0].near(ctx.data<const Aabb>(b2)[0], alarm);
             })
-            .read(b1)
-            .read(b2)
+            .read(b1.sub(0, 1))
+            .read(b2.sub(0, 1))
             .write(ov)
             .category("collision");
         const std::size_t n = p->first->elements().size();
@@ -230,22 +261,28 @@ void CollisionPipeline::emit_detection(StepBuilder& sb) {
         const runtime::DataHandle out = sb.storage(name + ".contacts", p->blocks);
         const runtime::DataHandle x1 = sb.coord(p->first->state(), vec::position);
         const runtime::DataHandle x2 = sb.coord(p->second->state(), vec::position);
-        for (std::uint64_t b = 0; b < nb; ++b) {
+        // The element boxes (refit's [1..]); a model without elements has no contacts.
+        const std::size_t n2 = p->second->elements().size();
+        const runtime::DataHandle e1 = n > 0 ? b1.sub(1, 1 + n) : b1, e2 = n2 > 0 ? b2.sub(1, 1 + n2) : b2;
+        for (std::uint64_t b = 0; b < nb && n > 0 && n2 > 0; ++b) {
             // Named copies, not a structured binding: lambdas capture those only from C++20
             // compilers newer than clang 14 (the asan tree's).
             const auto range = block_range(n, b, nb);
             const auto begin = range.first, end = range.second;
             const runtime::DataHandle ob = out.sub(b, b + 1);
             sb.graph()
-                .emit(name + ".narrow", [p, alarm, begin, end, ov, x1, x2, ob](runtime::TaskContext& ctx) {
+                .emit(name + ".narrow", [p, alarm, begin, end, ov, x1, x2, e1, e2, ob](runtime::TaskContext& ctx) {
                     std::vector<Contact>& found = ctx.data<ContactBlock>(ob)[0].contacts;
                     found.clear();
                     if (!ctx.data<const PairOverlap>(ov)[0].near) return;
-                    narrow_block(*p, alarm, begin, end, ctx.data<const Vec3>(x1), ctx.data<const Vec3>(x2), found);
+                    narrow_block(*p, alarm, begin, end, ctx.data<const Vec3>(x1), ctx.data<const Vec3>(x2),
+                                 ctx.data<const Aabb>(e1), ctx.data<const Aabb>(e2), found);
                 })
                 .read(ov)
                 .read(x1)
                 .read(x2)
+                .read(e1)
+                .read(e2)
                 .write(ob)
                 .category("collision");
         }

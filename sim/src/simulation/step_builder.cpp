@@ -12,7 +12,7 @@ std::string StepBuilder::qualified(const Object& o) {
 }
 
 void StepBuilder::bind(runtime::CompiledGraph& compiled) const {
-    for (const Entry& e : *entries_) e.bind(compiled, e.handle);
+    for (const Entry& e : entries_->list) e.bind(compiled, e.handle);
 }
 
 }  // namespace settee::sim

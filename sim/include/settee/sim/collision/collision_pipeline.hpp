@@ -133,7 +133,7 @@ private:
     ProximityIntersection* intersection_ = nullptr;
     bool prepared_ = false;
     std::vector<CollisionModel*> models_;
-    std::vector<std::vector<Aabb>> boxes_;  // per model, one box (bound as a buffer)
+    std::vector<std::vector<Aabb>> boxes_;  // per model: its box, then its elements' (a buffer each)
     std::vector<std::unique_ptr<ModelPair>> pairs_;
     std::uint64_t started_ = 0, ended_ = 0;
 };

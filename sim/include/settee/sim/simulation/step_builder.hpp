@@ -22,6 +22,7 @@
 #include <optional>
 #include <string>
 #include <type_traits>
+#include <unordered_map>
 #include <vector>
 
 #include "settee/runtime/compiled_graph.hpp"
@@ -43,7 +44,7 @@ public:
     /// `block_size`: elements per block of a per-element task (a state of n points gets
     /// ceil(n / block_size) blocks).
     explicit StepBuilder(runtime::Graph& graph, std::size_t block_size = 256)
-        : graph_(&graph), block_size_(block_size), entries_(std::make_shared<std::vector<Entry>>()) {}
+        : graph_(&graph), block_size_(block_size), entries_(std::make_shared<Entries>()) {}
 
     [[nodiscard]] runtime::Graph& graph() noexcept { return *graph_; }
 
@@ -69,8 +70,7 @@ public:
     /// The handle of derivative vector `id` of `state` if something of this step declared it.
     template <class DataTypes>
     [[nodiscard]] std::optional<runtime::DataHandle> find_deriv(const MechanicalObject<DataTypes>& state, int id) const {
-        for (const Entry& e : *entries_)
-            if (e.state == &state && e.kind == 1 && e.id == id) return e.handle;
+        if (const Entry* e = entries_->find(&state, 1, id)) return e->handle;
         return std::nullopt;
     }
 
@@ -79,12 +79,11 @@ public:
     /// storage within one step graph returns the same handle (`name` is the first call's).
     template <class T>
     runtime::DataHandle storage(const std::string& name, std::vector<T>& storage) {
-        for (const Entry& e : *entries_)
-            if (e.state == &storage && e.kind == 2) return e.handle;
+        if (const Entry* e = entries_->find(&storage, 2, 0)) return e->handle;
         const runtime::DataHandle h = graph_->buffer<T>(name, storage.size());
-        entries_->push_back({&storage, 2, 0, h, [v = &storage](runtime::CompiledGraph& c, const runtime::DataHandle& handle) {
-                                 c.bind(handle, *v);
-                             }});
+        entries_->add({&storage, 2, 0, h, [v = &storage](runtime::CompiledGraph& c, const runtime::DataHandle& handle) {
+                           c.bind(handle, *v);
+                       }});
         return h;
     }
 
@@ -128,6 +127,33 @@ private:
         runtime::DataHandle handle;
         std::function<void(runtime::CompiledGraph&, const runtime::DataHandle&)> bind;
     };
+    /// The buffers handed out, in declaration order (bind() binds them in it), and an index by
+    /// (storage, kind, id): a step graph of chainAll declares thousands, and a linear search
+    /// per declaration made emission quadratic.
+    struct Entries {
+        struct Key {
+            const void* state;
+            int kind, id;
+            bool operator==(const Key&) const = default;
+        };
+        struct Hash {
+            std::size_t operator()(const Key& k) const noexcept {
+                return std::hash<const void*>{}(k.state) ^ (static_cast<std::size_t>(k.kind) << 1) ^
+                       (static_cast<std::size_t>(k.id) * 0x9e3779b97f4a7c15ull);
+            }
+        };
+        std::vector<Entry> list;
+        std::unordered_map<Key, std::size_t, Hash> index;
+
+        [[nodiscard]] const Entry* find(const void* state, int kind, int id) const {
+            const auto it = index.find(Key{state, kind, id});
+            return it == index.end() ? nullptr : &list[it->second];
+        }
+        void add(Entry e) {
+            index.emplace(Key{e.state, e.kind, e.id}, list.size());
+            list.push_back(std::move(e));
+        }
+    };
 
     /// One task zeroing the whole buffer `h` (before the tasks that accumulate into it).
     template <class T>
@@ -144,21 +170,20 @@ private:
 
     template <class Get>
     runtime::DataHandle vector(const void* state, int kind, int id, Get get, const std::string& name) {
-        for (const Entry& e : *entries_)
-            if (e.state == state && e.kind == kind && e.id == id) return e.handle;
+        if (const Entry* e = entries_->find(state, kind, id)) return e->handle;
         auto* v = get();
         using Element = typename std::remove_reference_t<decltype(*v)>::value_type;
         const runtime::DataHandle h = graph_->buffer<Element>(name, std::max<std::size_t>(v->size(), 1));
-        entries_->push_back({state, kind, id, h, [v](runtime::CompiledGraph& c, const runtime::DataHandle& handle) {
-                                c.bind(handle, *v);
-                            }});
+        entries_->add({state, kind, id, h, [v](runtime::CompiledGraph& c, const runtime::DataHandle& handle) {
+                           c.bind(handle, *v);
+                       }});
         return h;
     }
 
     runtime::Graph* graph_;
     std::size_t block_size_;
     int force_target_ = vec::force;  // what deriv(state, vec::force) names (explicit_interactions)
-    std::shared_ptr<std::vector<Entry>> entries_;  // shared by the builders of one step graph
+    std::shared_ptr<Entries> entries_;  // shared by the builders of one step graph
 };
 
 }  // namespace settee::sim

@@ -175,6 +175,41 @@ TEST_CASE("grid mapping: a visual surface follows a translated grid", "[sim][map
     for (std::size_t i = 0; i < pts.size(); ++i) CHECK((surf.position->at(i) - pts[i] - Vec3(7.5, fall, 0)).norm() < 1e-9);
 }
 
+TEST_CASE("a visual model's own transform places its points before its mapping reads them", "[sim][mapping][visual]") {
+    // As SOFA's Demos/chainAll.scn does for its FEM tori: the OglModel carries the same dx / rz /
+    // scale as the tetrahedral state it is mapped on (its FFD grid's OglModel carries none: a
+    // grid mapping locates points in the grid's own, unplaced geometry, the test above). Applied
+    // as scale, rotate, translate: (x, y, z) -> (-2y + 7.5, 2x, 2z) for scale 2, rz 90, dx 7.5.
+    // The placed surface lies in the placed tetrahedron where the unplaced one lay in the unit
+    // one, so the mapping reproduces it at init and carries it as the body falls.
+    std::mt19937 rng(15);
+    std::uniform_real_distribution<double> u(0.05, 1);
+    std::vector<Vec3> pts;
+    for (int i = 0; i < 8; ++i) {
+        Vec3 w(u(rng), u(rng), u(rng));
+        w /= (w.sum() + u(rng));  // inside the unit tetrahedron: positive, sum below 1
+        pts.push_back(w);
+    }
+    const std::string placement = " dx=\"7.5\" rz=\"90\" scale=\"2\"";
+    Scene s = build("<Node gravity=\"0 -10 0\"><EulerImplicitSolver/><CGLinearSolver/>"
+                    "<MeshTopology position=\"0 0 0  1 0 0  0 1 0  0 0 1\" tetrahedra=\"0 1 2 3\"/>"
+                    "<MechanicalObject" + placement + "/><UniformMass totalMass=\"1\"/>"
+                    "<Node name=\"v\"><OglModel name=\"surf\"" + placement + " position=\"" + str(pts) +
+                    "\"/><BarycentricMapping/></Node></Node>");
+    const auto& surf = dynamic_cast<VisualModel&>(*s.root().child("v")->object("surf"));
+    const auto placed = [](const Vec3& p) { return Vec3(-2 * p.y() + 7.5, 2 * p.x(), 2 * p.z()); };
+    // The points went through the scene text (str()'s digits): compare with what was parsed.
+    std::vector<Vec3> parsed = pts;
+    for (std::size_t i = 0; i < pts.size(); ++i) CHECK((surf.position->at(i) - placed(pts[i])).norm() < 1e-5);  // str() writes 6 digits, scaled by 2
+    for (std::size_t i = 0; i < pts.size(); ++i) parsed[i] = surf.position->at(i);
+    Simulation sim(s);
+    auto exec = settee::sim::test::executor();
+    for (int i = 0; i < 5; ++i) sim.step(*exec);
+    const double fall = -10 * 0.01 * 0.01 * 15;  // implicit Euler's x_n = -g h^2 n (n + 1) / 2, n = 5
+    for (std::size_t i = 0; i < pts.size(); ++i)
+        CHECK((surf.position->at(i) - parsed[i] - Vec3(0, fall, 0)).norm() < 1e-9);
+}
+
 TEST_CASE("grid mapping errors name the mapping", "[sim][mapping][grid]") {
     SECTION("no topology") {
         const settee::sim::io::SceneError e = error_of([] {

@@ -159,7 +159,7 @@ TEST_CASE("src copies a loader's points, not its transform, which they already c
     // (1, 0, 0) scaled by 2, turned 90 degrees about z, then moved up by 5: once.
     CHECK(near(m.position->at(1), {0, 2, 5}));
     CHECK(near(m.position->at(2), {-2, 0, 5}));
-    CHECK(!m.translation.is_set());
+    CHECK(!m.placement.translation.is_set());
     // The state's own transform still applies, after the loader's.
     auto& moved = dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().object("moved"));
     CHECK(near(moved.position->at(1), {1, 2, 5}));

@@ -135,7 +135,7 @@ TEST_CASE("Volume meshes from MeshVTKLoader and MeshGmshLoader feed the FEM forc
     std::ofstream(dir / "two.msh") << "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n5\n1 0 0 0\n2 1 0 0\n3 0 1 0\n"
                                       "4 0 0 1\n5 1 1 1\n$EndNodes\n$Elements\n2\n1 4 2 0 1 1 2 3 4\n"
                                       "2 4 2 0 1 2 3 4 5\n$EndElements\n";
-    for (const std::string loader : {"MeshVTKLoader filename=\"" + (dir / "two.vtk").string(),
+    for (const std::string& loader : {"MeshVTKLoader filename=\"" + (dir / "two.vtk").string(),
                                      "MeshGmshLoader filename=\"" + (dir / "two.msh").string()}) {
         INFO(loader);
         Scene scene = test::build("<Node><" + loader + "\" name=\"loader\"/>"

@@ -24,10 +24,6 @@ void append(std::vector<double>& out, const RigidDeriv& d) {
     append(out, d.angular);
 }
 
-Vec3 transformed(const Vec3& p, const Vec3& s, const Quat& q, const Vec3& t) { return q * p.cwiseProduct(s) + t; }
-RigidCoord transformed(const RigidCoord& c, const Vec3& s, const Quat& q, const Vec3& t) {
-    return RigidCoord{q * c.center.cwiseProduct(s) + t, (q * c.orientation).normalized()};
-}
 Vec3 scaled(const Vec3& p, double k) { return p * k; }
 RigidCoord scaled(const RigidCoord& c, double k) { return RigidCoord{c.center * k, c.orientation}; }
 
@@ -57,34 +53,6 @@ MechanicalObject<DataTypes>::MechanicalObject() {
 }
 
 template <class DataTypes>
-Vec3 MechanicalObject<DataTypes>::effective_translation() const {
-    Vec3 t = *translation;
-    if (dx.is_set()) t.x() = *dx;
-    if (dy.is_set()) t.y() = *dy;
-    if (dz.is_set()) t.z() = *dz;
-    return t;
-}
-
-template <class DataTypes>
-Vec3 MechanicalObject<DataTypes>::effective_rotation() const {
-    Vec3 r = *rotation;
-    if (rx.is_set()) r.x() = *rx;
-    if (ry.is_set()) r.y() = *ry;
-    if (rz.is_set()) r.z() = *rz;
-    return r;
-}
-
-template <class DataTypes>
-Vec3 MechanicalObject<DataTypes>::effective_scale() const {
-    Vec3 s = *scale3d;
-    if (scale.is_set()) s = Vec3::Constant(*scale);
-    if (sx.is_set()) s.x() = *sx;
-    if (sy.is_set()) s.y() = *sy;
-    if (sz.is_set()) s.z() = *sz;
-    return s;
-}
-
-template <class DataTypes>
 void MechanicalObject<DataTypes>::init(Scene& scene) {
     std::vector<Coord>& x = position.value();
     if (x.empty()) {
@@ -95,9 +63,7 @@ void MechanicalObject<DataTypes>::init(Scene& scene) {
         }
         if (x.empty()) x.assign(1, zero_value<Coord>());
     }
-    const Vec3 s = effective_scale(), t = effective_translation();
-    const Quat q = rotation_from_degrees(effective_rotation());
-    for (Coord& c : x) c = transformed(c, s, q, t);
+    for (Coord& c : x) c = placement.apply(c);
     if (rest_position->empty()) {
         rest_position.value() = x;
         if (*rest_scale != 1.0)

@@ -24,6 +24,7 @@
 
 #include "settee/sim/core/field.hpp"
 #include "settee/sim/core/object.hpp"
+#include "settee/sim/core/placement.hpp"
 #include "settee/sim/core/types.hpp"
 
 namespace settee::sim {
@@ -86,9 +87,9 @@ public:
     [[nodiscard]] static std::string deriv_name(int id);
 
     /// The initial transform, after the per-axis attributes are folded in.
-    [[nodiscard]] Vec3 effective_translation() const;
-    [[nodiscard]] Vec3 effective_rotation() const;
-    [[nodiscard]] Vec3 effective_scale() const;
+    [[nodiscard]] Vec3 effective_translation() const { return placement.effective_translation(); }
+    [[nodiscard]] Vec3 effective_rotation() const { return placement.effective_rotation(); }
+    [[nodiscard]] Vec3 effective_scale() const { return placement.effective_scale(); }
 
     Field<std::vector<Coord>> position{*this, "position", {}};
     Field<std::vector<Deriv>> velocity{*this, "velocity", {}};
@@ -96,12 +97,7 @@ public:
     Field<std::vector<Deriv>> force{*this, "force", {}};
     Field<std::vector<Deriv>> external_force{*this, "externalForce", {}};
     Field<std::vector<Deriv>> deriv_x{*this, "derivX", {}, "dx vector (kept for SOFA's scenes)"};
-    Field<Vec3> translation{*this, "translation", Vec3::Zero()};
-    Field<Vec3> rotation{*this, "rotation", Vec3::Zero(), "degrees"};
-    Field<Vec3> scale3d{*this, "scale3d", Vec3::Ones()};
-    Field<double> dx{*this, "dx", 0.0}, dy{*this, "dy", 0.0}, dz{*this, "dz", 0.0};
-    Field<double> rx{*this, "rx", 0.0}, ry{*this, "ry", 0.0}, rz{*this, "rz", 0.0};
-    Field<double> scale{*this, "scale", 1.0}, sx{*this, "sx", 1.0}, sy{*this, "sy", 1.0}, sz{*this, "sz", 1.0};
+    Placement placement{*this};  ///< translation, rotation, scale3d, dx ... sz (core/placement.hpp)
     Field<double> rest_scale{*this, "restScale", 1.0, "scale of the rest shape relative to the initial one"};
     Field<bool> show_object{*this, "showObject", false, "display only"};
     Field<double> show_object_scale{*this, "showObjectScale", 1.0, "display only"};

@@ -14,17 +14,27 @@
 
 #include "settee/sim/core/field.hpp"
 #include "settee/sim/core/object.hpp"
+#include "settee/sim/core/placement.hpp"
 #include "settee/sim/core/types.hpp"
 #include "settee/sim/simulation/step_builder.hpp"
 
 namespace settee::sim {
 
 /// SOFA's OglModel and VisualModel: a surface, moved by its node's VisualMapping if it has one.
+/// Its own transform (translation / dx.., rotation / rx.., scale3d / scale / sx..; core/
+/// placement.hpp) is applied to its points once, at init, before any mapping reads them: a
+/// barycentric mapping then locates the placed points in its input, and a rigid one takes them
+/// as local coordinates.
 class VisualModel final : public Object {
 public:
     Field<std::vector<Vec3>> position{*this, "position", {}, "the surface's points (from src)"};
     Field<std::vector<unsigned>> triangles{*this, "triangles", {}, "3 indices per triangle (from src)"};
     Field<std::string> color{*this, "color", "", "display only"};
+    Placement placement{*this};
+
+    /// Before the mappings (their default priority 0), with the states.
+    [[nodiscard]] int init_priority() const noexcept override { return -2; }
+    void init(Scene& scene) override;
 };
 
 /// Computes a visual model's points from a state once per step (see the top of the file).

@@ -164,8 +164,9 @@ TEST_CASE("pool: an owner that keeps pushing hands a batch to a thief", "[pool][
 }
 
 TEST_CASE("pool: thieves make progress while the owner runs one long job and never answers", "[pool][concurrency]") {
-    // The spawning job pushes its tasks and then spins outside any push or pop until the other
-    // workers have run all of them: they must fall back to single steals.
+    // The spawning job pushes its tasks (flush(): the group holds none back) and then spins
+    // outside any push or pop until the other workers have run all of them: they must fall back
+    // to single steals.
     const std::size_t n = scaled(2000);
     for (const PoolConfig& c : pool_configs(2)) {
         INFO(label(c));
@@ -184,6 +185,7 @@ TEST_CASE("pool: thieves make progress while the owner runs one long job and nev
         run_on_pool(*exec, [&] {
             TaskGroup<Count> group(*exec);
             for (std::size_t i = 0; i < n; ++i) group.run(Count{&seen[i], &ran});
+            group.flush();
             const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
             while (ran.load(std::memory_order_acquire) != n && std::chrono::steady_clock::now() < deadline)
                 std::this_thread::yield();

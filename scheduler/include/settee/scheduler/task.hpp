@@ -16,15 +16,24 @@
 // group therefore hands the executor *ranges* of its tasks.
 //
 // Storage. Chunks of kChunk slots, kept across waits (a reused group allocates nothing in steady
-// state). Slot i holds task i's callable and, in a separate array of the chunk, the Range job of
-// the range that starts at task i. The ranges alive at any moment are disjoint (below), so no
-// two need the same Range. A range never crosses a chunk.
+// state). Slot i holds task i's callable and, beside it, the Range job of the range that starts
+// at task i. The ranges alive at any moment are disjoint (below), so no two need the same
+// Range. A range never crosses a chunk. Callable and Range share a slot (one cache line for a
+// 16-byte callable): with the callables packed apart from the ranges, flat spawn measured 22
+// against 16 ns per task on one worker and 19 against 15 on two, since a runner then touches
+// two separate streams of cold lines. A unit prefetches its range's slots for writing before it
+// splits: the splits store into most of them, and with symmetric fences each take-back's fence
+// waits for those stores; without the prefetch, one worker measured 27 ns per task.
 //
 // Submission. run() constructs the callable in its slot. When the not-yet-submitted tail holds
 // `batch_` tasks, or reaches the end of its chunk, the tail is submitted as one Range (a batch),
 // with one pending_.add(1). batch_ starts at 1 after every wait() and doubles per batch up to
 // kMaxBatch, so the first task is visible to other threads at once and a loop of run() calls
 // holds back at most kMaxBatch - 1 of its newest tasks; flush() and wait() submit those.
+// kMaxBatch is 128: flat spawn of 10^6 tasks on two workers measured 15 ns per task with 64,
+// 13-14 with 128 and 12-13 with 256 (one worker: 16 with each), and a larger cap holds back more.
+// A batch's Range also links to the batch before it (`link`), read back only by the spawner:
+// pieces start strictly inside a range, never at a batch's slot, so nobody else writes it.
 //
 // Running a range. Whoever the executor hands a Range to (or wait(), after taking a batch
 // back) runs it as a *unit*. A unit splits its range lazily down to single tasks: while its
@@ -168,7 +177,7 @@ template <class F>
 class TaskGroup {
 public:
     /// Largest batch run() submits: a thief takes up to this many tasks with one steal.
-    static constexpr std::uint32_t kMaxBatch = 64;
+    static constexpr std::uint32_t kMaxBatch = 128;
 
     explicit TaskGroup(Executor& exec) : exec_(exec), pending_(exec) {}
     TaskGroup(const TaskGroup&) = delete;

@@ -231,6 +231,9 @@ public:
         for (Range* r = std::exchange(last_batch_, nullptr); r != nullptr;) {
             Range* const older = r->link;
             if (!exec_.try_take_back(r->job)) break;
+            // The next batch's slots are as cold as this one's: asking for them now overlaps
+            // their misses with this batch's run (count: written by this thread in flush()).
+            if (older != nullptr) prefetch_for_write(&slot_of(*older), older->count);
             run_unit(*r);
             r = older;
         }

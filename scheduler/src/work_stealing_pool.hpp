@@ -80,14 +80,14 @@
 // fib/skynet keep single steals of their oldest (largest) job. Statistics: a batch of k counts
 // k steals; a request counts one steal attempt.
 // Known limit: with one job per task, flat spawn on two workers stayed slower per task than on
-// one (34 against 12 ns with symmetric fences, from 67 before batches): the thief kept up with
+// one (40 against 14 ns with symmetric fences, from 67 before batches): the thief kept up with
 // the spawner and took nearly every job, so each task's frame crossed between the two caches
 // twice (the thief ran it, the spawner joined it). TaskGroup now submits ranges of up to 128
-// tasks that split themselves (task.hpp), so most steals here take a range, not a task. What is
-// left: two workers only match one, 15.8 against 16.1 ns (ws-locality 13.6 against 16.0;
-// asymmetric fences 11.5 against 12.7), and the one-worker time is 4 ns above its old one,
-// since every task still costs its runner a push and a pop of a piece (bench/README.md, `spawn`,
-// has the command and the load).
+// tasks that split themselves (task.hpp), so most steals here take a range, not a task: two
+// workers 13.6 against one worker's 15.3 ns (ws-locality 11.4 against 15.8; asymmetric fences
+// 9.2 against 11.2). What is left: the one-worker time is 8-12% above its old one, since every
+// task still costs its runner a push and a pop of a piece (bench/README.md, `spawn`, has the
+// command and the load).
 // The hand-over adds no sleep/wake handshake (nobody sleeps inside it), so the event-count
 // model (tests/scheduler/event_count_model_test.cpp) is unchanged; the request/answer
 // arbitration itself is explored exhaustively in tests/scheduler/batch_handover_model_test.cpp.

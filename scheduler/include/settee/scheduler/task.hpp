@@ -23,7 +23,8 @@
 // against 16 ns per task on one worker and 19 against 15 on two, since a runner then touches
 // two separate streams of cold lines. A unit prefetches its range's slots for writing before it
 // splits: the splits store into most of them, and with symmetric fences each take-back's fence
-// waits for those stores; without the prefetch, one worker measured 27 ns per task.
+// waits for those stores; without the prefetch, one worker measured 27 ns per task. wait()
+// also prefetches the next batch it will take back while it runs one (see there).
 //
 // Submission. run() constructs the callable in its slot. When the not-yet-submitted tail holds
 // `batch_` tasks, or reaches the end of its chunk, the tail is submitted as one Range (a batch),

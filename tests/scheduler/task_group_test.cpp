@@ -126,8 +126,9 @@ TEST_CASE("task group: groups spawned by the tasks of groups run every leaf exac
 TEST_CASE("task group: tasks that wait for each other each get a thread", "[task][concurrency]") {
     // k tasks, k = the executor's thread count; each spins (yielding) until all k have started.
     // If the group kept a submitted task behind a running one (say, in one range run in order),
-    // they could never all start: each gives up after 10 s and the check fails instead of
-    // hanging. The pool's k threads include the one waiting (slot 0) or spawning inside it.
+    // they could never all start: past one deadline shared by all (10 s), each gives up at once,
+    // so the check fails instead of hanging, even for tasks that start after it. The pool's k
+    // threads include the one waiting (slot 0) or spawning inside it.
     for (const Config& c : all_configs()) {
         if (c.threads < 2) continue;
         for (bool inside : {false, true}) {
@@ -135,13 +136,14 @@ TEST_CASE("task group: tasks that wait for each other each get a thread", "[task
             auto exec = make_executor(c.options());
             const unsigned k = exec->concurrency();
             std::atomic<unsigned> started{0}, gave_up{0};
+            const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
             struct Rendezvous {
                 std::atomic<unsigned>* started;
                 std::atomic<unsigned>* gave_up;
                 unsigned k;
+                std::chrono::steady_clock::time_point deadline;
                 void operator()() const {
                     started->fetch_add(1);
-                    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
                     while (started->load() < k) {
                         if (std::chrono::steady_clock::now() > deadline) {
                             gave_up->fetch_add(1);
@@ -153,7 +155,7 @@ TEST_CASE("task group: tasks that wait for each other each get a thread", "[task
             };
             auto spawn = [&] {
                 TaskGroup<Rendezvous> group(*exec);
-                for (unsigned i = 0; i < k; ++i) group.run(Rendezvous{&started, &gave_up, k});
+                for (unsigned i = 0; i < k; ++i) group.run(Rendezvous{&started, &gave_up, k, deadline});
                 group.wait();
             };
             if (inside)

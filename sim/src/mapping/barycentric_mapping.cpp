@@ -110,15 +110,7 @@ void BarycentricMapping::emit_apply_jt(StepBuilder& sb, int id) {
 
 void VisualBarycentricMapping::init(Scene& scene) {
     in_ = &linked_vec3_state(scene, *this, "input", *input_link);
-    if (node()->find<BaseMechanicalState>())
-        throw error("the node's mechanical state comes after the mapping: declare its MechanicalObject before the "
-                    "BarycentricMapping");
-    if (output_link->empty() || output_link->front() != '@')
-        throw error("output=\"" + *output_link + "\": a link starts with '@' (e.g. \"@visual\")");
-    const LinkTarget t = scene.resolve_link(*node(), *output_link);
-    if (t.object) out_ = dynamic_cast<VisualModel*>(t.object);
-    if (!out_ && t.node) out_ = t.node->find<VisualModel>();
-    if (!out_) throw error("output=\"" + *output_link + "\" names no mechanical state or visual model (OglModel)");
+    out_ = &visual_output(scene, *this, *output_link, "BarycentricMapping");
     if (out_->position->empty()) throw error("no points to map: the visual model " + out_->label() + " is empty");
     mapper_ = locate(*this, *in_, *out_->position);
     mapper_->apply(*in_->position, 0, out_->position.value());

@@ -225,15 +225,7 @@ void RigidMapping::emit_apply_jt(StepBuilder& sb, int id) {
 }
 
 void VisualRigidMapping::init(Scene& scene) {
-    if (node()->find<BaseMechanicalState>())
-        throw error("the node's mechanical state comes after the mapping: declare its MechanicalObject before the "
-                    "RigidMapping");
-    if (output_link->empty() || output_link->front() != '@')
-        throw error("output=\"" + *output_link + "\": a link starts with '@' (e.g. \"@Visual\")");
-    const LinkTarget t = scene.resolve_link(*node(), *output_link);
-    if (t.object) out_ = dynamic_cast<VisualModel*>(t.object);
-    if (!out_ && t.node) out_ = t.node->find<VisualModel>();
-    if (!out_) throw error("output=\"" + *output_link + "\" names no mechanical state or visual model (OglModel)");
+    out_ = &visual_output(scene, *this, *output_link, "RigidMapping");
     init_map(scene, *out_->position);
     // The model shows the frames' placement from the start.
     std::vector<Vec3>& points = out_->position.value();

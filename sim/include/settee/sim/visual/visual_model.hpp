@@ -37,6 +37,12 @@ public:
     void init(Scene& scene) override;
 };
 
+/// The visual model a visual mapping's `output` link names (the object, or the visual model of
+/// the node it names), for `mapping`, whose node must have no mechanical state (else the mapping
+/// would be a mechanical one: its state was declared after it). Throws `mapping`'s SceneError
+/// naming the link; `kind` is the mapping's component name, for the message.
+VisualModel& visual_output(Scene& scene, const Object& mapping, const std::string& link, const char* kind);
+
 /// Computes a visual model's points from a state once per step (see the top of the file).
 class VisualMapping : public Object {
 public:

@@ -59,18 +59,6 @@ std::size_t count_not_once(const std::vector<std::atomic<std::uint32_t>>& seen) 
     return bad;
 }
 
-std::uint64_t sum_steals(const Executor& exec) {
-    std::uint64_t n = 0;
-    for (const WorkerStats& w : exec.worker_stats()) n += w.steals;
-    return n;
-}
-
-std::uint64_t sum_attempts(const Executor& exec) {
-    std::uint64_t n = 0;
-    for (const WorkerStats& w : exec.worker_stats()) n += w.steal_attempts;
-    return n;
-}
-
 struct Mark {
     std::atomic<std::uint32_t>* seen;
     void operator()() const noexcept { seen->fetch_add(1, std::memory_order_relaxed); }
@@ -127,33 +115,104 @@ TEST_CASE("pool: flat spawns nested inside stolen tasks run exactly once", "[poo
 }
 
 TEST_CASE("pool: an owner that keeps pushing hands a batch to a thief", "[pool][concurrency]") {
-    // The independent truth is the statistics' definition: a single steal counts one attempt
-    // and at most one steal, a batch of k counts one attempt and k steals. Steals exceeding
-    // attempts can only come from batches. Beside other load the owner is often descheduled
-    // while a thief asks (the thief then times out and steals singly for a while), so rounds of
-    // spawns repeat until a round shows a batch or 30 s have passed.
-    const std::size_t round_tasks = scaled(200000);
+    // The independent truth is the order in which a thief runs the tasks. A thief gets a job
+    // by a single steal, which takes the oldest job of a deque, or from a batch: the newest of
+    // the batch at once, the others pushed on its own deque and popped newest first. The tasks
+    // here spawn nothing, so two tasks that one thief runs back to back with indices i, then
+    // i - 1 (the later one older) can only come from a batch. (Counting steals against
+    // attempts, as this test did before, misses batches whenever failed attempts and timed-out
+    // requests outnumber the batches' extra steals.)
+    //
+    // A thief asks only a deque of kBatchFrom jobs or more, and only an owner that answers
+    // within kAnswerWaitNs (at a push or between jobs; not while wait() takes its own jobs back)
+    // hands a batch. Left to chance (one owner spawning as fast as it can) the deque seldom
+    // grows that long before the thieves drain it, and a thief descheduled for a tick misses
+    // the whole spawn: a CI run under Wine, 4 workers on 2 cores, went 30 s without a batch. So
+    // each round sets the scene: the thieves are first held in one blocker job each while the
+    // owner pushes `ahead` single jobs (each task flushed on its own: a TaskGroup left to itself
+    // submits up to kMaxBatch tasks per job); then the owner releases them and goes on pushing
+    // for 200 ms or until `most` tasks are out, so every thief finds a long deque and an owner in
+    // its push loop. Beside other load the owner can still be descheduled while a thief asks
+    // (the thief then times out and steals singly for a while), so rounds repeat until one
+    // shows a batch or 30 s have passed.
+    struct Blocker {
+        std::atomic<unsigned>* started;
+        const std::atomic<bool>* release;
+        void operator()() const noexcept {
+            started->fetch_add(1, std::memory_order_relaxed);
+            while (!release->load(std::memory_order_relaxed)) std::this_thread::yield();
+        }
+    };
+    // Each worker appends to its own log (one job at a time per worker: no two writers).
+    struct Logged {
+        Executor* exec;
+        std::vector<std::vector<std::uint32_t>>* logs;
+        std::atomic<std::uint32_t>* seen;
+        std::uint32_t index;
+        void operator()() const noexcept {
+            seen->fetch_add(1, std::memory_order_relaxed);
+            (*logs)[static_cast<std::size_t>(exec->current_worker())].push_back(index);
+        }
+    };
+    const std::size_t ahead = 1024, most = ahead + scaled(1000000);
     for (const PoolConfig& c : pool_configs(2)) {
         if (c.threads > 4) continue;  // one owner, few thieves: the case the hand-over is for
         INFO(label(c));
         auto exec = make_executor(c.options());
-        std::vector<std::atomic<std::uint32_t>> seen(round_tasks);
-        bool batched = false;
+        std::vector<std::atomic<std::uint32_t>> seen(most);
+        std::vector<std::vector<std::uint32_t>> logs(c.threads);
+        for (auto& l : logs) l.reserve(most);  // push_back never allocates inside a job
+        bool batched = false, all_held = true;
         int rounds = 0;
         const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(30);
         while (!batched && std::chrono::steady_clock::now() < deadline) {
             for (auto& s : seen) s.store(0, std::memory_order_relaxed);
-            exec->reset_stats();
+            for (auto& l : logs) l.clear();
+            int owner = -1;
+            std::size_t pushed = 0;
             run_on_pool(*exec, [&] {
-                TaskGroup<Mark> group(*exec);
-                for (std::size_t i = 0; i < round_tasks; ++i) group.run(Mark{&seen[i]});
+                owner = exec->current_worker();
+                std::atomic<unsigned> started{0};
+                std::atomic<bool> release{false};
+                const unsigned thieves = c.threads - 1;
+                TaskGroup<Blocker> blockers(*exec);
+                for (unsigned t = 0; t < thieves; ++t) {
+                    blockers.run(Blocker{&started, &release});
+                    blockers.flush();
+                }
+                // Wait for every thief to hold a blocker; past 10 s go on regardless (the owner
+                // then runs the rest itself in wait(), after the release).
+                const auto held_by = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+                while (started.load(std::memory_order_relaxed) < thieves && std::chrono::steady_clock::now() < held_by)
+                    std::this_thread::yield();
+                all_held = all_held && started.load(std::memory_order_relaxed) == thieves;
+                TaskGroup<Logged> group(*exec);
+                std::chrono::steady_clock::time_point stop_by;
+                for (; pushed < most; ++pushed) {
+                    if (pushed == ahead) {
+                        release.store(true, std::memory_order_relaxed);
+                        stop_by = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
+                    }
+                    if (pushed > ahead && pushed % 1024 == 0 && std::chrono::steady_clock::now() > stop_by) break;
+                    group.run(Logged{exec.get(), &logs, &seen[pushed], static_cast<std::uint32_t>(pushed)});
+                    group.flush();
+                }
                 group.wait();
+                blockers.wait();
             });
-            batched = sum_steals(*exec) > sum_attempts(*exec);
             ++rounds;
-            REQUIRE(count_not_once(seen) == 0);
+            // Every task pushed ran once; none other ran.
+            std::size_t wrong = 0;
+            for (std::size_t i = 0; i < most; ++i) wrong += seen[i].load(std::memory_order_relaxed) != (i < pushed ? 1u : 0u);
+            REQUIRE(wrong == 0);
+            REQUIRE(owner >= 0);
+            for (std::size_t w = 0; w < logs.size() && !batched; ++w) {
+                if (static_cast<int>(w) == owner) continue;
+                const std::vector<std::uint32_t>& l = logs[w];
+                for (std::size_t k = 1; k < l.size() && !batched; ++k) batched = l[k] + 1 == l[k - 1];
+            }
         }
-        INFO("rounds " << rounds);
+        INFO("rounds " << rounds << (all_held ? "" : ", in some the thieves did not all take a blocker within 10 s"));
         // Perturbed, the owner is descheduled at sync points so often that a request may time
         // out for 30 s beside a hog; that build checks the exactly-once REQUIREs above only.
         if (kPerturb && !batched)

@@ -129,6 +129,40 @@ TEST_CASE("grid springs: counts per kind, zero force at rest", "[sim][forcefield
     CHECK(lines_only.root().find<RegularGridSpringForceField>()->springs().size() == 133);
 }
 
+TEST_CASE("grid springs on flat grids: none across a flat axis, finite forces", "[sim][forcefield][grid]") {
+    // A sheet (one n = 1) has its lines and the diagonals of its in-plane quads; a line (two) its
+    // lines alone; one point none. Every rest length is a spacing or a diagonal of two, so no
+    // spring divides by a zero length.
+    struct Case {
+        const char* grid;
+        std::size_t springs;
+        double shortest;
+    };
+    for (const Case& c : {Case{"n=\"4 3 1\" max=\"3 1 1\"", (3 * 3 + 4 * 2) + 2 * (3 * 2), 0.5},
+                          Case{"n=\"1 4 3\" max=\"1 3 1\"", (3 * 3 + 4 * 2) + 2 * (3 * 2), 0.5},
+                          Case{"n=\"5 1 1\" max=\"2 1 1\"", 4, 0.5},
+                          Case{"n=\"1 1 1\"", 0, 0}}) {
+        INFO(c.grid);
+        Scene s = grid_scene(c.grid, "stiffness=\"300\" damping=\"2\"", "sx=\"1.1\" sy=\"0.9\"");
+        const auto& ff = *s.root().find<RegularGridSpringForceField>();
+        CHECK(ff.springs().size() == c.springs);
+        for (const auto& sp : ff.springs()) {
+            CHECK(sp.rest >= c.shortest - 1e-15);
+            CHECK(sp.ks * sp.rest == Approx(300));
+        }
+        // Stretched along x and squeezed along y: finite forces that sum to zero.
+        Vec3 total = Vec3::Zero();
+        double largest = 0;
+        for (const Vec3& f : forces_of(s, 4096)) {
+            CHECK(f.allFinite());
+            total += f;
+            largest = std::max(largest, f.norm());
+        }
+        CHECK(total.norm() < 1e-12);
+        if (c.springs > 0) CHECK(largest > 1);
+    }
+}
+
 TEST_CASE("grid springs: a stretched cube's corner force is the hand-computed sum", "[sim][forcefield][grid]") {
     // One unit cell stretched by 1 + e along x (the state's sx; the rest lengths stay the grid's).
     const double e = 0.1, kl = 100, kq = 200, kc = 300;

@@ -1,11 +1,15 @@
 // StaticSolver on FEM beams against analytic and independent answers: a cantilever's tip
 // deflection under a tip load against Euler-Bernoulli (small and large methods), a hanging beam's
 // equilibrium against a long, damped implicit run of the same scene, the Newton iterations of a
-// nonlinear (large-deflection) case, and bad values as errors naming the object.
+// nonlinear (large-deflection) case; SOFA's stopping tolerances against a linear spring chain
+// (one solve is exact) and a prestressed two-spring truss whose Newton sequence is computed
+// here on its one unknown; SOFA's defaults; bad values as errors naming the object.
 #include <catch2/catch.hpp>
 
 #include <cmath>
 #include <memory>
+#include <sstream>
+#include <tuple>
 #include <utility>
 #include <string>
 #include <vector>
@@ -78,9 +82,11 @@ std::pair<double, StaticSolver::NewtonState> cantilever(const std::string& metho
         }
     }
     const double expected = load * std::pow(length, 3) / (3 * young * (width / 12));
+    // Only the correction criteria (the residual ones off): the second iteration is then the
+    // geometric correction whatever the CG's own tolerance leaves in the first residual.
     Scene s = test::build("<Node gravity=\"0 0 0\"><StaticSolver newton_iterations=\"" +
                           std::to_string(newton_iterations) +
-                          "\"/><CGLinearSolver iterations=\"3000\" tolerance=\"1e-6\" threshold=\"1e-300\"/>" +
+                          "\" absolute_residual_tolerance_threshold=\"0\" relative_residual_tolerance_threshold=\"0\"/><CGLinearSolver iterations=\"3000\" tolerance=\"1e-6\" threshold=\"1e-300\"/>" +
                           beam_objects(b, young, method,
                                        "<ConstantForceField indices=\"" + b.tip + "\" totalForce=\"0 -" +
                                            std::to_string(load) + " 0\"/>") +
@@ -137,7 +143,10 @@ TEST_CASE("StaticSolver: a loaded beam ends where a long damped implicit run end
     for (const std::string method : {"large", "small"}) {
         INFO(method);
         Scene st = test::build(hanging_beam("<StaticSolver newton_iterations=\"30\" "
-                                            "relative_correction_tolerance_threshold=\"1e-9\"/>" + cg,
+                                            "relative_correction_tolerance_threshold=\"1e-9\" "
+                                            "absolute_correction_tolerance_threshold=\"0\" "
+                                            "absolute_residual_tolerance_threshold=\"0\" "
+                                            "relative_residual_tolerance_threshold=\"0\"/>" + cg,
                                             method));
         Simulation ss(st, 64);
         auto exec = serial();
@@ -180,11 +189,180 @@ TEST_CASE("StaticSolver: bad values are errors naming the object", "[sim][solver
           std::string::npos);
     CHECK(error_of("<StaticSolver name=\"s\" newton_iterations=\"0\"/>" + cg).find("newton_iterations") !=
           std::string::npos);
-    CHECK(error_of("<StaticSolver name=\"s\" absolute_residual_tolerance_threshold=\"-1\"/>" + cg)
-              .find("must not be negative") != std::string::npos);
+    // A negative tolerance turns its criterion off (SOFA): no error. A non-finite one is refused.
+    CHECK(error_of("<StaticSolver name=\"s\" absolute_residual_tolerance_threshold=\"-1\"/>" + cg) == "no error");
+    const std::string inf = error_of("<StaticSolver name=\"s\" relative_correction_tolerance_threshold=\"inf\"/>" + cg);
+    CHECK(inf.find("<StaticSolver name=\"s\">") != std::string::npos);
+    CHECK(inf.find("relative_correction_tolerance_threshold") != std::string::npos);
+    CHECK(error_of("<StaticSolver name=\"s\" newton_iterations=\"-2\"/>" + cg).find("newton_iterations") !=
+          std::string::npos);
     CHECK(error_of("<StaticSolver name=\"s\" newton_iterations=\"many\"/>" + cg).find("<StaticSolver name=\"s\">") !=
           std::string::npos);
     CHECK(error_of("<StaticSolver name=\"s\"/>").find("needs a CGLinearSolver") != std::string::npos);
+}
+
+namespace {
+
+/// The tolerances of a StaticSolver element (0 turns a criterion off).
+struct Tolerances {
+    double abs_cor = 1e-5, rel_cor = 1e-5, abs_res = 1e-5, rel_res = 1e-5;
+    [[nodiscard]] std::string attributes() const {
+        const auto f = [](double v) {
+            std::ostringstream o;
+            o.precision(17);
+            o << v;
+            return o.str();
+        };
+        return " absolute_correction_tolerance_threshold=\"" + f(abs_cor) + "\" relative_correction_tolerance_threshold=\"" +
+               f(rel_cor) + "\" absolute_residual_tolerance_threshold=\"" + f(abs_res) +
+               "\" relative_residual_tolerance_threshold=\"" + f(rel_res) + "\"";
+    }
+};
+
+/// A vertical chain of 5 points 1 apart hanging from point 0 (fixed) by springs of stiffness
+/// 1000, a unit mass on each point, gravity g along y: linear in the points' heights.
+std::string chain_scene(const std::string& solver, double g = -10) {
+    return "<Node gravity=\"0 " + std::to_string(g) + " 0\">" + solver +
+           "<CGLinearSolver iterations=\"50\" tolerance=\"1e-13\" threshold=\"1e-30\"/>"
+           "<MechanicalObject position=\"0 0 0  0 -1 0  0 -2 0  0 -3 0  0 -4 0\"/><UniformMass totalMass=\"5\"/>"
+           "<FixedConstraint indices=\"0\"/>"
+           "<SpringForceField spring=\"0 1 1000 0 1  1 2 1000 0 1  2 3 1000 0 1  3 4 1000 0 1\"/></Node>";
+}
+
+}  // namespace
+
+TEST_CASE("StaticSolver: a linear spring chain is solved by the first iteration", "[sim][solver][static]") {
+    // Spring i (points i, i + 1) carries the weight of the 4 - i points below it: it stretches
+    // by 10 (4 - i) / 1000, and point k sits at -k minus the stretches above it.
+    std::vector<double> expected{0};
+    for (int k = 1; k <= 4; ++k) expected.push_back(expected.back() - 1 - 10.0 * (4 - (k - 1)) / 1000);
+    struct Case {
+        const char* what;
+        std::string solver;
+        unsigned iterations;
+        bool converged;
+    };
+    const Tolerances defaults;
+    Tolerances residual_off = defaults;
+    residual_off.abs_res = residual_off.rel_res = -1;
+    const Tolerances all_off{0, 0, 0, 0};
+    for (const Case& c : {// SOFA's defaults: the first residual (CG-exact, ~1e-12) is below 1e-5.
+                          Case{"defaults", "<StaticSolver newton_iterations=\"10\"/>", 1, true},
+                          // The residual criteria off: the second correction (~1e-15) stops it.
+                          Case{"residual off", "<StaticSolver newton_iterations=\"10\"" + residual_off.attributes() + "/>", 2, true},
+                          // Every criterion off: newton_iterations solves.
+                          Case{"all off", "<StaticSolver newton_iterations=\"4\"" + all_off.attributes() + "/>", 4, false},
+                          // One iteration: one solve, no test.
+                          Case{"one iteration", "<StaticSolver" + all_off.attributes() + "/>", 1, false}}) {
+        INFO(c.what);
+        Scene s = test::build(chain_scene(c.solver));
+        Simulation sim(s);
+        sim.step(*serial());
+        const auto& newton = s.root().find<StaticSolver>()->last_newton();
+        CHECK(newton.iterations == c.iterations);
+        CHECK(newton.converged == c.converged);
+        CHECK_FALSE(newton.diverged);
+        for (std::size_t k = 0; k < expected.size(); ++k) {
+            INFO("point " << k);
+            CHECK(std::abs(positions(s)[k].y() - expected[k]) < 1e-10);
+            CHECK(positions(s)[k].x() == 0);
+        }
+    }
+    // Without load the chain is at equilibrium: no solve at all (the first residual is 0).
+    Scene rest = test::build(chain_scene("<StaticSolver newton_iterations=\"10\"/>", 0));
+    Simulation sim(rest);
+    sim.step(*serial());
+    CHECK(rest.root().find<StaticSolver>()->last_newton().iterations == 0);
+    CHECK(rest.root().find<StaticSolver>()->last_newton().converged);
+}
+
+namespace {
+
+/// The truss below as the scalar Newton iteration on its one unknown, the height y of the middle
+/// point: y_k = y_{k-1} - r(y_{k-1}) / r'(y_{k-1}), stopped by the tests in the order
+/// static_solver.hpp gives. Returns the iterations and the final y.
+struct Truss {
+    double ks = 100, rest = 0.8, load = 50;
+    /// The middle point's net vertical force at height y and its derivative.
+    [[nodiscard]] double r(double y) const {
+        const double d = std::sqrt(1 + y * y);
+        return -load - 2 * ks * (d - rest) * y / d;
+    }
+    [[nodiscard]] double dr(double y) const {
+        const double d = std::sqrt(1 + y * y), f = ks * (d - rest), ny = y / d;
+        return -2 * ((ks - f / d) * ny * ny + f / d);
+    }
+    [[nodiscard]] std::pair<unsigned, double> newton(const Tolerances& t, unsigned max) const {
+        double y = 0, r1 = 0;
+        if (t.abs_res > 0 && std::abs(r(y)) <= t.abs_res) return {0, y};
+        for (unsigned k = 1; k <= max; ++k) {
+            const double dy = -r(y) / dr(y);
+            y += dy;
+            if (max == 1) return {k, y};
+            const double res = std::abs(r(y)), cor = std::abs(dy), u = std::abs(y);
+            if (k == 1) r1 = res;
+            // A criterion whose value sits within 10% of its threshold would make the count
+            // depend on rounding: the cases below are chosen away from that.
+            const auto below = [](double value, double threshold) {
+                if (!(threshold > 0)) return false;
+                REQUIRE(std::abs(value / threshold - 1) > 0.1);
+                return value < threshold;
+            };
+            if (below(cor, t.abs_cor) || below(cor / u, t.rel_cor) || below(res, t.abs_res) || below(res / r1, t.rel_res))
+                return {k, y};
+        }
+        return {max, y};
+    }
+};
+
+}  // namespace
+
+TEST_CASE("StaticSolver: the tolerances stop a nonlinear Newton sequence where its scalar model stops", "[sim][solver][static]") {
+    // A point between two fixed points 2 apart, joined to each by a spring of rest length 0.8
+    // (prestressed: a transverse stiffness at the start), pulled down by 50. By symmetry only its
+    // height moves and the CG solve is exact (the right-hand side and K's column are vertical),
+    // so settee's iterates are the scalar Newton iterates of the truss's height.
+    const Truss truss;
+    const auto run = [&](const Tolerances& t, unsigned max) {
+        Scene s = test::build("<Node gravity=\"0 0 0\"><StaticSolver newton_iterations=\"" + std::to_string(max) + "\"" +
+                              t.attributes() +
+                              "/><CGLinearSolver iterations=\"10\" tolerance=\"1e-14\" threshold=\"1e-300\"/>"
+                              "<MechanicalObject position=\"-1 0 0  0 0 0  1 0 0\"/><FixedConstraint indices=\"0 2\"/>"
+                              "<SpringForceField spring=\"0 1 100 0 0.8  2 1 100 0 0.8\"/>"
+                              "<ConstantForceField indices=\"1\" force=\"0 -50 0\"/></Node>");
+        Simulation sim(s);
+        sim.step(*serial());
+        return std::pair{s.root().find<StaticSolver>()->last_newton(), positions(s)[1]};
+    };
+    // The equilibrium by bisection on r (r goes from positive at -2 to -50 at 0).
+    double lo = -2, hi = 0;
+    for (int i = 0; i < 200; ++i) ((truss.r(0.5 * (lo + hi)) > 0) ? lo : hi) = 0.5 * (lo + hi);
+    const double equilibrium = 0.5 * (lo + hi);
+    REQUIRE(equilibrium < -0.5);
+
+    const Tolerances loose{0, 1e-2, 0, 0}, tight{0, 1e-9, 0, 0}, residual{0, 0, 1e-7, 0}, relative{0, 0, 0, 1e-6};
+    std::vector<unsigned> counts;
+    for (const auto& [what, t, max] : {std::tuple{"relative correction 1e-2", loose, 30u},
+                                       std::tuple{"relative correction 1e-9", tight, 30u},
+                                       std::tuple{"absolute residual 1e-7", residual, 30u},
+                                       std::tuple{"relative residual 1e-6", relative, 30u},
+                                       std::tuple{"SOFA's defaults", Tolerances{}, 30u},
+                                       std::tuple{"all off, 3 iterations", Tolerances{0, 0, 0, 0}, 3u}}) {
+        INFO(what);
+        const auto [iterations, y] = truss.newton(t, max);
+        const auto [newton, x] = run(t, max);
+        INFO("model " << iterations << " iterations to y = " << y << "; settee " << newton.iterations << " to "
+                      << x.y() << ", equilibrium " << equilibrium);
+        CHECK(newton.iterations == iterations);
+        CHECK(newton.converged == (iterations < max));
+        CHECK(std::abs(x.y() - y) < 1e-9);
+        CHECK(std::abs(x.x()) < 1e-12);
+        counts.push_back(newton.iterations);
+    }
+    // The loose tolerance stops earlier than the tight one, which ends at the equilibrium.
+    CHECK(counts[0] < counts[1]);
+    CHECK(std::abs(run(tight, 30).second.y() - equilibrium) < 1e-9);
+    CHECK(counts[5] == 3);
 }
 
 TEST_CASE("StaticSolver and DiagonalMass: the same bits on every executor and strategy", "[sim][solver][static][determinism]") {

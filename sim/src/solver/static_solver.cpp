@@ -2,6 +2,7 @@
 #include "settee/sim/solver/static_solver.hpp"
 
 #include <cmath>
+#include <limits>
 #include <string>
 
 #include "settee/sim/core/node.hpp"
@@ -29,11 +30,25 @@ void emit_stiffness_product(StepBuilder& sb, Node& node, int p, int q) {
 void StaticSolver::init(Scene&) {
     cg_solver_ = node()->find<CGLinearSolver>();
     if (!cg_solver_) throw error("needs a CGLinearSolver in its node");
-    if (*newton_iterations == 0) throw error("field 'newton_iterations' must be at least 1");
-    for (const Field<double>* f : {&absolute_correction_tolerance, &relative_correction_tolerance,
-                                   &absolute_residual_tolerance, &relative_residual_tolerance})
-        if (!(**f >= 0)) throw error("field '" + f->name() + "' must not be negative");
+    // Every finite tolerance is valid: 0 or below turns its criterion off (SOFA's "use a negative
+    // value to disable this criterion"); the loader refuses what does not parse or is not finite.
+    if (*newton_iterations == 0) throw error("field 'newton_iterations' must be at least 1, got 0");
 }
+
+namespace {
+
+/// r = f(x), projected, into the CG's right-hand side kCgR; returns the reduction of |r|^2.
+runtime::ScalarReduction<double> emit_residual(StepBuilder& sb, Node& node, const std::string& name) {
+    emit_propagate(sb, node);
+    emit_reset(sb, node, vec::force);
+    emit_compute_force(sb, node);
+    emit_reset(sb, node, kCgR);
+    emit_deriv_peq(sb, node, kCgR, vec::force, StepFactor{1, 0, 0});
+    emit_project(sb, node, kCgR);
+    return detail::emit_dot(sb, node, name, kCgR, kCgR);
+}
+
+}  // namespace
 
 void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
     if (state_blocks(sb, node).empty()) return;  // nothing to solve for (as EulerImplicitSolver)
@@ -42,58 +57,79 @@ void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
     NewtonState* state = newton_.data();
     const CgState* cg = cg_.data();
     const unsigned max_iterations = *newton_iterations;
-    const double abs_res = *absolute_residual_tolerance, rel_res = *relative_residual_tolerance;
-    const double abs_cor = *absolute_correction_tolerance, rel_cor = *relative_correction_tolerance;
+    // Squared thresholds (SOFA compares squared norms); 0 for a criterion that is off.
+    const auto squared = [](double t) { return t > 0 ? t * t : 0.0; };
+    const double abs_res2 = squared(*absolute_residual_tolerance), rel_res2 = squared(*relative_residual_tolerance);
+    const double abs_cor2 = squared(*absolute_correction_tolerance), rel_cor2 = squared(*relative_correction_tolerance);
     const bool diverge = *should_diverge;
 
+    // The step's first residual: an equilibrium already met stops before any solve.
     emit_reset(sb, node, kU);
-    sb.graph().emit(base + ".newton.start", [state] { *state = NewtonState{}; }).write(nh);
+    const runtime::ScalarReduction<double> ff0 = emit_residual(sb, node, base + ".f0.f0");
+    sb.graph()
+        .emit(base + ".newton.start",
+              [ff0, state, abs_res2] {
+                  NewtonState& s = *state;
+                  s = NewtonState{};
+                  const double r2 = ff0.value();
+                  s.residual = std::sqrt(r2);
+                  if (abs_res2 > 0 && r2 <= abs_res2) s.converged = s.stopped = true;
+              })
+        .read(ff0.result())
+        .write(nh);
 
     runtime::Graph body = sb.graph().subgraph(base + ".newton.iteration");
     StepBuilder bs = sb.on(body);
-    // r = f(x), projected, and its norm.
-    emit_propagate(bs, node);
-    emit_reset(bs, node, vec::force);
-    emit_compute_force(bs, node);
-    emit_reset(bs, node, kCgR);
-    emit_deriv_peq(bs, node, kCgR, vec::force, StepFactor{1, 0, 0});
-    emit_project(bs, node, kCgR);
-    const runtime::ScalarReduction<double> ff = detail::emit_dot(bs, node, base + ".f.f", kCgR, kCgR);
-    body.emit(base + ".newton.residual", [ff, state, abs_res, rel_res, diverge] {
-            NewtonState& s = *state;
-            const double r = std::sqrt(ff.value());
-            const bool first = s.iterations == 0;
-            if (first) s.residual0 = r;
-            if (diverge && !first && r > s.residual) s.diverged = true;
-            s.residual = r;
-            if (r <= abs_res || (!first && s.residual0 > 0 && r / s.residual0 <= rel_res)) s.converged = true;
-            s.stopped = s.converged || s.diverged;
-        })
-        .read(ff.result())
-        .read_write(nh);
-    // -K dx = r (skipped once a stop is met), then x += dx and U += dx.
+    // -K dx = r, then x += dx and U += dx.
     detail::emit_cg(bs, node, *cg_solver_, base, cg_,
-                    [&node](StepBuilder& b, int p, int q) { emit_stiffness_product(b, node, p, q); },
-                    detail::CgGate{nh, &state->stopped});
+                    [&node](StepBuilder& b, int p, int q) { emit_stiffness_product(b, node, p, q); });
     emit_coord_peq(bs, node, vec::position, vec::dx, StepFactor{1, 0, 0});
     emit_deriv_peq(bs, node, kU, vec::dx, StepFactor{1, 0, 0});
     const runtime::ScalarReduction<double> dd = detail::emit_dot(bs, node, base + ".dx.dx", vec::dx, vec::dx);
     const runtime::ScalarReduction<double> uu = detail::emit_dot(bs, node, base + ".U.U", kU, kU);
     const runtime::DataHandle ch = bs.storage(base + ".cg", cg_);
-    body.emit(base + ".newton.correction", [dd, uu, state, cg, abs_cor, rel_cor] {
-            NewtonState& s = *state;
-            ++s.iterations;
-            if (s.stopped) return;
-            s.cg_iterations += cg->iterations;
-            s.correction = std::sqrt(dd.value());
-            s.displacement = std::sqrt(uu.value());
-            if (s.correction <= abs_cor || (s.displacement > 0 && s.correction / s.displacement <= rel_cor))
-                s.converged = s.stopped = true;
-        })
-        .read(dd.result())
-        .read(uu.result())
-        .read(ch)
-        .read_write(nh);
+    if (max_iterations == 1) {
+        // One solve and no test (SOFA skips the residual of a single iteration).
+        body.emit(base + ".newton.correction", [dd, uu, state, cg] {
+                NewtonState& s = *state;
+                ++s.iterations;
+                s.cg_iterations += cg->iterations;
+                s.correction = std::sqrt(dd.value());
+                s.displacement = std::sqrt(uu.value());
+            })
+            .read(dd.result())
+            .read(uu.result())
+            .read(ch)
+            .read_write(nh);
+    } else {
+        // The new residual, then SOFA's tests in SOFA's order.
+        const runtime::ScalarReduction<double> ff = emit_residual(bs, node, base + ".f.f");
+        body.emit(base + ".newton.check", [ff, dd, uu, state, cg, abs_res2, rel_res2, abs_cor2, rel_cor2, diverge] {
+                NewtonState& s = *state;
+                ++s.iterations;
+                s.cg_iterations += cg->iterations;
+                const double r2 = ff.value(), d2 = dd.value(), u2 = uu.value();
+                const double previous2 = s.iterations == 1 ? r2 : s.residual * s.residual;
+                if (s.iterations == 1) s.residual0 = std::sqrt(r2);
+                s.residual = std::sqrt(r2);
+                s.correction = std::sqrt(d2);
+                s.displacement = std::sqrt(u2);
+                constexpr double eps = std::numeric_limits<double>::epsilon();
+                if (std::isnan(r2) || std::isnan(d2) || u2 < eps * eps)
+                    s.diverged = true;
+                else if ((abs_cor2 > 0 && d2 < abs_cor2) || (rel_cor2 > 0 && d2 < rel_cor2 * u2) ||
+                         (abs_res2 > 0 && r2 < abs_res2) || (rel_res2 > 0 && r2 < rel_res2 * s.residual0 * s.residual0))
+                    s.converged = true;
+                else if (diverge && r2 > previous2)
+                    s.diverged = true;
+                s.stopped = s.converged || s.diverged;
+            })
+            .read(ff.result())
+            .read(dd.result())
+            .read(uu.result())
+            .read(ch)
+            .read_write(nh);
+    }
     sb.graph().emit_loop(base + ".newton", std::move(body), [state, max_iterations] {
         const NewtonState& s = *state;
         return !s.stopped && s.iterations < max_iterations;

@@ -6,21 +6,33 @@
 //
 // Masses enter only through gravity; velocities are not touched (time does not elapse in a
 // static solve: each step is one more round of iterations from where the last one stopped).
-// SOFA's fields and defaults: `newton_iterations` (1), and the stops, checked in this order:
-//   residual  |f| <= absolute_residual_tolerance_threshold (1e-15), or, from the second
-//             iteration on, |f| / |f_0| <= relative_residual_tolerance_threshold (1e-15),
-//             with f_0 the force of the step's first iteration (the iteration then ends
-//             without a solve);
-//   correction after the solve, |dx| <= absolute_correction_tolerance_threshold (1e-12) or
-//             |dx| / |U| <= relative_correction_tolerance_threshold (1e-12), U the sum of this
-//             step's corrections;
-//   divergence with `should_diverge_when_residual_is_growing` (false), |f| larger than at
-//             the previous iteration stops the step.
-// A negative tolerance or zero iterations is an error naming the object.
 //
-// Tasks: the Newton iteration is a loop task over a body graph (force, residual norm, the CG
-// loop nested inside, x and U updates, correction norms); its scalars live in a one-element
-// buffer the body's tasks annotate, as the CG's do.
+// Fields: SOFA's StaticSolver names and defaults. (Since v25.06 SOFA moves them to a separate
+// NewtonRaphsonSolver, which settee does not have; SOFA still reads them on StaticSolver, with
+// a deprecation warning, and hands all but the last to a NewtonRaphsonSolver it creates.)
+//   newton_iterations                        1     at most this many solves per step
+//   absolute_correction_tolerance_threshold  1e-5  stop when |dx| < this
+//   relative_correction_tolerance_threshold  1e-5  stop when |dx| / |U| < this
+//   absolute_residual_tolerance_threshold    1e-5  stop when |R| < this (and before the first
+//                                                  solve when the step's first |R| <= this)
+//   relative_residual_tolerance_threshold    1e-5  stop when |R| / |R1| < this
+//   should_diverge_when_residual_is_growing  false stop when |R| grew since the last iteration
+// with R the projected force after the iteration's solve, R1 that of the first iteration (SOFA's
+// R0: the residual after the first solve, not before it), dx the iteration's correction, U the
+// sum of the step's corrections. A tolerance of 0 or below turns its criterion off, as in SOFA.
+// The order of one iteration is SOFA's:
+//   solve -K dx = R, x += dx, U += dx;  with newton_iterations = 1, stop here (no residual);
+//   R = f(x);  |R| or |dx| NaN, or |U| below machine epsilon: diverged, stop;
+//   a correction or residual criterion met: converged, stop;
+//   |R| grew and should_diverge_when_residual_is_growing: diverged, stop (SOFA's loop sets the
+//   flag and goes on; settee stops, as the field's description says).
+// Errors naming the object and field: newton_iterations = 0 (SOFA would then do nothing at
+// all); a value that does not parse, or a tolerance that is not finite, is the loader's error
+// (it names the object and the attribute too).
+//
+// Tasks: the step's first residual, then the Newton iteration as a loop task over a body graph
+// (the CG loop nested inside, x and U updates, the new residual, the norms and tests); its
+// scalars live in a one-element buffer the body's tasks annotate, as the CG's do.
 #pragma once
 
 #include <vector>
@@ -34,22 +46,22 @@ namespace settee::sim {
 class StaticSolver final : public OdeSolver {
 public:
     Field<unsigned> newton_iterations{*this, "newton_iterations", 1u, "Newton iterations per step"};
-    Field<double> absolute_correction_tolerance{*this, "absolute_correction_tolerance_threshold", 1e-12};
-    Field<double> relative_correction_tolerance{*this, "relative_correction_tolerance_threshold", 1e-12};
-    Field<double> absolute_residual_tolerance{*this, "absolute_residual_tolerance_threshold", 1e-15};
-    Field<double> relative_residual_tolerance{*this, "relative_residual_tolerance_threshold", 1e-15};
+    Field<double> absolute_correction_tolerance{*this, "absolute_correction_tolerance_threshold", 1e-5};
+    Field<double> relative_correction_tolerance{*this, "relative_correction_tolerance_threshold", 1e-5};
+    Field<double> absolute_residual_tolerance{*this, "absolute_residual_tolerance_threshold", 1e-5};
+    Field<double> relative_residual_tolerance{*this, "relative_residual_tolerance_threshold", 1e-5};
     Field<bool> should_diverge{*this, "should_diverge_when_residual_is_growing", false};
 
     /// The Newton iterations' scalars of one step.
     struct NewtonState {
-        unsigned iterations = 0;         ///< iterations run (a stop on the residual counts)
-        double residual0 = 0;            ///< |f| at the step's first iteration
-        double residual = 0;             ///< |f| at the last iteration's start
+        unsigned iterations = 0;         ///< solves run (0 when the step started at equilibrium)
+        double residual0 = 0;            ///< |R| after the first solve (SOFA's R0)
+        double residual = 0;             ///< the last |R| computed (the step's first before a solve)
         double correction = 0;           ///< |dx| of the last solve
         double displacement = 0;         ///< |U|, U the sum of the step's corrections
         unsigned cg_iterations = 0;      ///< CG iterations, summed over the step
         bool converged = false;          ///< a residual or correction stop was met
-        bool diverged = false;           ///< stopped because the residual grew
+        bool diverged = false;           ///< stopped on NaN, on U = 0 or because the residual grew
         bool stopped = false;            ///< converged or diverged: no more solves this step
     };
 

@@ -37,7 +37,7 @@ runtime::ScalarReduction<double> emit_dot(StepBuilder& sb, Node& node, const std
 }
 
 std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, const std::string& base,
-                    std::vector<CgState>& storage, const CgProduct& product, const std::optional<CgGate>& gate) {
+                    std::vector<CgState>& storage, const CgProduct& product) {
     const unsigned max_iterations = *params.iterations;
     const double tolerance = *params.tolerance, threshold = *params.threshold;
     const runtime::DataHandle cg = sb.storage(base + ".cg", storage);
@@ -47,16 +47,13 @@ std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, c
     emit_reset(sb, node, vec::dx);
     emit_reset(sb, node, kCgP);
     const runtime::ScalarReduction<double> bb = emit_dot(sb, node, base + ".b.b", kCgR, kCgR);
-    const bool* skip = gate ? gate->flag : nullptr;
-    runtime::TaskBuilder start = sb.graph()
-                                     .emit(base + ".cg.start", [bb, state, skip] {
-                                         *state = CgState{};
-                                         state->rho = state->normb2 = bb.value();
-                                         state->stop = skip && *skip;
-                                     })
-                                     .read(bb.result())
-                                     .write(cg);
-    if (gate) start.read(gate->handle);
+    sb.graph()
+        .emit(base + ".cg.start", [bb, state] {
+            *state = CgState{};
+            state->rho = state->normb2 = bb.value();
+        })
+        .read(bb.result())
+        .write(cg);
 
     // One iteration as a sub-graph on the caller's buffers.
     runtime::Graph body = sb.graph().subgraph(base + ".cg.iteration");
@@ -133,7 +130,7 @@ std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, c
     const std::size_t body_tasks = body.task_count();
     sb.graph().emit_loop(base + ".cg", std::move(body), [state, max_iterations, tolerance] {
         const CgState& c = *state;
-        if (c.stop) return false;            // a gated solve, or p^T A p below the threshold
+        if (c.stop) return false;            // p^T A p below the threshold
         if (c.iterations == 0) return true;  // SOFA checks the residual from the second iteration on
         if (c.iterations >= max_iterations) return false;
         return c.normb2 > 0 && std::sqrt(c.rho / c.normb2) > tolerance;

@@ -11,12 +11,11 @@
 // the p update, the product, two dot products as deterministic reductions over (state, block)
 // pieces, the x and r updates. The scalars live in a one-element buffer (`storage`) that the
 // body's tasks annotate, so the loop can itself sit in an outer loop's body (StaticSolver's
-// Newton iterations): a `gate` flag, when given and set at the start, skips the solve (x = 0).
+// Newton iterations, which run it only while no stop is met).
 #pragma once
 
 #include <cstddef>
 #include <functional>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,15 +36,8 @@ runtime::ScalarReduction<double> emit_dot(StepBuilder& sb, Node& node, const std
 /// Emits q = A p (derivative vectors `p` and `q`) into `sb`.
 using CgProduct = std::function<void(StepBuilder& sb, int p, int q)>;
 
-/// Skips the solve when *flag is true when the solve starts (flag: a solver's scalar in the
-/// buffer `handle`).
-struct CgGate {
-    runtime::DataHandle handle;
-    const bool* flag = nullptr;
-};
-
 /// Emits the solve described above. Returns the number of tasks of one iteration.
 std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, const std::string& base,
-                    std::vector<CgState>& storage, const CgProduct& product, const std::optional<CgGate>& gate = {});
+                    std::vector<CgState>& storage, const CgProduct& product);
 
 }  // namespace settee::sim::detail

@@ -57,7 +57,9 @@ struct GridSpec {
     /// The coordinates of the grid points along axis a.
     [[nodiscard]] std::vector<double> coords(int a) const {
         std::vector<double> c;
-        for (int i = 0; i < n[a]; ++i) c.push_back(n[a] == 1 ? lo[a] : lo[a] + i * (hi[a] - lo[a]) / (n[a] - 1));
+        // One point: SOFA puts it in the middle of the box along x or y, at its bottom along z.
+        for (int i = 0; i < n[a]; ++i)
+            c.push_back(n[a] == 1 ? (a < 2 ? (lo[a] + hi[a]) / 2 : lo[a]) : lo[a] + i * (hi[a] - lo[a]) / (n[a] - 1));
         return c;
     }
     [[nodiscard]] std::size_t index(int i, int j, int k) const { return static_cast<std::size_t>(i + n[0] * (j + n[1] * k)); }
@@ -173,7 +175,7 @@ TEST_CASE("grid mapping: on a flat grid a point follows the bilinear or linear i
                 const Vec3 on_grid = interpolate(spec, rest, pts[n]);
                 CHECK((g.points->position->at(n) - on_grid).norm() < 1e-12);
                 for (int a = 0; a < 3; ++a)
-                    if (spec.n[a] == 1) CHECK(std::abs(g.points->position->at(n)[a] - spec.lo[a]) < 1e-15);
+                    if (spec.n[a] == 1) CHECK(std::abs(g.points->position->at(n)[a] - spec.coords(a)[0]) < 1e-15);
             }
             check_interpolation(g, spec, pts, block);
         }

@@ -93,6 +93,22 @@ TEST_CASE("regular grid: nx..zmax override n, min and max; a flat grid has no ce
     CHECK(f.hexahedra().empty());
     CHECK(f.quads().size() == 3 * 2);
     CHECK(f.edges().size() == 3 * 3 + 4 * 2);
+    // An axis of one point over [min, max]: SOFA puts it in the middle along x and y, at zmin
+    // along z.
+    struct OnePoint {
+        const char* grid;
+        Vec3 first, last;
+    };
+    for (const OnePoint& c : {OnePoint{"n=\"1 3 2\" min=\"2 0 0\" max=\"4 1 1\"", Vec3(3, 0, 0), Vec3(3, 1, 1)},
+                              OnePoint{"n=\"3 1 2\" min=\"0 -1 0\" max=\"1 3 1\"", Vec3(0, 1, 0), Vec3(1, 1, 1)},
+                              OnePoint{"n=\"3 2 1\" min=\"0 0 -2\" max=\"1 1 5\"", Vec3(0, 0, -2), Vec3(1, 1, -2)}}) {
+        INFO(c.grid);
+        Scene one = grid_scene(c.grid, "");
+        const auto& t = *one.root().find<RegularGridTopology>();
+        CHECK((t.points().front() - c.first).norm() < 1e-15);
+        CHECK((t.origin() - c.first).norm() < 1e-15);
+        CHECK((t.points().back() - c.last).norm() < 1e-15);
+    }
 }
 
 TEST_CASE("regular grid: bad sizes and boxes are errors naming the grid", "[sim][topology][grid]") {

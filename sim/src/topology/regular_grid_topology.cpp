@@ -32,7 +32,9 @@ void RegularGridTopology::init(Scene&) {
         if (lo == hi && nk > 1)
             throw error(std::string(axis_name[k]) + "min = " + axis_name[k] + "max with n" + axis_name[k] + " = " +
                         std::to_string(nk) + ": coincident points");
-        min_[k] = lo;
+        // SOFA's setPos: an x or y axis of one point puts it in the middle of [min, max], a z
+        // axis of one point at zmin.
+        min_[k] = nk == 1 && k < 2 ? (lo + hi) / 2 : lo;
         spacing_[k] = nk > 1 ? (hi - lo) / static_cast<double>(nk - 1) : 0.0;
     }
     const int nx_ = n_[0], ny_ = n_[1], nz_ = n_[2];

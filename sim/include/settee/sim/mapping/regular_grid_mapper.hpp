@@ -2,9 +2,9 @@
 // trilinear weights: what BarycentricMapping computes with over a RegularGridTopology (SOFA's
 // BarycentricMapperRegularGridTopology).
 //
-// Location (once, at init), in the grid's own geometry (its min and spacing, as SOFA: not the
+// Location (once, at init), in the grid's own geometry (its origin and spacing, as SOFA: not the
 // state's positions, so a state moved by dx or rx carries a surface written around the
-// untransformed grid, as SOFA's Objects/TorusFFD.xml relies on): u = (p - min) / spacing per
+// untransformed grid, as SOFA's Objects/TorusFFD.xml relies on): u = (p - origin) / spacing per
 // axis, cell c = floor(u) clamped to [0, n - 2], local coordinates f = u - c. A point outside
 // the grid takes the nearest cell on each axis, and f outside [0, 1] extends its trilinear map.
 // Weights of the cell's hexahedron vertices (regular_grid_topology.hpp's order):

@@ -3,10 +3,11 @@
 //
 // Fields (SOFA's): `n` (2 2 2) or `nx` `ny` `nz` (each overrides its component of n); `min`
 // (0 0 0) and `max` (1 1 1), or `xmin` `ymin` `zmin` `xmax` `ymax` `zmax` (each overrides its
-// component). Spacing per axis: (max - min) / (n - 1), 0 where n = 1.
+// component). Spacing per axis: (max - min) / (n - 1), 0 where n = 1. An axis of one point
+// puts it, as SOFA does, in the middle of [min, max] along x or y and at zmin along z.
 //
 // SOFA's numbering:
-//   point (x, y, z)       index x + nx (y + ny z), at min + (x dx, y dy, z dz)
+//   point (x, y, z)       index x + nx (y + ny z), at origin + (x dx, y dy, z dz)
 //   cell (x, y, z)        index x + (nx-1) (y + (ny-1) z); its hexahedron is the points
 //                         (x,y,z) (x+1,y,z) (x+1,y+1,z) (x,y+1,z), then the same at z+1
 //   edges                 along x (z, y, x ascending), then along y, then along z
@@ -54,7 +55,8 @@ public:
 
     /// Points per axis (after init).
     [[nodiscard]] const std::array<int, 3>& size() const noexcept { return n_; }
-    /// The box's lowest corner and the spacing per axis (after init).
+    /// The first grid point (the box's lowest corner, but the middle along an x or y axis of
+    /// one point) and the spacing per axis (after init).
     [[nodiscard]] const Vec3& origin() const noexcept { return min_; }
     [[nodiscard]] const Vec3& spacing() const noexcept { return spacing_; }
     /// SOFA's point index of grid point (x, y, z).

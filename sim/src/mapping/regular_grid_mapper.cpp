@@ -25,7 +25,7 @@ RegularGridMapper::RegularGridMapper(const RegularGridTopology& grid, std::span<
         for (int a = 0; a < 3; ++a) {
             if (flat[a]) {
                 // One point on this axis (spacing 0): the cell has no extent along it, and a
-                // point off the grid's plane or line is taken onto it (SOFA's f = 0 there).
+                // point off the grid's plane or line is taken onto it.
                 c[a] = 0;
                 e.local[a] = 0;
                 continue;

@@ -14,7 +14,11 @@
 // cell of no extent along each axis of one point: there c = 0 and f = 0, so trilinear becomes
 // bilinear (one flat axis), linear (two) or the one point (three), and a point off the grid's
 // plane or line maps onto it. The corners across a flat axis are the same grid point with weight
-// 0; they are kept in the entry (8 corners always) but give no term of the map.
+// 0; they are kept in the entry (8 corners always) but give no term of the map. SOFA maps a grid
+// that is not a volume with its generic mesh mapper instead (the grid's quads, else its edges):
+// on an axis-aligned regular grid those elements' bilinear or linear coordinates are the same
+// weights for a point inside the grid; for a point outside, SOFA's choice of element may differ
+// from the clamped cell here.
 // The map is linear in the parent's points (linear_point_map.hpp: apply, add_jt).
 #pragma once
 

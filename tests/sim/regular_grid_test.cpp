@@ -93,6 +93,22 @@ TEST_CASE("regular grid: nx..zmax override n, min and max; a flat grid has no ce
     CHECK(f.hexahedra().empty());
     CHECK(f.quads().size() == 3 * 2);
     CHECK(f.edges().size() == 3 * 3 + 4 * 2);
+    // An axis of one point over [min, max]: SOFA puts it in the middle along x and y, at zmin
+    // along z.
+    struct OnePoint {
+        const char* grid;
+        Vec3 first, last;
+    };
+    for (const OnePoint& c : {OnePoint{"n=\"1 3 2\" min=\"2 0 0\" max=\"4 1 1\"", Vec3(3, 0, 0), Vec3(3, 1, 1)},
+                              OnePoint{"n=\"3 1 2\" min=\"0 -1 0\" max=\"1 3 1\"", Vec3(0, 1, 0), Vec3(1, 1, 1)},
+                              OnePoint{"n=\"3 2 1\" min=\"0 0 -2\" max=\"1 1 5\"", Vec3(0, 0, -2), Vec3(1, 1, -2)}}) {
+        INFO(c.grid);
+        Scene one = grid_scene(c.grid, "");
+        const auto& t = *one.root().find<RegularGridTopology>();
+        CHECK((t.points().front() - c.first).norm() < 1e-15);
+        CHECK((t.origin() - c.first).norm() < 1e-15);
+        CHECK((t.points().back() - c.last).norm() < 1e-15);
+    }
 }
 
 TEST_CASE("regular grid: bad sizes and boxes are errors naming the grid", "[sim][topology][grid]") {
@@ -127,6 +143,40 @@ TEST_CASE("grid springs: counts per kind, zero force at rest", "[sim][forcefield
         for (const Vec3& f : forces_of(s, block)) CHECK(f.norm() < 1e-12);
     Scene lines_only = grid_scene("n=\"3 4 5\"", "quadsStiffness=\"0\" quadsDamping=\"0\" cubesStiffness=\"0\" cubesDamping=\"0\"");
     CHECK(lines_only.root().find<RegularGridSpringForceField>()->springs().size() == 133);
+}
+
+TEST_CASE("grid springs on flat grids: none across a flat axis, finite forces", "[sim][forcefield][grid]") {
+    // A sheet (one n = 1) has its lines and the diagonals of its in-plane quads; a line (two) its
+    // lines alone; one point none. Every rest length is a spacing or a diagonal of two, so no
+    // spring divides by a zero length.
+    struct Case {
+        const char* grid;
+        std::size_t springs;
+        double shortest;
+    };
+    for (const Case& c : {Case{"n=\"4 3 1\" max=\"3 1 1\"", (3 * 3 + 4 * 2) + 2 * (3 * 2), 0.5},
+                          Case{"n=\"1 4 3\" max=\"1 3 1\"", (3 * 3 + 4 * 2) + 2 * (3 * 2), 0.5},
+                          Case{"n=\"5 1 1\" max=\"2 1 1\"", 4, 0.5},
+                          Case{"n=\"1 1 1\"", 0, 0}}) {
+        INFO(c.grid);
+        Scene s = grid_scene(c.grid, "stiffness=\"300\" damping=\"2\"", "sx=\"1.1\" sy=\"0.9\"");
+        const auto& ff = *s.root().find<RegularGridSpringForceField>();
+        CHECK(ff.springs().size() == c.springs);
+        for (const auto& sp : ff.springs()) {
+            CHECK(sp.rest >= c.shortest - 1e-15);
+            CHECK(sp.ks * sp.rest == Approx(300));
+        }
+        // Stretched along x and squeezed along y: finite forces that sum to zero.
+        Vec3 total = Vec3::Zero();
+        double largest = 0;
+        for (const Vec3& f : forces_of(s, 4096)) {
+            CHECK(f.allFinite());
+            total += f;
+            largest = std::max(largest, f.norm());
+        }
+        CHECK(total.norm() < 1e-12);
+        if (c.springs > 0) CHECK(largest > 1);
+    }
 }
 
 TEST_CASE("grid springs: a stretched cube's corner force is the hand-computed sum", "[sim][forcefield][grid]") {

@@ -68,12 +68,13 @@ struct VtkOutput {
 };
 
 int run(const Common& c, std::uint64_t steps, double dt, unsigned threads, const std::string& executor,
-        const std::string& strategy, const std::string& state_dir, std::uint64_t state_every, bool state_mapped,
+        const std::string& strategy, const std::string& contacts, const std::string& state_dir, std::uint64_t state_every, bool state_mapped,
         const VtkOutput& vtk_out, const std::string& trace, const std::string& stats) {
     const auto t0 = Clock::now();
     sim::Scene scene = load(c, roots_of(c));
     if (dt > 0) scene.dt = dt;
     sim::Simulation simulation(scene);
+    if (contacts == "groups") simulation.set_contact_solve(sim::ContactSolve::integration_groups);
     const auto t1 = Clock::now();
 
     scheduler::Options o;
@@ -110,7 +111,8 @@ int run(const Common& c, std::uint64_t steps, double dt, unsigned threads, const
     const double build_s = std::chrono::duration<double>(t1 - t0).count();
     const runtime::CompiledGraph& g = simulation.step_graph();
     std::cout << "settee: " << c.scene << ": " << steps << " steps of " << scene.dt << " s on " << exec->concurrency()
-              << " threads (" << executor << ", " << strategy << ")\n"
+              << " threads (" << executor << ", " << strategy << (contacts == "groups" ? ", integration groups" : "")
+              << ")\n"
               << "  " << (stepping_s > 0 ? static_cast<double>(steps) / stepping_s : 0.0) << " steps/s, "
               << g.task_count() << " tasks and " << g.edge_count() << " edges per step, " << simulation.recompiles()
               << " recompiles\n"
@@ -170,12 +172,17 @@ int main(int argc, char** argv) {
     std::uint64_t steps = 100, state_every = 1;
     double dt = 0;
     unsigned threads = 0;
-    std::string executor = "ws", strategy = "fine", state_dir, trace, stats;
+    std::string executor = "ws", strategy = "fine", contacts = "explicit", state_dir, trace, stats;
     run_cmd->add_option("--steps", steps, "Steps to run")->capture_default_str();
     run_cmd->add_option("--dt", dt, "Time step (default: the scene's)");
     run_cmd->add_option("--threads", threads, "Threads, the calling one included (0: one per core)");
     run_cmd->add_option("--executor", executor, "ws, ws-locality, central, serial")->capture_default_str();
     run_cmd->add_option("--strategy", strategy, "Graph strategy: fine, coarse, static, affinity")->capture_default_str();
+    run_cmd->add_option("--contacts", contacts,
+                        "Contacts between objects of different solvers: explicit (SOFA's forces) or groups "
+                        "(integration groups, one implicit solve)")
+        ->check(CLI::IsMember({"explicit", "groups"}))
+        ->capture_default_str();
     run_cmd->add_option("--state", state_dir, "Write SOFA-format state files into this folder");
     run_cmd->add_option("--state-every", state_every, "Write states every N steps")->check(CLI::PositiveNumber);
     bool state_mapped = true;
@@ -197,7 +204,7 @@ int main(int argc, char** argv) {
     graph_cmd->add_option("--dot", dot, "Graphviz file to write")->required();
     CLI11_PARSE(app, argc, argv);
     try {
-        if (*run_cmd) return run(common, steps, dt, threads, executor, strategy, state_dir, state_every, state_mapped, vtk_out,
+        if (*run_cmd) return run(common, steps, dt, threads, executor, strategy, contacts, state_dir, state_every, state_mapped, vtk_out,
                                   trace, stats);
         return graph(common, dot);
     } catch (const std::exception& e) {

@@ -25,6 +25,18 @@ std::vector<T*> collect(Node& node) {
     return out;
 }
 
+template <class T>
+std::vector<T*> collect(const SolveScope& scope) {
+    std::vector<T*> out;
+    for (Node* root : scope.roots) {
+        std::vector<T*> part = collect<T>(*root);
+        out.insert(out.end(), part.begin(), part.end());
+    }
+    for (ForceField* f : scope.interactions)
+        if (auto* t = dynamic_cast<T*>(f)) out.push_back(t);
+    return out;
+}
+
 template std::vector<ForceField*> collect<ForceField>(Node&);
 template std::vector<Mass*> collect<Mass>(Node&);
 template std::vector<ProjectiveConstraint*> collect<ProjectiveConstraint>(Node&);
@@ -33,6 +45,11 @@ template std::vector<BaseMechanicalState*> collect<BaseMechanicalState>(Node&);
 template std::vector<MechanicalObject<Vec3Types>*> collect<MechanicalObject<Vec3Types>>(Node&);
 template std::vector<MechanicalObject<Rigid3Types>*> collect<MechanicalObject<Rigid3Types>>(Node&);
 template std::vector<Mapping*> collect<Mapping>(Node&);
+template std::vector<ForceField*> collect<ForceField>(const SolveScope&);
+template std::vector<Mass*> collect<Mass>(const SolveScope&);
+template std::vector<ProjectiveConstraint*> collect<ProjectiveConstraint>(const SolveScope&);
+template std::vector<BaseMechanicalState*> collect<BaseMechanicalState>(const SolveScope&);
+template std::vector<Mapping*> collect<Mapping>(const SolveScope&);
 
 StateRef state_ref(BaseMechanicalState& s) {
     if (auto* v = dynamic_cast<MechanicalObject<Vec3Types>*>(&s)) return v;
@@ -41,9 +58,9 @@ StateRef state_ref(BaseMechanicalState& s) {
                                 " is not supported by the mechanical actions");
 }
 
-std::vector<StateRef> states(Node& node) {
+std::vector<StateRef> states(const SolveScope& scope) {
     std::vector<StateRef> out;
-    for (BaseMechanicalState* s : collect<BaseMechanicalState>(node)) out.push_back(state_ref(*s));
+    for (BaseMechanicalState* s : collect<BaseMechanicalState>(scope)) out.push_back(state_ref(*s));
     return out;
 }
 
@@ -61,29 +78,29 @@ bool is_mapped(const BaseMechanicalState& s, const std::vector<Mapping*>& mappin
 
 }  // namespace
 
-std::vector<StateRef> independent_states(Node& node) {
-    const std::vector<Mapping*> maps = collect<Mapping>(node);
+std::vector<StateRef> independent_states(const SolveScope& scope) {
+    const std::vector<Mapping*> maps = collect<Mapping>(scope);
     std::vector<StateRef> out;
-    for (BaseMechanicalState* s : collect<BaseMechanicalState>(node))
+    for (BaseMechanicalState* s : collect<BaseMechanicalState>(scope))
         if (!is_mapped(*s, maps)) out.push_back(state_ref(*s));
     return out;
 }
 
-void emit_propagate(StepBuilder& sb, Node& node) {
-    for (Mapping* m : collect<Mapping>(node)) m->emit_apply(sb);
+void emit_propagate(StepBuilder& sb, const SolveScope& scope) {
+    for (Mapping* m : collect<Mapping>(scope)) m->emit_apply(sb);
 }
 
-void emit_propagate_deriv(StepBuilder& sb, Node& node, int id) {
-    for (Mapping* m : collect<Mapping>(node)) m->emit_apply_j(sb, id);
+void emit_propagate_deriv(StepBuilder& sb, const SolveScope& scope, int id) {
+    for (Mapping* m : collect<Mapping>(scope)) m->emit_apply_j(sb, id);
 }
 
-void emit_accumulate_up(StepBuilder& sb, Node& node, int id) {
-    const std::vector<Mapping*> maps = collect<Mapping>(node);
+void emit_accumulate_up(StepBuilder& sb, const SolveScope& scope, int id) {
+    const std::vector<Mapping*> maps = collect<Mapping>(scope);
     for (auto it = maps.rbegin(); it != maps.rend(); ++it) (*it)->emit_apply_jt(sb, id);
 }
 
-void emit_reset(StepBuilder& sb, Node& node, int id) {
-    for (const StateRef& r : states(node))
+void emit_reset(StepBuilder& sb, const SolveScope& scope, int id) {
+    for (const StateRef& r : states(scope))
         std::visit(
             [&](auto* s) {
                 using Deriv = typename std::remove_pointer_t<decltype(s)>::Deriv;
@@ -103,11 +120,11 @@ void emit_reset(StepBuilder& sb, Node& node, int id) {
             r);
 }
 
-void emit_compute_force(StepBuilder& sb, Node& node) {
-    for (ForceField* f : collect<ForceField>(node)) f->emit_add_force(sb);
+void emit_compute_force(StepBuilder& sb, const SolveScope& scope) {
+    for (ForceField* f : collect<ForceField>(scope)) f->emit_add_force(sb);
     // Forces of interaction force fields evaluated at solver-less nodes (explicit_interactions),
     // on mapped states too: they go up with the rest.
-    for (const StateRef& r : states(node))
+    for (const StateRef& r : states(scope))
         std::visit(
             [&](auto* s) {
                 using Deriv = typename std::remove_pointer_t<decltype(s)>::Deriv;
@@ -116,19 +133,19 @@ void emit_compute_force(StepBuilder& sb, Node& node) {
                                                   StepBuilder::qualified(*s) + ".addInteractionForce", StepFactor{1, 0, 0});
             },
             r);
-    emit_accumulate_up(sb, node, vec::force);
+    emit_accumulate_up(sb, scope, vec::force);
 }
 
-void emit_acc_from_f(StepBuilder& sb, Node& node, int force, int acc) {
-    const std::vector<Mapping*> maps = collect<Mapping>(node);
-    for (Mass* m : collect<Mass>(node)) {
+void emit_acc_from_f(StepBuilder& sb, const SolveScope& scope, int force, int acc) {
+    const std::vector<Mapping*> maps = collect<Mapping>(scope);
+    for (Mass* m : collect<Mass>(scope)) {
         if (is_mapped(m->mass_state(), maps)) throw m->error("a mass on a mapped state is not supported yet");
         m->emit_acc_from_f(sb, force, acc);
     }
 }
 
-void emit_project(StepBuilder& sb, Node& node, int id) {
-    for (ProjectiveConstraint* c : collect<ProjectiveConstraint>(node)) c->emit_project(sb, id);
+void emit_project(StepBuilder& sb, const SolveScope& scope, int id) {
+    for (ProjectiveConstraint* c : collect<ProjectiveConstraint>(scope)) c->emit_project(sb, id);
 }
 
 namespace {
@@ -156,8 +173,8 @@ void emit_peq_blocks(StepBuilder& sb, const BaseMechanicalState& s, const runtim
 
 }  // namespace
 
-void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, StepFactor factor) {
-    for (const StateRef& r : independent_states(node))
+void emit_deriv_peq(StepBuilder& sb, const SolveScope& scope, int y, int x, StepFactor factor) {
+    for (const StateRef& r : independent_states(scope))
         std::visit(
             [&](auto* s) {
                 using Deriv = typename std::remove_pointer_t<decltype(s)>::Deriv;
@@ -167,8 +184,8 @@ void emit_deriv_peq(StepBuilder& sb, Node& node, int y, int x, StepFactor factor
             r);
 }
 
-void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, StepFactor factor) {
-    for (const StateRef& r : independent_states(node))
+void emit_coord_peq(StepBuilder& sb, const SolveScope& scope, int x, int v, StepFactor factor) {
+    for (const StateRef& r : independent_states(scope))
         std::visit(
             [&](auto* s) {
                 using State = std::remove_pointer_t<decltype(s)>;
@@ -179,9 +196,9 @@ void emit_coord_peq(StepBuilder& sb, Node& node, int x, int v, StepFactor factor
             r);
 }
 
-std::vector<StateBlock> state_blocks(StepBuilder& sb, Node& node) {
+std::vector<StateBlock> state_blocks(StepBuilder& sb, const SolveScope& scope) {
     std::vector<StateBlock> out;
-    for (const StateRef& r : independent_states(node)) {
+    for (const StateRef& r : independent_states(scope)) {
         const std::uint64_t nb = std::visit([&](auto* s) { return sb.blocks(s->size()); }, r);
         for (std::uint64_t b = 0; b < nb; ++b) out.push_back({r, b, nb});
     }

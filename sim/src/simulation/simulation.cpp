@@ -1,10 +1,15 @@
 // Simulation (simulation.hpp).
 #include "settee/sim/simulation/simulation.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstring>
 #include <string>
+#include <optional>
 #include <type_traits>
+#include <unordered_map>
+#include <unordered_set>
+#include <utility>
 #include <variant>
 
 #include "settee/runtime/graph.hpp"
@@ -12,6 +17,7 @@
 #include "settee/sim/core/node.hpp"
 #include "settee/sim/mechanics/behavior.hpp"
 #include "settee/sim/simulation/mechanical_actions.hpp"
+#include "settee/sim/solver/euler_implicit_solver.hpp"
 #include "settee/sim/visual/visual_model.hpp"
 
 namespace settee::sim {
@@ -23,24 +29,97 @@ namespace {
 /// does) add their forces, at the step's start state, into vec::interaction_force of the
 /// states they act on; each solver adds those into its forces as explicit forces. A solver's
 /// subtree is pruned: its force fields belong to its solve. Masses add nothing here.
-void emit_explicit_interactions(StepBuilder& sb, Node& node) {
+/// Force fields of an integration group (`grouped`) are part of its solve instead.
+void emit_explicit_interactions(StepBuilder& sb, Node& node, const std::unordered_set<const ForceField*>& grouped) {
     if (node.find<OdeSolver>()) return;
     const StepBuilder ex = sb.explicit_interactions();
     for (Object* o : node.objects())
-        if (auto* f = dynamic_cast<ForceField*>(o); f && !dynamic_cast<Mass*>(o)) {
+        if (auto* f = dynamic_cast<ForceField*>(o); f && !dynamic_cast<Mass*>(o) && !grouped.contains(f)) {
             StepBuilder b = ex;
             f->emit_add_force(b);
         }
-    for (Node* c : node.children()) emit_explicit_interactions(sb, *c);
+    for (Node* c : node.children()) emit_explicit_interactions(sb, *c, grouped);
 }
 
-/// The Animate action: a solver's node emits its solve and prunes; other nodes recurse.
-void animate(StepBuilder& sb, Node& node) {
-    if (auto* solver = node.find<OdeSolver>()) {
-        solver->emit_solve(sb, node);
+/// The nodes where Animate meets a solver (and prunes), in visiting order.
+void solver_nodes(Node& node, std::vector<Node*>& out) {
+    if (node.find<OdeSolver>()) {
+        out.push_back(&node);
         return;
     }
-    for (Node* c : node.children()) animate(sb, *c);
+    for (Node* c : node.children()) solver_nodes(*c, out);
+}
+
+/// The integration groups of the touching pairs: solver nodes joined by a contact force field
+/// outside every solver's subtree, both solvers implicit (one implicit solve can integrate
+/// both), merged transitively (union-find, each set named by its first node in visiting order).
+/// Every solver node without a partner is a group of one (not listed).
+struct IntegrationGroups {
+    std::vector<SolveScope> scopes;                  // groups of two or more solver nodes
+    std::unordered_map<const Node*, std::size_t> member;  // solver node -> its group in scopes
+    std::unordered_set<const ForceField*> joining;   // the contact force fields solved in a group
+};
+
+IntegrationGroups find_integration_groups(Node& root, const CollisionPipeline& pipeline) {
+    std::vector<Node*> nodes;
+    solver_nodes(root, nodes);
+    std::unordered_map<const Node*, std::size_t> index;
+    for (std::size_t i = 0; i < nodes.size(); ++i) index.emplace(nodes[i], i);
+    // The solver node above a model: Animate prunes at the first solver on the way down, so at
+    // most one node of `nodes` is on the path to the root.
+    const auto solver_of = [&](const Node* n) -> std::optional<std::size_t> {
+        for (; n; n = n->parent())
+            if (const auto it = index.find(n); it != index.end()) return it->second;
+        return std::nullopt;
+    };
+    std::vector<std::size_t> up(nodes.size());
+    for (std::size_t i = 0; i < up.size(); ++i) up[i] = i;
+    const auto find = [&](std::size_t i) {
+        while (up[i] != i) i = up[i] = up[up[i]];
+        return i;
+    };
+    std::vector<std::pair<PenaltyContactForceField*, std::size_t>> joins;  // (force field, one end)
+    for (const auto& pp : pipeline.pairs()) {
+        const ModelPair& p = *pp;
+        if (!p.response || !*p.first->simulated || !*p.second->simulated) continue;
+        const std::optional<std::size_t> a = solver_of(p.first->node()), b = solver_of(p.second->node());
+        if (!a || !b || *a == *b) continue;  // under one solver already: part of its solve
+        if (!nodes[*a]->find<EulerImplicitSolver>() || !nodes[*b]->find<EulerImplicitSolver>()) continue;
+        const std::size_t ra = find(*a), rb = find(*b);
+        up[std::max(ra, rb)] = std::min(ra, rb);  // the root stays the first in visiting order
+        joins.emplace_back(p.response, *a);
+    }
+    IntegrationGroups g;
+    std::unordered_map<std::size_t, std::size_t> scope_of;  // union-find root -> index in scopes
+    std::vector<std::size_t> size(nodes.size(), 0);
+    for (std::size_t i = 0; i < nodes.size(); ++i) ++size[find(i)];
+    for (std::size_t i = 0; i < nodes.size(); ++i) {
+        const std::size_t r = find(i);
+        if (size[r] < 2) continue;
+        auto [it, fresh] = scope_of.emplace(r, g.scopes.size());
+        if (fresh) g.scopes.push_back(SolveScope({}, {}));
+        g.scopes[it->second].roots.push_back(nodes[i]);
+        g.member.emplace(nodes[i], it->second);
+    }
+    for (const auto& [ff, end] : joins) {  // pair order
+        g.scopes[scope_of.at(find(end))].interactions.push_back(ff);
+        g.joining.insert(ff);
+    }
+    return g;
+}
+
+/// The Animate action: a solver's node emits its solve and prunes; other nodes recurse. A node
+/// of an integration group: the group's first node emits the solve of the whole group with its
+/// solver, the others nothing.
+void animate(StepBuilder& sb, Node& node, const IntegrationGroups& groups) {
+    if (auto* solver = node.find<OdeSolver>()) {
+        if (const auto it = groups.member.find(&node); it == groups.member.end())
+            solver->emit_solve(sb, node);
+        else if (const SolveScope& scope = groups.scopes[it->second]; scope.roots.front() == &node)
+            solver->emit_solve(sb, scope);
+        return;
+    }
+    for (Node* c : node.children()) animate(sb, *c, groups);
 }
 
 /// After Animate: every visual mapping computes its visual model from the step's final states.
@@ -102,8 +181,11 @@ Simulation::Simulation(Scene& scene, std::size_t block_size) : scene_(scene), bl
 void Simulation::rebuild() {
     runtime::Graph g("step");
     StepBuilder sb(g, block_size_);
-    emit_explicit_interactions(sb, scene_.root());
-    animate(sb, scene_.root());
+    IntegrationGroups groups;
+    if (pipeline_ && contacts_ == ContactSolve::integration_groups) groups = find_integration_groups(scene_.root(), *pipeline_);
+    groups_ = groups.scopes.size();
+    emit_explicit_interactions(sb, scene_.root(), groups.joining);
+    animate(sb, scene_.root(), groups);
     update_visuals(sb, scene_.root());
     states_ = collect<BaseMechanicalState>(scene_.root());
     finite_.assign(states_.size(), 1);
@@ -114,6 +196,12 @@ void Simulation::rebuild() {
     sb.bind(graph_);
     ++compiles_;
     detection_compiled_ = false;
+}
+
+void Simulation::set_contact_solve(ContactSolve mode) {
+    if (mode == contacts_) return;
+    contacts_ = mode;
+    rebuild();
 }
 
 void Simulation::detect(scheduler::Executor& exec, const runtime::RunOptions& options) {

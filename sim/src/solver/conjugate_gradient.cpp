@@ -10,8 +10,8 @@
 
 namespace settee::sim::detail {
 
-runtime::ScalarReduction<double> emit_dot(StepBuilder& sb, Node& node, const std::string& name, int a, int b) {
-    const std::vector<StateBlock> pieces = state_blocks(sb, node);
+runtime::ScalarReduction<double> emit_dot(StepBuilder& sb, const SolveScope& scope, const std::string& name, int a, int b) {
+    const std::vector<StateBlock> pieces = state_blocks(sb, scope);
     runtime::ScalarReduction<double> red(sb.graph(), name, static_cast<std::uint32_t>(pieces.size()));
     for (std::uint32_t k = 0; k < pieces.size(); ++k) {
         const StateBlock& pc = pieces[k];
@@ -36,7 +36,7 @@ runtime::ScalarReduction<double> emit_dot(StepBuilder& sb, Node& node, const std
     return red;
 }
 
-std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, const std::string& base,
+std::size_t emit_cg(StepBuilder& sb, const SolveScope& scope, const CGLinearSolver& params, const std::string& base,
                     std::vector<CgState>& storage, const CgProduct& product, const std::optional<CgGate>& gate) {
     const unsigned max_iterations = *params.iterations;
     const double tolerance = *params.tolerance, threshold = *params.threshold;
@@ -44,9 +44,9 @@ std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, c
     CgState* state = storage.data();
 
     // x = 0, p = 0; the scalars from |b|^2.
-    emit_reset(sb, node, vec::dx);
-    emit_reset(sb, node, kCgP);
-    const runtime::ScalarReduction<double> bb = emit_dot(sb, node, base + ".b.b", kCgR, kCgR);
+    emit_reset(sb, scope, vec::dx);
+    emit_reset(sb, scope, kCgP);
+    const runtime::ScalarReduction<double> bb = emit_dot(sb, scope, base + ".b.b", kCgR, kCgR);
     const bool* skip = gate ? gate->flag : nullptr;
     runtime::TaskBuilder start = sb.graph()
                                      .emit(base + ".cg.start", [bb, state, skip] {
@@ -61,7 +61,7 @@ std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, c
     // One iteration as a sub-graph on the caller's buffers.
     runtime::Graph body = sb.graph().subgraph(base + ".cg.iteration");
     StepBuilder bs = sb.on(body);
-    for (const StateBlock& pc : state_blocks(bs, node))
+    for (const StateBlock& pc : state_blocks(bs, scope))
         std::visit(
             [&](auto* s) {
                 using Deriv = typename std::remove_pointer_t<decltype(s)>::Deriv;
@@ -80,7 +80,7 @@ std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, c
             },
             pc.state);
     product(bs, kCgP, kCgQ);
-    const runtime::ScalarReduction<double> pq = emit_dot(bs, node, base + ".p.q", kCgP, kCgQ);
+    const runtime::ScalarReduction<double> pq = emit_dot(bs, scope, base + ".p.q", kCgP, kCgQ);
     body.emit(base + ".cg.alpha", [pq, state, threshold] {
             const double den = pq.value();
             if (std::abs(den) < threshold) {
@@ -92,7 +92,7 @@ std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, c
         })
         .read(pq.result())
         .read_write(cg);
-    for (const StateBlock& pc : state_blocks(bs, node))
+    for (const StateBlock& pc : state_blocks(bs, scope))
         std::visit(
             [&](auto* s) {
                 using Deriv = typename std::remove_pointer_t<decltype(s)>::Deriv;
@@ -120,7 +120,7 @@ std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, c
                     .category("vector");
             },
             pc.state);
-    const runtime::ScalarReduction<double> rr = emit_dot(bs, node, base + ".r.r", kCgR, kCgR);
+    const runtime::ScalarReduction<double> rr = emit_dot(bs, scope, base + ".r.r", kCgR, kCgR);
     body.emit(base + ".cg.end", [rr, state] {
             ++state->iterations;
             if (state->stop) return;

@@ -32,7 +32,7 @@ inline constexpr int kCgR = vec::kFirstWork, kCgP = vec::kFirstWork + 1, kCgQ = 
 inline constexpr int kCgFirstFree = vec::kFirstWork + 3;
 
 /// A dot product of derivative vectors `a` and `b` over the subtree's independent states.
-runtime::ScalarReduction<double> emit_dot(StepBuilder& sb, Node& node, const std::string& name, int a, int b);
+runtime::ScalarReduction<double> emit_dot(StepBuilder& sb, const SolveScope& scope, const std::string& name, int a, int b);
 
 /// Emits q = A p (derivative vectors `p` and `q`) into `sb`.
 using CgProduct = std::function<void(StepBuilder& sb, int p, int q)>;
@@ -45,7 +45,7 @@ struct CgGate {
 };
 
 /// Emits the solve described above. Returns the number of tasks of one iteration.
-std::size_t emit_cg(StepBuilder& sb, Node& node, const CGLinearSolver& params, const std::string& base,
+std::size_t emit_cg(StepBuilder& sb, const SolveScope& scope, const CGLinearSolver& params, const std::string& base,
                     std::vector<CgState>& storage, const CgProduct& product, const std::optional<CgGate>& gate = {});
 
 }  // namespace settee::sim::detail

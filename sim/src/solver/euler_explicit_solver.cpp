@@ -5,20 +5,20 @@
 
 namespace settee::sim {
 
-void EulerExplicitSolver::emit_solve(StepBuilder& sb, Node& node) {
-    emit_propagate(sb, node);
-    emit_reset(sb, node, vec::force);
-    emit_compute_force(sb, node);
-    emit_acc_from_f(sb, node, vec::force, vec::acceleration);
-    emit_project(sb, node, vec::acceleration);
+void EulerExplicitSolver::emit_solve(StepBuilder& sb, const SolveScope& scope) {
+    emit_propagate(sb, scope);
+    emit_reset(sb, scope, vec::force);
+    emit_compute_force(sb, scope);
+    emit_acc_from_f(sb, scope, vec::force, vec::acceleration);
+    emit_project(sb, scope, vec::acceleration);
     if (*symplectic) {
-        emit_deriv_peq(sb, node, vec::velocity, vec::acceleration, StepFactor{0, 1, 0});
-        emit_coord_peq(sb, node, vec::position, vec::velocity, StepFactor{0, 1, 0});
+        emit_deriv_peq(sb, scope, vec::velocity, vec::acceleration, StepFactor{0, 1, 0});
+        emit_coord_peq(sb, scope, vec::position, vec::velocity, StepFactor{0, 1, 0});
     } else {
-        emit_coord_peq(sb, node, vec::position, vec::velocity, StepFactor{0, 1, 0});
-        emit_deriv_peq(sb, node, vec::velocity, vec::acceleration, StepFactor{0, 1, 0});
+        emit_coord_peq(sb, scope, vec::position, vec::velocity, StepFactor{0, 1, 0});
+        emit_deriv_peq(sb, scope, vec::velocity, vec::acceleration, StepFactor{0, 1, 0});
     }
-    emit_propagate(sb, node);
+    emit_propagate(sb, scope);
 }
 
 }  // namespace settee::sim

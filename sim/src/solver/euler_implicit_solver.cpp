@@ -15,13 +15,13 @@ namespace {
 using detail::kCgR;
 
 /// q = A p = ((1 + h rM) M - h (h + rK) K) p, projected.
-void emit_product(StepBuilder& sb, Node& node, int p, int q, double rk, double rm) {
-    emit_propagate_deriv(sb, node, p);
-    emit_reset(sb, node, q);
-    for (Mass* m : collect<Mass>(node)) m->emit_add_mdx(sb, p, q, StepFactor{1, rm, 0});
-    for (ForceField* f : collect<ForceField>(node)) f->emit_add_dforce(sb, p, q, StepFactor{0, -rk, -1});
-    emit_accumulate_up(sb, node, q);
-    emit_project(sb, node, q);
+void emit_product(StepBuilder& sb, const SolveScope& scope, int p, int q, double rk, double rm) {
+    emit_propagate_deriv(sb, scope, p);
+    emit_reset(sb, scope, q);
+    for (Mass* m : collect<Mass>(scope)) m->emit_add_mdx(sb, p, q, StepFactor{1, rm, 0});
+    for (ForceField* f : collect<ForceField>(scope)) f->emit_add_dforce(sb, p, q, StepFactor{0, -rk, -1});
+    emit_accumulate_up(sb, scope, q);
+    emit_project(sb, scope, q);
 }
 
 }  // namespace
@@ -32,31 +32,31 @@ void EulerImplicitSolver::init(Scene&) {
     if (*vdamping != 0) throw error("field 'vdamping' is not supported yet (must be 0)");
 }
 
-void EulerImplicitSolver::emit_solve(StepBuilder& sb, Node& node) {
+void EulerImplicitSolver::emit_solve(StepBuilder& sb, const SolveScope& scope) {
     // No state to integrate in the subtree (a solver beside nothing): the step does nothing here,
     // as in SOFA, and the CG's reductions would have no blocks.
-    if (state_blocks(sb, node).empty()) return;
+    if (state_blocks(sb, scope).empty()) return;
     const double rk = *rayleigh_stiffness, rm = *rayleigh_mass;
     const std::string base = StepBuilder::qualified(*this);
 
     // f(x_n, v_n), mapped states first brought up to date
-    emit_propagate(sb, node);
-    emit_reset(sb, node, vec::force);
-    emit_compute_force(sb, node);
+    emit_propagate(sb, scope);
+    emit_reset(sb, scope, vec::force);
+    emit_compute_force(sb, scope);
     // r = b = h (f + (h + rK) K v - rM M v), projected; then the CG solve A dv = b.
-    emit_reset(sb, node, kCgR);
-    for (ForceField* f : collect<ForceField>(node)) f->emit_add_dforce(sb, vec::velocity, kCgR, StepFactor{0, rk, 1});
-    emit_accumulate_up(sb, node, kCgR);
-    for (Mass* m : collect<Mass>(node)) m->emit_add_mdx(sb, vec::velocity, kCgR, StepFactor{0, -rm, 0});
-    emit_deriv_peq(sb, node, kCgR, vec::force, StepFactor{0, 1, 0});
-    emit_project(sb, node, kCgR);
-    cg_body_tasks_ = detail::emit_cg(sb, node, *cg_solver_, base, cg_,
-                                     [&node, rk, rm](StepBuilder& bs, int p, int q) { emit_product(bs, node, p, q, rk, rm); });
+    emit_reset(sb, scope, kCgR);
+    for (ForceField* f : collect<ForceField>(scope)) f->emit_add_dforce(sb, vec::velocity, kCgR, StepFactor{0, rk, 1});
+    emit_accumulate_up(sb, scope, kCgR);
+    for (Mass* m : collect<Mass>(scope)) m->emit_add_mdx(sb, vec::velocity, kCgR, StepFactor{0, -rm, 0});
+    emit_deriv_peq(sb, scope, kCgR, vec::force, StepFactor{0, 1, 0});
+    emit_project(sb, scope, kCgR);
+    cg_body_tasks_ = detail::emit_cg(sb, scope, *cg_solver_, base, cg_,
+                                     [&scope, rk, rm](StepBuilder& bs, int p, int q) { emit_product(bs, scope, p, q, rk, rm); });
 
     // v += dv; x += h v.
-    emit_deriv_peq(sb, node, vec::velocity, vec::dx, StepFactor{1, 0, 0});
-    emit_coord_peq(sb, node, vec::position, vec::velocity, StepFactor{0, 1, 0});
-    emit_propagate(sb, node);
+    emit_deriv_peq(sb, scope, vec::velocity, vec::dx, StepFactor{1, 0, 0});
+    emit_coord_peq(sb, scope, vec::position, vec::velocity, StepFactor{0, 1, 0});
+    emit_propagate(sb, scope);
 }
 
 }  // namespace settee::sim

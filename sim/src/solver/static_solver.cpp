@@ -16,12 +16,12 @@ using detail::kCgR;
 constexpr int kU = detail::kCgFirstFree;  // the step's total correction
 
 /// q = -K p, projected (positive semi-definite where K = df/dx is negative semi-definite).
-void emit_stiffness_product(StepBuilder& sb, Node& node, int p, int q) {
-    emit_propagate_deriv(sb, node, p);
-    emit_reset(sb, node, q);
-    for (ForceField* f : collect<ForceField>(node)) f->emit_add_dforce(sb, p, q, StepFactor{-1, 0, 0});
-    emit_accumulate_up(sb, node, q);
-    emit_project(sb, node, q);
+void emit_stiffness_product(StepBuilder& sb, const SolveScope& scope, int p, int q) {
+    emit_propagate_deriv(sb, scope, p);
+    emit_reset(sb, scope, q);
+    for (ForceField* f : collect<ForceField>(scope)) f->emit_add_dforce(sb, p, q, StepFactor{-1, 0, 0});
+    emit_accumulate_up(sb, scope, q);
+    emit_project(sb, scope, q);
 }
 
 }  // namespace
@@ -35,8 +35,8 @@ void StaticSolver::init(Scene&) {
         if (!(**f >= 0)) throw error("field '" + f->name() + "' must not be negative");
 }
 
-void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
-    if (state_blocks(sb, node).empty()) return;  // nothing to solve for (as EulerImplicitSolver)
+void StaticSolver::emit_solve(StepBuilder& sb, const SolveScope& scope) {
+    if (state_blocks(sb, scope).empty()) return;  // nothing to solve for (as EulerImplicitSolver)
     const std::string base = StepBuilder::qualified(*this);
     const runtime::DataHandle nh = sb.storage(base + ".newton", newton_);
     NewtonState* state = newton_.data();
@@ -46,19 +46,19 @@ void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
     const double abs_cor = *absolute_correction_tolerance, rel_cor = *relative_correction_tolerance;
     const bool diverge = *should_diverge;
 
-    emit_reset(sb, node, kU);
+    emit_reset(sb, scope, kU);
     sb.graph().emit(base + ".newton.start", [state] { *state = NewtonState{}; }).write(nh);
 
     runtime::Graph body = sb.graph().subgraph(base + ".newton.iteration");
     StepBuilder bs = sb.on(body);
     // r = f(x), projected, and its norm.
-    emit_propagate(bs, node);
-    emit_reset(bs, node, vec::force);
-    emit_compute_force(bs, node);
-    emit_reset(bs, node, kCgR);
-    emit_deriv_peq(bs, node, kCgR, vec::force, StepFactor{1, 0, 0});
-    emit_project(bs, node, kCgR);
-    const runtime::ScalarReduction<double> ff = detail::emit_dot(bs, node, base + ".f.f", kCgR, kCgR);
+    emit_propagate(bs, scope);
+    emit_reset(bs, scope, vec::force);
+    emit_compute_force(bs, scope);
+    emit_reset(bs, scope, kCgR);
+    emit_deriv_peq(bs, scope, kCgR, vec::force, StepFactor{1, 0, 0});
+    emit_project(bs, scope, kCgR);
+    const runtime::ScalarReduction<double> ff = detail::emit_dot(bs, scope, base + ".f.f", kCgR, kCgR);
     body.emit(base + ".newton.residual", [ff, state, abs_res, rel_res, diverge] {
             NewtonState& s = *state;
             const double r = std::sqrt(ff.value());
@@ -72,13 +72,13 @@ void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
         .read(ff.result())
         .read_write(nh);
     // -K dx = r (skipped once a stop is met), then x += dx and U += dx.
-    detail::emit_cg(bs, node, *cg_solver_, base, cg_,
-                    [&node](StepBuilder& b, int p, int q) { emit_stiffness_product(b, node, p, q); },
+    detail::emit_cg(bs, scope, *cg_solver_, base, cg_,
+                    [&scope](StepBuilder& b, int p, int q) { emit_stiffness_product(b, scope, p, q); },
                     detail::CgGate{nh, &state->stopped});
-    emit_coord_peq(bs, node, vec::position, vec::dx, StepFactor{1, 0, 0});
-    emit_deriv_peq(bs, node, kU, vec::dx, StepFactor{1, 0, 0});
-    const runtime::ScalarReduction<double> dd = detail::emit_dot(bs, node, base + ".dx.dx", vec::dx, vec::dx);
-    const runtime::ScalarReduction<double> uu = detail::emit_dot(bs, node, base + ".U.U", kU, kU);
+    emit_coord_peq(bs, scope, vec::position, vec::dx, StepFactor{1, 0, 0});
+    emit_deriv_peq(bs, scope, kU, vec::dx, StepFactor{1, 0, 0});
+    const runtime::ScalarReduction<double> dd = detail::emit_dot(bs, scope, base + ".dx.dx", vec::dx, vec::dx);
+    const runtime::ScalarReduction<double> uu = detail::emit_dot(bs, scope, base + ".U.U", kU, kU);
     const runtime::DataHandle ch = bs.storage(base + ".cg", cg_);
     body.emit(base + ".newton.correction", [dd, uu, state, cg, abs_cor, rel_cor] {
             NewtonState& s = *state;
@@ -98,7 +98,7 @@ void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
         const NewtonState& s = *state;
         return !s.stopped && s.iterations < max_iterations;
     });
-    emit_propagate(sb, node);
+    emit_propagate(sb, scope);
 }
 
 }  // namespace settee::sim

@@ -12,6 +12,7 @@
 namespace settee::sim {
 
 class Node;
+struct SolveScope;
 
 /// A coefficient that depends on the step's h = dt: c0 + c1 h + c2 h^2 (implicit solvers scale
 /// stiffness and mass terms by such factors; the run's dt is only known when tasks run).
@@ -51,11 +52,11 @@ public:
     virtual void emit_project(StepBuilder& sb, int id) = 0;
 };
 
-/// Integrates the states of its node's subtree over one step.
+/// Integrates the states of its node's subtree (or of an integration group) over one step.
 class OdeSolver : public Object {
 public:
-    /// Emits one step of the subtree rooted at `node` (the solver's node).
-    virtual void emit_solve(StepBuilder& sb, Node& node) = 0;
+    /// Emits one step of `scope`: the solver's node, or an integration group it leads.
+    virtual void emit_solve(StepBuilder& sb, const SolveScope& scope) = 0;
 };
 
 /// Links a state (input) to another (output) whose positions follow it: x_out = J(x_in), and

@@ -18,6 +18,15 @@
 // state a step starts from: the end of the previous step, or, for the first step or a state set
 // from outside (its hash differs from the one detection saw), a detection-only graph run first.
 //
+// Contacts between objects that different solvers integrate (ContactSolve): SOFA's way is
+// explicit forces (the contact force field sits at a node without a solver and adds its forces
+// at the step's start, explicit_forces). The talk's way merges the objects in contact into one
+// integration group for the step (integration_groups): the solver nodes joined by a touching
+// pair, both with an EulerImplicitSolver, transitively, are solved as one implicit system by
+// the solver of the group's first node in visiting order (its Rayleigh factors and CG settings
+// for all), the joining contact force fields inside it (their stiffness in the CG's products).
+// Groups change only when the set of touching pairs does, which rebuilds the graph anyway.
+//
 //   Simulation sim(scene);
 //   for (int i = 0; i < 100; ++i) sim.step(executor);
 #pragma once
@@ -39,6 +48,9 @@ namespace settee::sim {
 
 class CollisionPipeline;
 
+/// How contacts between objects of different solvers are solved (see above).
+enum class ContactSolve { explicit_forces, integration_groups };
+
 class Simulation {
 public:
     /// Builds and compiles the step graph of `scene` (which must outlive the simulation).
@@ -53,6 +65,13 @@ public:
 
     /// Re-emits and recompiles the step graph (after the scene's structure changed).
     void rebuild();
+
+    /// Chooses how contacts between objects of different solvers are solved (rebuilds when it
+    /// changes); explicit_forces, SOFA's, by default.
+    void set_contact_solve(ContactSolve mode);
+    [[nodiscard]] ContactSolve contact_solve() const noexcept { return contacts_; }
+    /// Integration groups of two or more solvers in the current step graph.
+    [[nodiscard]] std::size_t integration_groups() const noexcept { return groups_; }
 
     [[nodiscard]] double time() const noexcept { return time_; }
     [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
@@ -87,6 +106,8 @@ private:
     double time_ = 0;
     std::uint64_t steps_ = 0;
     std::uint64_t compiles_ = 0;
+    ContactSolve contacts_ = ContactSolve::explicit_forces;
+    std::size_t groups_ = 0;
 };
 
 }  // namespace settee::sim

@@ -15,7 +15,7 @@ class EulerExplicitSolver final : public OdeSolver {
 public:
     Field<bool> symplectic{*this, "symplectic", true};
 
-    void emit_solve(StepBuilder& sb, Node& node) override;
+    void emit_solve(StepBuilder& sb, const SolveScope& scope) override;
 };
 
 }  // namespace settee::sim

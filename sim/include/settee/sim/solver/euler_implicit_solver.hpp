@@ -32,7 +32,7 @@ public:
     using CgState = sim::CgState;
 
     void init(Scene& scene) override;
-    void emit_solve(StepBuilder& sb, Node& node) override;
+    void emit_solve(StepBuilder& sb, const SolveScope& scope) override;
 
     /// The last step's CG state (iterations done, final residual).
     [[nodiscard]] const CgState& last_cg() const noexcept { return cg_[0]; }

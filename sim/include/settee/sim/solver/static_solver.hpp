@@ -54,7 +54,7 @@ public:
     };
 
     void init(Scene& scene) override;
-    void emit_solve(StepBuilder& sb, Node& node) override;
+    void emit_solve(StepBuilder& sb, const SolveScope& scope) override;
 
     /// The last step's Newton state.
     [[nodiscard]] const NewtonState& last_newton() const noexcept { return newton_[0]; }

@@ -17,19 +17,19 @@ using detail::kCgR;
 constexpr int kU = detail::kCgFirstFree;  // the step's total correction
 
 /// q = -K p, projected (positive semi-definite where K = df/dx is negative semi-definite).
-void emit_stiffness_product(StepBuilder& sb, Node& node, int p, int q) {
-    emit_propagate_deriv(sb, node, p);
-    emit_reset(sb, node, q);
-    for (ForceField* f : collect<ForceField>(node)) f->emit_add_dforce(sb, p, q, StepFactor{-1, 0, 0});
-    emit_accumulate_up(sb, node, q);
-    emit_project(sb, node, q);
+void emit_stiffness_product(StepBuilder& sb, const SolveScope& scope, int p, int q) {
+    emit_propagate_deriv(sb, scope, p);
+    emit_reset(sb, scope, q);
+    for (ForceField* f : collect<ForceField>(scope)) f->emit_add_dforce(sb, p, q, StepFactor{-1, 0, 0});
+    emit_accumulate_up(sb, scope, q);
+    emit_project(sb, scope, q);
 }
 
 }  // namespace
 
 void StaticSolver::init(Scene&) {
     cg_solver_ = node()->find<CGLinearSolver>();
-    if (!cg_solver_) throw error("needs a CGLinearSolver in its node");
+    if (!cg_solver_) throw error("needs a CGLinearSolver in its scope");
     // Every finite tolerance is valid: 0 or below turns its criterion off (SOFA's "use a negative
     // value to disable this criterion"); the loader refuses what does not parse or is not finite.
     if (*newton_iterations == 0) throw error("field 'newton_iterations' must be at least 1, got 0");
@@ -38,20 +38,20 @@ void StaticSolver::init(Scene&) {
 namespace {
 
 /// r = f(x), projected, into the CG's right-hand side kCgR; returns the reduction of |r|^2.
-runtime::ScalarReduction<double> emit_residual(StepBuilder& sb, Node& node, const std::string& name) {
-    emit_propagate(sb, node);
-    emit_reset(sb, node, vec::force);
-    emit_compute_force(sb, node);
-    emit_reset(sb, node, kCgR);
-    emit_deriv_peq(sb, node, kCgR, vec::force, StepFactor{1, 0, 0});
-    emit_project(sb, node, kCgR);
-    return detail::emit_dot(sb, node, name, kCgR, kCgR);
+runtime::ScalarReduction<double> emit_residual(StepBuilder& sb, const SolveScope& scope, const std::string& name) {
+    emit_propagate(sb, scope);
+    emit_reset(sb, scope, vec::force);
+    emit_compute_force(sb, scope);
+    emit_reset(sb, scope, kCgR);
+    emit_deriv_peq(sb, scope, kCgR, vec::force, StepFactor{1, 0, 0});
+    emit_project(sb, scope, kCgR);
+    return detail::emit_dot(sb, scope, name, kCgR, kCgR);
 }
 
 }  // namespace
 
-void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
-    if (state_blocks(sb, node).empty()) return;  // nothing to solve for (as EulerImplicitSolver)
+void StaticSolver::emit_solve(StepBuilder& sb, const SolveScope& scope) {
+    if (state_blocks(sb, scope).empty()) return;  // nothing to solve for (as EulerImplicitSolver)
     const std::string base = StepBuilder::qualified(*this);
     const runtime::DataHandle nh = sb.storage(base + ".newton", newton_);
     NewtonState* state = newton_.data();
@@ -64,8 +64,8 @@ void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
     const bool diverge = *should_diverge;
 
     // The step's first residual: an equilibrium already met stops before any solve.
-    emit_reset(sb, node, kU);
-    const runtime::ScalarReduction<double> ff0 = emit_residual(sb, node, base + ".f0.f0");
+    emit_reset(sb, scope, kU);
+    const runtime::ScalarReduction<double> ff0 = emit_residual(sb, scope, base + ".f0.f0");
     sb.graph()
         .emit(base + ".newton.start",
               [ff0, state, abs_res2] {
@@ -81,12 +81,12 @@ void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
     runtime::Graph body = sb.graph().subgraph(base + ".newton.iteration");
     StepBuilder bs = sb.on(body);
     // -K dx = r, then x += dx and U += dx.
-    detail::emit_cg(bs, node, *cg_solver_, base, cg_,
-                    [&node](StepBuilder& b, int p, int q) { emit_stiffness_product(b, node, p, q); });
-    emit_coord_peq(bs, node, vec::position, vec::dx, StepFactor{1, 0, 0});
-    emit_deriv_peq(bs, node, kU, vec::dx, StepFactor{1, 0, 0});
-    const runtime::ScalarReduction<double> dd = detail::emit_dot(bs, node, base + ".dx.dx", vec::dx, vec::dx);
-    const runtime::ScalarReduction<double> uu = detail::emit_dot(bs, node, base + ".U.U", kU, kU);
+    detail::emit_cg(bs, scope, *cg_solver_, base, cg_,
+                    [&scope](StepBuilder& b, int p, int q) { emit_stiffness_product(b, scope, p, q); });
+    emit_coord_peq(bs, scope, vec::position, vec::dx, StepFactor{1, 0, 0});
+    emit_deriv_peq(bs, scope, kU, vec::dx, StepFactor{1, 0, 0});
+    const runtime::ScalarReduction<double> dd = detail::emit_dot(bs, scope, base + ".dx.dx", vec::dx, vec::dx);
+    const runtime::ScalarReduction<double> uu = detail::emit_dot(bs, scope, base + ".U.U", kU, kU);
     const runtime::DataHandle ch = bs.storage(base + ".cg", cg_);
     if (max_iterations == 1) {
         // One solve and no test (SOFA skips the residual of a single iteration).
@@ -103,7 +103,7 @@ void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
             .read_write(nh);
     } else {
         // The new residual, then SOFA's tests in SOFA's order.
-        const runtime::ScalarReduction<double> ff = emit_residual(bs, node, base + ".f.f");
+        const runtime::ScalarReduction<double> ff = emit_residual(bs, scope, base + ".f.f");
         body.emit(base + ".newton.check", [ff, dd, uu, state, cg, abs_res2, rel_res2, abs_cor2, rel_cor2, diverge] {
                 NewtonState& s = *state;
                 ++s.iterations;
@@ -134,7 +134,7 @@ void StaticSolver::emit_solve(StepBuilder& sb, Node& node) {
         const NewtonState& s = *state;
         return !s.stopped && s.iterations < max_iterations;
     });
-    emit_propagate(sb, node);
+    emit_propagate(sb, scope);
 }
 
 }  // namespace settee::sim

@@ -131,6 +131,7 @@ ObjectFactory default_factory() {
     f.alias("DefaultPipeline", "CollisionPipeline");
     f.add("BruteForceBroadPhase", [](const CreationContext&) { return std::make_unique<BroadPhase>(false); });
     f.add("BruteForceDetection", [](const CreationContext&) { return std::make_unique<BroadPhase>(true); });
+    f.add("DirectSAP", [](const CreationContext&) { return std::make_unique<BroadPhase>(false, true); });
     f.add("BVHNarrowPhase", [](const CreationContext&) { return std::make_unique<NarrowPhase>(); });
     f.add("MinProximityIntersection", [](const CreationContext&) { return std::make_unique<ProximityIntersection>(); });
     f.add("NewProximityIntersection", [](const CreationContext&) { return std::make_unique<ProximityIntersection>(true); });

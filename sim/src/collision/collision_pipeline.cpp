@@ -2,6 +2,7 @@
 #include "settee/sim/collision/collision_pipeline.hpp"
 
 #include <algorithm>
+#include <memory>
 #include <string>
 #include <unordered_map>
 
@@ -114,12 +115,12 @@ void narrow_block(const ModelPair& p, double alarm, std::size_t begin, std::size
 }
 
 /// The pair's response contacts from its blocks' (ModelPair::contacts): one per id, the closest.
-void keep_closest(std::span<const ContactBlock> blocks, std::vector<Contact>& out) {
+void keep_closest(std::span<const ContactBlock* const> blocks, std::vector<Contact>& out) {
     out.clear();
     const auto value = [&](const Contact& c) { return c.distance - c.end1.radius - c.end2.radius; };
     std::vector<const Contact*> all;
-    for (const ContactBlock& b : blocks)
-        for (const Contact& c : b.contacts) all.push_back(&c);
+    for (const ContactBlock* b : blocks)
+        for (const Contact& c : b->contacts) all.push_back(&c);
     std::uint32_t ids = 0;
     for (const Contact* c : all) ids = std::max(ids, c->id + 1);
     std::vector<std::int64_t> best(ids, -1);
@@ -167,7 +168,8 @@ void CollisionPipeline::init(Scene&) {
     // The simulation runs the root's pipeline (SOFA's animation loop does the same).
     if (node()->parent()) throw error("a collision pipeline belongs in the root node");
     BroadPhase* broad = node()->find<BroadPhase>();
-    if (!broad) throw error("needs a broad phase (BruteForceBroadPhase) in its node");
+    if (!broad) throw error("needs a broad phase (BruteForceBroadPhase or DirectSAP) in its node");
+    broad_ = broad;
     if (!broad->with_narrow_phase() && !node()->find<NarrowPhase>())
         throw error("needs a narrow phase (BVHNarrowPhase) in its node");
     intersection_ = node()->find<ProximityIntersection>();
@@ -219,7 +221,6 @@ void CollisionPipeline::prepare() {
 
 void CollisionPipeline::emit_detection(StepBuilder& sb) {
     if (!prepared_) prepare();
-    const double alarm0 = *intersection_->alarm_distance;
     std::unordered_map<const CollisionModel*, std::size_t> at;
     for (std::size_t i = 0; i < models_.size(); ++i) at.emplace(models_[i], i);
     const auto index = [&](const CollisionModel* m) { return at.at(m); };
@@ -241,6 +242,17 @@ void CollisionPipeline::emit_detection(StepBuilder& sb) {
             .write(bh)
             .category("collision");
     }
+    if (broad_->sweep())
+        emit_sweep(sb, box, used);
+    else
+        emit_pairs(sb, box);
+}
+
+void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::DataHandle>& box) {
+    const double alarm0 = *intersection_->alarm_distance;
+    std::unordered_map<const CollisionModel*, std::size_t> at;
+    for (std::size_t i = 0; i < models_.size(); ++i) at.emplace(models_[i], i);
+    const auto index = [&](const CollisionModel* m) { return at.at(m); };
     for (const auto& pp : pairs_) {
         ModelPair* p = pp.get();
         const std::string name = "collision " + StepBuilder::qualified(*p->first) + " " + StepBuilder::qualified(*p->second);
@@ -289,12 +301,159 @@ void CollisionPipeline::emit_detection(StepBuilder& sb) {
         const runtime::DataHandle kept = sb.storage(name + ".response", p->contacts);
         sb.graph()
             .emit(name + ".keepClosest", [out, kept](runtime::TaskContext& ctx) {
-                keep_closest(ctx.data<const ContactBlock>(out), ctx.data<ContactBlock>(kept)[0].contacts);
+                const std::span<const ContactBlock> blocks = ctx.data<const ContactBlock>(out);
+                std::vector<const ContactBlock*> in(blocks.size());
+                for (std::size_t b = 0; b < blocks.size(); ++b) in[b] = &blocks[b];
+                keep_closest(in, ctx.data<ContactBlock>(kept)[0].contacts);
             })
             .read(out)
             .write(kept)
             .category("collision");
     }
+}
+
+void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::DataHandle>& box,
+                                   const std::vector<bool>& used) {
+    const double alarm0 = *intersection_->alarm_distance;
+    // The models of some pair, numbered in scene order: the sweep's boxes.
+    constexpr std::uint32_t none = ~std::uint32_t{0};
+    std::vector<std::uint32_t> compact(models_.size(), none);
+    std::vector<std::size_t> model_of;
+    for (std::size_t i = 0; i < models_.size(); ++i)
+        if (used[i]) {
+            compact[i] = static_cast<std::uint32_t>(model_of.size());
+            model_of.push_back(i);
+        }
+    const std::size_t nu = model_of.size();
+    std::unordered_map<const CollisionModel*, std::uint32_t> at;
+    for (std::size_t i = 0; i < models_.size(); ++i)
+        if (used[i]) at.emplace(models_[i], compact[i]);
+
+    // Per pair what the tasks need, and the pair of two models (a dense table: the models of a
+    // scene are hundreds at most, and the lookup is on the sweep's path).
+    struct PairInfo {
+        ModelPair* pair;
+        std::uint32_t u1, u2;
+        double alarm;
+        std::size_t n1;
+        std::uint64_t nb;
+        bool testable;  // both models have elements (brute force emits no narrow task otherwise)
+    };
+    auto info = std::make_shared<std::vector<PairInfo>>();
+    auto table = std::make_shared<std::vector<std::int32_t>>(nu * nu, -1);
+    double margin = 0;
+    std::uint64_t widest = 1;
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        ModelPair* p = pairs_[k].get();
+        PairInfo pi{p, at.at(p->first), at.at(p->second),
+                    alarm0 + *p->first->contact_distance + *p->second->contact_distance, p->first->elements().size(),
+                    sb.blocks(p->first->elements().size()),
+                    !p->first->elements().empty() && !p->second->elements().empty()};
+        margin = std::max(margin, pi.alarm);
+        if (pi.testable) widest = std::max(widest, pi.nb);
+        (*table)[pi.u1 * nu + pi.u2] = (*table)[pi.u2 * nu + pi.u1] = static_cast<std::int32_t>(k);
+        info->push_back(pi);
+    }
+    // Narrow tasks: enough for two or more per worker on a pile, and for the blocks of the
+    // largest pair; a fixed number, so the structure does not follow which pairs are near.
+    const std::size_t tasks = std::clamp<std::size_t>(std::max<std::size_t>(nu / 4, widest), 1, 32);
+    if (sweep_results_.size() != tasks) sweep_results_.assign(tasks, SweepResults{});
+    const runtime::DataHandle list = sb.storage("collision.sweep.list", sweep_list_);
+    const runtime::DataHandle results = sb.storage("collision.sweep.results", sweep_results_);
+    const runtime::DataHandle filled = sb.storage("collision.sweep.filled", sweep_filled_);
+
+    std::vector<runtime::DataHandle> model_box(nu), element_boxes(nu), positions(nu), distinct_positions;
+    std::unordered_map<const void*, runtime::DataHandle> state_position;
+    for (std::size_t u = 0; u < nu; ++u) {
+        const CollisionModel* m = models_[model_of[u]];
+        const std::size_t n = m->elements().size();
+        model_box[u] = box[model_of[u]].sub(0, 1);
+        element_boxes[u] = n > 0 ? box[model_of[u]].sub(1, 1 + n) : box[model_of[u]];
+        positions[u] = sb.coord(m->state(), vec::position);
+        if (state_position.emplace(&m->state(), positions[u]).second) distinct_positions.push_back(positions[u]);
+    }
+
+    runtime::TaskBuilder sweep = sb.graph().emit("collision.sweep", [info, table, nu, margin, model_box,
+                                                                     list](runtime::TaskContext& ctx) {
+        SweepList& l = ctx.data<SweepList>(list)[0];
+        l.boxes.resize(nu);
+        for (std::size_t u = 0; u < nu; ++u) l.boxes[u] = ctx.data<const Aabb>(model_box[u])[0];
+        l.sap.find_pairs(l.boxes, margin, l.found);
+        // The candidates to pairs, each through brute force's own test, then in pair order.
+        l.near.clear();
+        for (const auto& [a, b] : l.found) {
+            const std::int32_t k = (*table)[a * nu + b];
+            if (k < 0) continue;
+            const PairInfo& pi = (*info)[static_cast<std::size_t>(k)];
+            if (pi.testable && l.boxes[pi.u1].near(l.boxes[pi.u2], pi.alarm))
+                l.near.push_back(static_cast<std::uint32_t>(k));
+        }
+        std::sort(l.near.begin(), l.near.end());
+        l.items.clear();
+        for (const std::uint32_t k : l.near) {
+            const PairInfo& pi = (*info)[k];
+            for (std::uint64_t b = 0; b < pi.nb; ++b) {
+                const auto range = block_range(pi.n1, b, pi.nb);
+                l.items.push_back({k, static_cast<std::uint32_t>(range.first), static_cast<std::uint32_t>(range.second)});
+            }
+        }
+    });
+    for (const runtime::DataHandle& h : model_box) sweep.read(h);
+    sweep.write(list).category("collision");
+
+    for (std::size_t s = 0; s < tasks; ++s) {
+        const runtime::DataHandle mine = results.sub(s, s + 1);
+        runtime::TaskBuilder t = sb.graph().emit(
+            "collision.narrow", [info, list, mine, s, tasks, positions, element_boxes](runtime::TaskContext& ctx) {
+                const SweepList& l = ctx.data<const SweepList>(list)[0];
+                std::vector<ContactBlock>& out = ctx.data<SweepResults>(mine)[0].blocks;
+                const std::size_t count = s < l.items.size() ? (l.items.size() - s + tasks - 1) / tasks : 0;
+                out.resize(count);
+                for (std::size_t q = 0; q < count; ++q) {
+                    const SweepItem& it = l.items[s + q * tasks];
+                    const PairInfo& pi = (*info)[it.pair];
+                    out[q].contacts.clear();
+                    narrow_block(*pi.pair, pi.alarm, it.begin, it.end, ctx.data<const Vec3>(positions[pi.u1]),
+                                 ctx.data<const Vec3>(positions[pi.u2]), ctx.data<const Aabb>(element_boxes[pi.u1]),
+                                 ctx.data<const Aabb>(element_boxes[pi.u2]), out[q].contacts);
+                }
+            });
+        t.read(list);
+        for (const runtime::DataHandle& h : distinct_positions) t.read(h);
+        for (const runtime::DataHandle& h : element_boxes) t.read(h);
+        t.write(mine).category("collision");
+    }
+
+    // The response contacts of every pair that can have some (the force fields of the touching
+    // ones read them in the next step).
+    auto response = std::make_shared<std::vector<runtime::DataHandle>>(pairs_.size());
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        if (!(*info)[k].testable) continue;
+        const ModelPair& p = *pairs_[k];
+        (*response)[k] = sb.storage("collision " + StepBuilder::qualified(*p.first) + " " +
+                                        StepBuilder::qualified(*p.second) + ".response",
+                                    pairs_[k]->contacts);
+    }
+    runtime::TaskBuilder keep = sb.graph().emit(
+        "collision.response", [list, results, filled, response, tasks](runtime::TaskContext& ctx) {
+            const SweepList& l = ctx.data<const SweepList>(list)[0];
+            const std::span<const SweepResults> r = ctx.data<const SweepResults>(results);
+            SweepFilled& f = ctx.data<SweepFilled>(filled)[0];
+            for (const std::uint32_t k : f.pairs) ctx.data<ContactBlock>((*response)[k])[0].contacts.clear();
+            f.pairs.clear();
+            for (std::size_t i = 0; i < l.items.size();) {
+                const std::uint32_t k = l.items[i].pair;
+                f.scratch.clear();
+                for (; i < l.items.size() && l.items[i].pair == k; ++i) f.scratch.push_back(&r[i % tasks].blocks[i / tasks]);
+                std::vector<Contact>& kept = ctx.data<ContactBlock>((*response)[k])[0].contacts;
+                keep_closest(f.scratch, kept);
+                if (!kept.empty()) f.pairs.push_back(k);
+            }
+        });
+    keep.read(list).read(results).write(filled);
+    for (const runtime::DataHandle& h : *response)
+        if (h.valid()) keep.write(h);
+    keep.category("collision");
 }
 
 // ---- response ----------------------------------------------------------------------------------

@@ -1,6 +1,8 @@
 // settee/sim/collision/collision_pipeline.hpp — the collision pipeline (SOFA's CollisionPipeline,
 // old name DefaultPipeline) and the components it drives, under SOFA's names:
 //   BruteForceBroadPhase      all pairs of model bounding boxes
+//   DirectSAP                 sweep and prune over the model boxes, the same pairs in the same
+//                             order in fewer tasks (direct_sap.hpp)
 //   BruteForceDetection       SOFA's older broad + narrow phase in one component (the same here)
 //   BVHNarrowPhase            the element pairs of each pair of models (see "Narrow phase")
 //   MinProximityIntersection / NewProximityIntersection    the proximity tests (proximity.hpp),
@@ -19,6 +21,8 @@
 //                -> boxes (per moving model) -> broad (per pair) -> narrow (per block of a
 //                   pair's first model's elements)
 //                      writes the pair's contacts, read by its force field in the next step
+//                (with DirectSAP: boxes -> one sweep -> a fixed number of narrow tasks over the
+//                 near pairs' blocks -> one response task; direct_sap.hpp)
 //   after a run: update_response(): a pair that started touching gets a
 //                PenaltyContactForceField in the scene, one that stopped loses it; if any did,
 //                Simulation rebuilds (recompiles) the step graph.
@@ -53,6 +57,7 @@
 #include <vector>
 
 #include "settee/sim/collision/collision_model.hpp"
+#include "settee/sim/collision/direct_sap.hpp"
 #include "settee/sim/collision/penalty_contact_force_field.hpp"
 #include "settee/sim/core/field.hpp"
 #include "settee/sim/core/object.hpp"
@@ -61,14 +66,20 @@
 namespace settee::sim {
 
 /// BruteForceBroadPhase, BruteForceDetection (which is also the narrow phase): all pairs of
-/// model boxes.
+/// model boxes; DirectSAP (`sweep`): sweep and prune (direct_sap.hpp).
 class BroadPhase final : public Object {
 public:
-    explicit BroadPhase(bool with_narrow_phase = false) : with_narrow_(with_narrow_phase) {}
+    explicit BroadPhase(bool with_narrow_phase = false, bool sweep = false)
+        : with_narrow_(with_narrow_phase), sweep_(sweep) {}
     [[nodiscard]] bool with_narrow_phase() const noexcept { return with_narrow_; }
+    [[nodiscard]] bool sweep() const noexcept { return sweep_; }
+
+    Field<bool> draw{*this, "draw", false, "display only"};
+    Field<bool> show_only_investigated_boxes{*this, "showOnlyInvestigatedBoxes", true, "display only (DirectSAP)"};
 
 private:
     bool with_narrow_;
+    bool sweep_;
 };
 
 /// BVHNarrowPhase.
@@ -129,6 +140,35 @@ public:
 
 private:
     void prepare();
+    /// The brute-force detection: a broad task, narrow tasks and a filter task per pair.
+    void emit_pairs(StepBuilder& sb, const std::vector<runtime::DataHandle>& box);
+    /// DirectSAP's: one sweep task, a fixed number of narrow tasks, one response task.
+    void emit_sweep(StepBuilder& sb, const std::vector<runtime::DataHandle>& box, const std::vector<bool>& used);
+
+    /// DirectSAP's per-step data, each vector a buffer of the step graph (one entry, or one per
+    /// narrow task), so its tasks' accesses are annotated like any other.
+    struct SweepItem {
+        std::uint32_t pair;
+        std::uint32_t begin, end;  // the block of the pair's first model's elements
+    };
+    struct SweepList {
+        SweepAndPrune sap;                  // its scratch
+        std::vector<Aabb> boxes;            // the used models' boxes, gathered
+        std::vector<SweepAndPrune::Pair> found;
+        std::vector<std::uint32_t> near;    // pairs through the box test, in pair order
+        std::vector<SweepItem> items;       // the near pairs' blocks, in pair then block order
+    };
+    struct SweepResults {
+        std::vector<ContactBlock> blocks;   // narrow task s: items s, s + W, s + 2W, ...
+    };
+    struct SweepFilled {
+        std::vector<std::uint32_t> pairs;   // pairs whose response contacts are not empty
+        std::vector<const ContactBlock*> scratch;
+    };
+    BroadPhase* broad_ = nullptr;
+    std::vector<SweepList> sweep_list_ = std::vector<SweepList>(1);
+    std::vector<SweepResults> sweep_results_;
+    std::vector<SweepFilled> sweep_filled_ = std::vector<SweepFilled>(1);
 
     ProximityIntersection* intersection_ = nullptr;
     bool prepared_ = false;

@@ -1,7 +1,7 @@
 // DirectSAP, the sweep-and-prune broad phase (collision/direct_sap.hpp): its sweep against the
 // double loop over every pair of boxes (random sets, clustered, degenerate, with NaN), whole
 // scenes against BruteForceBroadPhase (the same state bits, contacts and recompiles on several
-// worker counts).
+// worker counts), and scenes/pile.scn (64 objects into a box) staying finite and in its box.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -171,4 +171,57 @@ TEST_CASE("the sweep tests boxes with NaN or infinite ends against all, as the d
 
 TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on falling_objects.scn", "[sim][collision][sap][determinism]") {
     same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "falling_objects.scn"), kSlowBuild ? 40 : 150);
+}
+
+TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on the pile", "[sim][collision][sap][determinism]") {
+    // The first steps of the fall: the bottom layer reaches the floor (contacts with the walls
+    // and then between objects begin).
+    same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "pile.scn"), kSlowBuild ? 20 : 60);
+}
+
+TEST_CASE("scenes/pile.scn falls into its box and stays there, finite", "[sim][collision][sap][scenes]") {
+    Scene scene = build(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "pile.scn"));
+    Simulation sim(scene);
+    auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
+    const int steps = kSlowBuild ? 100 : 500;
+    // The box: 6 x 6 inside, walls from y = 0 to 4. Objects may sink into a wall by the
+    // contact layer (contactDistance 0.1, radii 0.1 to 0.3) but no point may go through.
+    const double inside = 3.0, tol = 0.1;
+    std::vector<MechanicalObject<Vec3Types>*> states;
+    for (BaseMechanicalState* b : collect<BaseMechanicalState>(scene.root()))
+        if (auto* s = dynamic_cast<MechanicalObject<Vec3Types>*>(b); s && s->node()->parent()->name() != "box") states.push_back(s);
+    REQUIRE(states.size() == 64);
+    double lowest = 1e9, widest = 0, fastest = 0;
+    std::vector<std::vector<Vec3>> before;  // the positions 10 steps before the end
+    for (int i = 0; i < steps; ++i) {
+        if (i == steps - 10)
+            for (const auto* s : states) before.push_back(*s->position);
+        sim.step(*exec);
+        for (const auto* s : states)
+            for (const Vec3& p : *s->position) {
+                REQUIRE(std::isfinite(p.squaredNorm()));
+                lowest = std::min(lowest, p.y());
+                widest = std::max({widest, std::abs(p.x()), std::abs(p.z())});
+            }
+    }
+    // Speeds from positions (the rigid objects' surface states are mapped; their velocities
+    // are not what moved them).
+    std::size_t at_rest = 0;
+    for (std::size_t k = 0; k < states.size(); ++k) {
+        double object = 0;
+        for (std::size_t j = 0; j < before[k].size(); ++j)
+            object = std::max(object, ((*states[k]->position)[j] - before[k][j]).norm() / (10 * 0.01));
+        fastest = std::max(fastest, object);
+        at_rest += object < 0.2 ? 1 : 0;
+    }
+    CHECK(lowest > -tol);
+    CHECK(widest < inside + tol);
+    CHECK(sim.collision()->contact_count() > 64);  // every object rests on something
+    // No energy from nowhere: nothing faster than a fall from the top layer (y = 4.9, the
+    // highest point 5.4) to the floor, sqrt(2 g 5.4) = 10.3 m/s.
+    CHECK(fastest < 10.3);
+    // After 5 s half of the pile or more is at rest. Not all: there is no friction, and contacts
+    // between objects are explicit forces, so a few objects pressed between others keep
+    // sliding or rocking (up to about 3 m/s, bounded; the check above).
+    if (!kSlowBuild) CHECK(at_rest >= states.size() / 2);
 }

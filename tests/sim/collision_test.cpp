@@ -242,7 +242,7 @@ TEST_CASE("the narrow phase's tasks find the contacts of a brute-force loop, in 
                 best = false;
         if (best) closest.push_back(ref[k]);
     }
-    const std::vector<Contact>& kept = p.contacts.front().contacts;
+    const std::vector<Contact>& kept = p.response_contacts();
     REQUIRE(closest.size() < ref.size());  // some points are near two triangles
     REQUIRE(kept.size() == closest.size());
     for (std::size_t k = 0; k < kept.size(); ++k) {

@@ -114,7 +114,7 @@ void narrow_block(const ModelPair& p, double alarm, std::size_t begin, std::size
             }
 }
 
-/// The pair's response contacts from its blocks' (ModelPair::contacts): one per id, the closest.
+/// The pair's response contacts from its blocks' (ModelPair::responses): one per id, the closest.
 void keep_closest(std::span<const ContactBlock* const> blocks, std::vector<Contact>& out) {
     out.clear();
     const auto value = [&](const Contact& c) { return c.distance - c.end1.radius - c.end2.radius; };
@@ -217,6 +217,11 @@ void CollisionPipeline::prepare() {
                 p->id_from_first = p->first->elements().size() > p->second->elements().size();
             pairs_.push_back(std::move(p));
         }
+    responses_.assign(pairs_.size(), ContactBlock{});
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        pairs_[k]->responses = &responses_;
+        pairs_[k]->index = static_cast<std::uint32_t>(k);
+    }
 }
 
 void CollisionPipeline::emit_detection(StepBuilder& sb) {
@@ -298,7 +303,7 @@ void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::D
                 .write(ob)
                 .category("collision");
         }
-        const runtime::DataHandle kept = sb.storage(name + ".response", p->contacts);
+        const runtime::DataHandle kept = sb.storage("collision.responses", responses_).sub(p->index, p->index + 1);
         sb.graph()
             .emit(name + ".keepClosest", [out, kept](runtime::TaskContext& ctx) {
                 const std::span<const ContactBlock> blocks = ctx.data<const ContactBlock>(out);
@@ -356,7 +361,7 @@ void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::D
     }
     // Narrow tasks: enough for two or more per worker on a pile, and for the blocks of the
     // largest pair; a fixed number, so the structure does not follow which pairs are near.
-    const std::size_t tasks = std::clamp<std::size_t>(std::max<std::size_t>(nu / 4, widest), 1, 32);
+    const std::size_t tasks = std::clamp<std::size_t>(std::max<std::size_t>(nu / 16, widest), 1, 32);
     if (sweep_results_.size() != tasks) sweep_results_.assign(tasks, SweepResults{});
     const runtime::DataHandle list = sb.storage("collision.sweep.list", sweep_list_);
     const runtime::DataHandle results = sb.storage("collision.sweep.results", sweep_results_);
@@ -424,36 +429,27 @@ void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::D
         t.write(mine).category("collision");
     }
 
-    // The response contacts of every pair that can have some (the force fields of the touching
-    // ones read them in the next step).
-    auto response = std::make_shared<std::vector<runtime::DataHandle>>(pairs_.size());
-    for (std::size_t k = 0; k < pairs_.size(); ++k) {
-        if (!(*info)[k].testable) continue;
-        const ModelPair& p = *pairs_[k];
-        (*response)[k] = sb.storage("collision " + StepBuilder::qualified(*p.first) + " " +
-                                        StepBuilder::qualified(*p.second) + ".response",
-                                    pairs_[k]->contacts);
-    }
+    // The response contacts of every pair (the force fields of the touching ones read theirs in
+    // the next step).
+    const runtime::DataHandle response = sb.storage("collision.responses", responses_);
     runtime::TaskBuilder keep = sb.graph().emit(
         "collision.response", [list, results, filled, response, tasks](runtime::TaskContext& ctx) {
             const SweepList& l = ctx.data<const SweepList>(list)[0];
             const std::span<const SweepResults> r = ctx.data<const SweepResults>(results);
             SweepFilled& f = ctx.data<SweepFilled>(filled)[0];
-            for (const std::uint32_t k : f.pairs) ctx.data<ContactBlock>((*response)[k])[0].contacts.clear();
+            const std::span<ContactBlock> all = ctx.data<ContactBlock>(response);
+            for (const std::uint32_t k : f.pairs) all[k].contacts.clear();
             f.pairs.clear();
             for (std::size_t i = 0; i < l.items.size();) {
                 const std::uint32_t k = l.items[i].pair;
                 f.scratch.clear();
                 for (; i < l.items.size() && l.items[i].pair == k; ++i) f.scratch.push_back(&r[i % tasks].blocks[i / tasks]);
-                std::vector<Contact>& kept = ctx.data<ContactBlock>((*response)[k])[0].contacts;
+                std::vector<Contact>& kept = all[k].contacts;
                 keep_closest(f.scratch, kept);
                 if (!kept.empty()) f.pairs.push_back(k);
             }
         });
-    keep.read(list).read(results).write(filled);
-    for (const runtime::DataHandle& h : *response)
-        if (h.valid()) keep.write(h);
-    keep.category("collision");
+    keep.read(list).read(results).write(filled).write(response).category("collision");
 }
 
 // ---- response ----------------------------------------------------------------------------------

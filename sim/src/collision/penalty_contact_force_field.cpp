@@ -43,7 +43,7 @@ void PenaltyContactForceField::add_forces(const ModelPair& pair, std::span<const
 void PenaltyContactForceField::emit_add_force(StepBuilder& sb) {
     ModelPair& p = *pair_;
     const bool s1 = *p.first->simulated, s2 = *p.second->simulated;
-    const runtime::DataHandle blocks = sb.storage(StepBuilder::qualified(*this) + ".contacts", p.contacts);
+    const runtime::DataHandle blocks = sb.storage("collision.responses", *p.responses).sub(p.index, p.index + 1);
     const runtime::DataHandle x1 = sb.coord(p.first->state(), vec::position), x2 = sb.coord(p.second->state(), vec::position);
     const runtime::DataHandle f1 = s1 ? sb.deriv(p.first->state(), vec::force) : runtime::DataHandle{};
     const runtime::DataHandle f2 = s2 ? sb.deriv(p.second->state(), vec::force) : runtime::DataHandle{};
@@ -61,7 +61,7 @@ void PenaltyContactForceField::emit_add_force(StepBuilder& sb) {
 void PenaltyContactForceField::emit_add_dforce(StepBuilder& sb, int dx, int df, StepFactor k_factor) {
     ModelPair& p = *pair_;
     const bool s1 = *p.first->simulated, s2 = *p.second->simulated;
-    const runtime::DataHandle blocks = sb.storage(StepBuilder::qualified(*this) + ".contacts", p.contacts);
+    const runtime::DataHandle blocks = sb.storage("collision.responses", *p.responses).sub(p.index, p.index + 1);
     const runtime::DataHandle x1 = sb.coord(p.first->state(), vec::position), x2 = sb.coord(p.second->state(), vec::position);
     runtime::DataHandle d1, d2, o1, o2;
     if (s1) {

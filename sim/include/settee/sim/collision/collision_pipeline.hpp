@@ -175,6 +175,7 @@ private:
     std::vector<CollisionModel*> models_;
     std::vector<std::vector<Aabb>> boxes_;  // per model: its box, then its elements' (a buffer each)
     std::vector<std::unique_ptr<ModelPair>> pairs_;
+    std::vector<ContactBlock> responses_;  // per pair, its response contacts (ModelPair::responses)
     std::uint64_t started_ = 0, ended_ = 0;
 };
 

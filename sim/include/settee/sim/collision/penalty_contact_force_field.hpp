@@ -4,7 +4,7 @@
 //
 // Its contacts are data, not structure: the narrow phase's tasks write them, block by block, into
 // the pair's buffer (ModelPair::blocks) at the end of each step, a task per pair keeps one per
-// contact id (ModelPair::contacts), and this force field's tasks read those in the next step. With, per contact, p1 and p2 the contact points at the current positions
+// contact id (ModelPair::responses), and this force field's tasks read those in the next step. With, per contact, p1 and p2 the contact points at the current positions
 // (the detection's barycentric weights), n the detection's unit normal (from 1 to 2),
 //   d   = contactDistance of the intersection + both models' contactDistance + the radii,
 //   ks  = k1 k2 / d   (the models' contactStiffness; k1 k2 when d = 0),
@@ -48,12 +48,17 @@ struct ModelPair {
     /// The contacts the response uses: of the blocks' contacts with one id, the one of smallest
     /// distance (the first of equals), kept in detection order, as SOFA's penalty contact keeps
     /// one contact per DetectionOutput id (per point of a triangle-point pair, per edge of the
-    /// larger model of a line-line pair, ...). One entry, written by the pair's filter task.
-    std::vector<ContactBlock> contacts = std::vector<ContactBlock>(1);
+    /// larger model of a line-line pair, ...). Entry `index` of the pipeline's buffer of every
+    /// pair's response contacts (one buffer, not one per pair: a step graph of thousands of
+    /// pairs then declares one buffer for them), written by the pair's filter task (brute force)
+    /// or DirectSAP's response task.
+    std::vector<ContactBlock>* responses = nullptr;
+    std::uint32_t index = 0;
     bool id_from_first = false;  ///< whose element a contact's id is (set by the pipeline)
     class PenaltyContactForceField* response = nullptr;  ///< in the scene while the pair touches
 
-    [[nodiscard]] std::size_t contact_count() const noexcept { return contacts.front().contacts.size(); }
+    [[nodiscard]] const std::vector<Contact>& response_contacts() const noexcept { return (*responses)[index].contacts; }
+    [[nodiscard]] std::size_t contact_count() const noexcept { return response_contacts().size(); }
 };
 
 class PenaltyContactForceField final : public ForceField {

@@ -97,11 +97,13 @@ def main() -> None:
        rigid ball    a Rigid3 frame carrying one sphere of radius 0.3
        spring cube   8 points on the springs of a hexahedron, colliding as spheres of radius 0.1
        FEM cube      5 corotational tetrahedra, their 12 surface triangles and 8 points
-     Each object has its own implicit solver; the walls are not simulated, so their contacts are
-     part of each object's solve, and contacts between objects are explicit forces before the
-     solves. The broad phase is DirectSAP: 101 collision models, 4.8 thousand pairs, of which a
-     sweep keeps the few that are near. usePointPoint is off (the corners of two cubes are not a
-     contact worth having). The turns come from the script's fixed seed.
+     Each object has its own implicit solver, slowed by Rayleigh damping (rayleighMass 1.5); the
+     walls are not simulated, so their contacts are part of each object's solve, and contacts
+     between objects are explicit forces before the solves. There is no friction: after 5 s most
+     objects rest, a few keep sliding or rocking. The broad phase is DirectSAP: 101 collision
+     models, 3856 model pairs, of which the sweep keeps those that are near. usePointPoint is
+     off (the corners of two cubes are not a contact worth having). The turns come from the
+     script's fixed seed.
      build/bin/settee run scenes/pile.scn --steps 600 --threads 2 -->
 ''')
     out.write('<Node name="root" dt="0.01" gravity="0 -9.81 0">\n')

@@ -88,6 +88,7 @@ void same_as_brute_force(const std::string& text, int steps) {
     for (const unsigned t : threads) {
         const auto exec = executor(scheduler::ExecutorKind::work_stealing, t);
         for (const std::string* text_of : {&brute, &sap}) {
+            if (kSlowBuild && text_of == &brute) continue;  // sanitizers: brute force only as the reference
             INFO((text_of == &sap ? "DirectSAP" : "BruteForceBroadPhase") << " on " << t << " workers");
             const Run r = run_scene(*text_of, *exec, steps);
             CHECK(r.hash == ref.hash);
@@ -169,14 +170,16 @@ TEST_CASE("the sweep tests boxes with NaN or infinite ends against all, as the d
     }
 }
 
-TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on falling_objects.scn", "[sim][collision][sap][determinism]") {
-    same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "falling_objects.scn"), kSlowBuild ? 40 : 150);
+TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on falling_objects.scn",
+          "[sim][collision][sap][determinism]") {
+    same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "falling_objects.scn"),
+                        kSlowBuild ? 40 : 150);
 }
 
 TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on the pile", "[sim][collision][sap][determinism]") {
-    // The first steps of the fall: the bottom layer reaches the floor (contacts with the walls
-    // and then between objects begin).
-    same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "pile.scn"), kSlowBuild ? 20 : 60);
+    // The bottom layer reaches the floor after about 35 steps (contacts with the walls begin,
+    // then between objects as the layers above land).
+    same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "pile.scn"), kSlowBuild ? 45 : 80);
 }
 
 TEST_CASE("scenes/pile.scn falls into its box and stays there, finite", "[sim][collision][sap][scenes]") {
@@ -189,7 +192,8 @@ TEST_CASE("scenes/pile.scn falls into its box and stays there, finite", "[sim][c
     const double inside = 3.0, tol = 0.1;
     std::vector<MechanicalObject<Vec3Types>*> states;
     for (BaseMechanicalState* b : collect<BaseMechanicalState>(scene.root()))
-        if (auto* s = dynamic_cast<MechanicalObject<Vec3Types>*>(b); s && s->node()->parent()->name() != "box") states.push_back(s);
+        if (auto* s = dynamic_cast<MechanicalObject<Vec3Types>*>(b); s && s->node()->parent()->name() != "box")
+            states.push_back(s);
     REQUIRE(states.size() == 64);
     double lowest = 1e9, widest = 0, fastest = 0;
     std::vector<std::vector<Vec3>> before;  // the positions 10 steps before the end

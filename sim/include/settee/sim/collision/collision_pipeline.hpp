@@ -36,7 +36,7 @@
 // pipeline's subtree (scene order) with every earlier one it can_collide_with() and that a test
 // joins, the later model first unless the test wants the other order (ordered_kinds). For two
 // models of one kind the later is therefore first; that decides whose elements contact ids are.
-// After the narrow phase a task per pair keeps one contact per id, the closest (ModelPair::contacts).
+// After the narrow phase a task per pair keeps one contact per id, the closest (ModelPair::responses).
 //
 // Where a pair's force field lives (SOFA's rule): with the other model non-simulated, in the
 // simulated model's node (its forces and stiffness then belong to that node's implicit solve);

@@ -56,7 +56,7 @@ struct Contact {
     double distance = 0;
     std::uint32_t element1 = 0, element2 = 0;
     /// SOFA's contact id: the element of one side (which, depends on the test) that a pair keeps
-    /// one contact for, the closest (see ModelPair::contacts).
+    /// one contact for, the closest (see ModelPair::responses).
     std::uint32_t id = 0;
 };
 

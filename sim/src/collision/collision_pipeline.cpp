@@ -460,26 +460,42 @@ std::size_t CollisionPipeline::contact_count() const noexcept {
     return n;
 }
 
+bool CollisionPipeline::pair_near(std::size_t k) const {
+    if (broad_->sweep()) {
+        const std::vector<std::uint32_t>& near = sweep_list_.front().near;  // sorted
+        return std::binary_search(near.begin(), near.end(), static_cast<std::uint32_t>(k));
+    }
+    return pairs_[k]->overlap.front().near;
+}
+
 bool CollisionPipeline::update_response(Scene& scene) {
     bool changed = false;
-    for (const auto& pp : pairs_) {
-        const bool touching = pp->contact_count() > 0;
-        if (touching == (pp->response != nullptr)) continue;
-        changed = true;
-        ++(touching ? started_ : ended_);
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        ModelPair& p = *pairs_[k];
+        const bool touching = p.contact_count() > 0;
+        if (touching != p.touching) ++(touching ? started_ : ended_);
+        p.touching = touching;
+        // Contacts imply near boxes (the narrow phase runs only on near pairs), so a kept force
+        // field is one whose pair touches or touched and is still near.
+        const bool keep = touching || (p.response != nullptr && pair_near(k));
+        if (keep != (p.response != nullptr)) changed = true;
     }
     if (!changed) return false;
-    // The structure must depend on which pairs touch, never on the order they began in (a
-    // force field's place among its node's objects is its order of accumulation): every
-    // response is taken out and those of the touching pairs put back in pair order.
-    for (const auto& pp : pairs_)
-        if (pp->response) {
-            scene.remove_object(*pp->response);
-            pp->response = nullptr;
+    // The structure must depend on which pairs keep a force field, never on the order they
+    // began in (a force field's place among its node's objects is its order of accumulation):
+    // every response is taken out and those of the kept pairs put back in pair order.
+    std::vector<bool> kept(pairs_.size());
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        ModelPair& p = *pairs_[k];
+        kept[k] = p.touching || (p.response != nullptr && pair_near(k));
+        if (p.response) {
+            scene.remove_object(*p.response);
+            p.response = nullptr;
         }
-    for (const auto& pp : pairs_) {
-        ModelPair& p = *pp;
-        if (p.contact_count() == 0) continue;
+    }
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        if (!kept[k]) continue;
+        ModelPair& p = *pairs_[k];
         CollisionModel& a = *p.first;
         CollisionModel& b = *p.second;
         Node& at = !*a.simulated ? *b.node() : !*b.simulated ? *a.node() : common_ancestor(*a.node(), *b.node());

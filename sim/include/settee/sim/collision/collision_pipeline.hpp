@@ -24,8 +24,17 @@
 //                (with DirectSAP: boxes -> one sweep -> a fixed number of narrow tasks over the
 //                 near pairs' blocks -> one response task; direct_sap.hpp)
 //   after a run: update_response(): a pair that started touching gets a
-//                PenaltyContactForceField in the scene, one that stopped loses it; if any did,
-//                Simulation rebuilds (recompiles) the step graph.
+//                PenaltyContactForceField in the scene, one whose boxes (grown by the alarm
+//                distance) no longer meet loses it; if any did, Simulation rebuilds
+//                (recompiles) the step graph.
+//
+// Why the force field outlives the contacts: pairs in resting or rolling contact touch and stop
+// touching from one step to the next while their boxes stay near (SOFA's torus chain: 75
+// recompiles in 100 steps when the force field followed the contacts; the 64-object pile: 156 in
+// 200). A force field with no contacts adds nothing, to forces or to stiffness, so keeping it
+// while the boxes are near changes no state (the sums gain +0 terms) and the structure follows
+// the slower-changing "touched and still near". contacts_started()/contacts_ended() count the
+// contacts themselves (a pair's first and last detection with contacts), as before.
 //
 // Detection runs at the end of a step, on the positions the next step starts from (SOFA detects
 // at the start of a step: the same positions, as nothing moves the states in between); a
@@ -126,13 +135,19 @@ public:
     /// Emits the detection tasks (boxes, broad, narrow) of every pair; the first call fixes the
     /// pairs and the boxes of the models that do not move.
     void emit_detection(StepBuilder& sb);
-    /// After a run of detection: when the set of touching pairs changed, puts in the scene the
-    /// force fields of the touching pairs, in pair order (so the structure depends on that set
-    /// only, not on the history), and returns true; otherwise leaves the scene and returns false.
+    /// After a run of detection: when the set of pairs that keep a force field changed (those
+    /// touching now, and those that had one and whose boxes are still near), puts in the scene
+    /// the force fields of that set, in pair order (so the structure depends on the set only,
+    /// not on the order pairs joined it), and returns true; otherwise leaves the scene and
+    /// returns false.
     bool update_response(Scene& scene);
 
     [[nodiscard]] const std::vector<std::unique_ptr<ModelPair>>& pairs() const noexcept { return pairs_; }
-    /// Contact force fields created and removed since the start.
+    /// Whether the last detection found the boxes of pairs()[k] near (grown by its alarm
+    /// distance: the broad phase's test).
+    [[nodiscard]] bool pair_near(std::size_t k) const;
+    /// Contacts started (a pair found touching after a detection that found it apart) and
+    /// ended since the start.
     [[nodiscard]] std::uint64_t contacts_started() const noexcept { return started_; }
     [[nodiscard]] std::uint64_t contacts_ended() const noexcept { return ended_; }
     /// Contacts found by the last detection, over all pairs.

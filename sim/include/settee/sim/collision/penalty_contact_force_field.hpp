@@ -55,7 +55,10 @@ struct ModelPair {
     std::vector<ContactBlock>* responses = nullptr;
     std::uint32_t index = 0;
     bool id_from_first = false;  ///< whose element a contact's id is (set by the pipeline)
-    class PenaltyContactForceField* response = nullptr;  ///< in the scene while the pair touches
+    /// In the scene from the detection that found the pair touching until the first one that
+    /// finds its boxes apart (CollisionPipeline::update_response).
+    class PenaltyContactForceField* response = nullptr;
+    bool touching = false;  ///< the last detection found contacts (counts starts and ends)
 
     [[nodiscard]] const std::vector<Contact>& response_contacts() const noexcept { return (*responses)[index].contacts; }
     [[nodiscard]] std::size_t contact_count() const noexcept { return response_contacts().size(); }

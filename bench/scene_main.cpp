@@ -2,7 +2,8 @@
 // every executor and graph strategy, against the same step as one plain serial loop.
 //
 //   settee-bench scene SCENE [--steps 20] [--graph-strategy fine,coarse,static,affinity]
-//                      [--block-size 256] [--threads 1,2] [--strategy ws,central,serial]
+//                      [--block-size 256] [--contacts explicit|groups] [--threads 1,2]
+//                      [--strategy ws,central,serial]
 //
 // A repetition restores the scene's initial positions and velocities (untimed) and runs
 // `steps` steps (timed). Rows:
@@ -15,7 +16,8 @@
 // Extras: `scene`, `steps`, `steps_per_s` (median repetition), `tasks_per_step` (tasks run per
 // step, each CG iteration's body counted), `graph_strategy`, `executor`; `vs_plain` (median /
 // the plain loop's), `speedup_vs_serial` (the serial executor's median with the same graph
-// strategy / this median). `tasks` = steps x tasks_per_step, so `median_ns_per_task` is the
+// strategy / this median), `recompiles_per_s` (the step graph's recompiles per second of the
+// median repetition) and `contacts`. `tasks` = steps x tasks_per_step, so `median_ns_per_task` is the
 // time per task run.
 #include "bench_common.hpp"
 
@@ -49,7 +51,12 @@ struct SceneOptions {
     unsigned steps = 20;
     std::size_t block_size = 256;
     std::vector<std::string> graph_strategies{"fine", "coarse", "static", "affinity"};
+    std::string contacts = "explicit";  // or "groups": sim::ContactSolve
 };
+
+sim::ContactSolve contact_solve(const std::string& name) {
+    return name == "groups" ? sim::ContactSolve::integration_groups : sim::ContactSolve::explicit_forces;
+}
 
 double median_of(std::vector<double> v) {
     if (v.empty()) return 0;
@@ -120,12 +127,15 @@ public:
         {
             LoadedScene ref(o_.scene);
             sim::Simulation simulation(*ref.scene, o_.block_size);
+            simulation.set_contact_solve(contact_solve(o_.contacts));
+            const std::uint64_t compiles_before = simulation.recompiles();
             auto exec = ctx_.make_executor(scheduler::ExecutorKind::serial, 1);
             for (unsigned i = 0; i < o_.steps; ++i) {
                 simulation.step(*exec, runtime::Strategy::fine);
                 tasks += tasks_of_last_step(simulation);
             }
             expected = ref.hash();
+            recompiles_ = simulation.recompiles() - compiles_before;
         }
         const std::uint64_t tasks_per_step = (tasks + o_.steps / 2) / o_.steps;
 
@@ -173,6 +183,7 @@ public:
                         const runtime::Strategy gs = runtime::parse_strategy(gname);
                         auto loaded = std::make_shared<LoadedScene>(o_.scene);
                         auto simulation = std::make_shared<sim::Simulation>(*loaded->scene, o_.block_size);
+                        simulation->set_contact_solve(contact_solve(o_.contacts));
                         simulation->step_graph().prepare(gs, exec->concurrency());
                         const std::string key =
                             cfg.kind == scheduler::ExecutorKind::serial ? "serial/" + gname : "";
@@ -208,11 +219,15 @@ private:
         c.record.extra["scene"] = scene;
         c.record.extra["steps"] = o_.steps;
         c.record.extra["tasks_per_step"] = tasks_per_step;
+        c.record.extra["contacts"] = o_.contacts;
         c.expected = expected;
         const unsigned steps = o_.steps;
-        c.annotate = [medians, key, versus, steps](Record& r) {
+        // Every repetition restores the same start, so it recompiles as the reference run did.
+        const std::uint64_t recompiles = recompiles_;
+        c.annotate = [medians, key, versus, steps, recompiles](Record& r) {
             const double median = median_of(r.timing.rep_ns);
             r.extra["steps_per_s"] = median > 0 ? std::round(steps / (median * 1e-9) * 10) / 10 : 0.0;
+            r.extra["recompiles_per_s"] = median > 0 ? std::round(recompiles / (median * 1e-9) * 10) / 10 : 0.0;
             if (!key.empty()) (*medians)[key] = median;
             if (medians->count("plain") && key != "plain")
                 r.extra["vs_plain"] = std::round(median / medians->at("plain") * 1000) / 1000;
@@ -224,6 +239,7 @@ private:
 
     BenchContext& ctx_;
     SceneOptions o_;
+    std::uint64_t recompiles_ = 0;  // in the reference run's steps
 };
 
 }  // namespace
@@ -239,6 +255,10 @@ void register_scene(CLI::App& app, BenchContext& ctx) {
         ->capture_default_str();
     sub->add_option("--graph-strategy", opts->graph_strategies, "Graph strategies: fine, coarse, static, affinity")
         ->delimiter(',')
+        ->capture_default_str();
+    sub->add_option("--contacts", opts->contacts,
+                    "Contacts between objects of different solvers: explicit (SOFA's) or groups (integration groups)")
+        ->check(CLI::IsMember({"explicit", "groups"}))
         ->capture_default_str();
     ctx.add_command(sub, [&ctx, opts] { SceneBench{ctx, *opts}.run(); });
 }

@@ -115,7 +115,11 @@ int run(const Common& c, std::uint64_t steps, double dt, unsigned threads, const
               << ")\n"
               << "  " << (stepping_s > 0 ? static_cast<double>(steps) / stepping_s : 0.0) << " steps/s, "
               << g.task_count() << " tasks and " << g.edge_count() << " edges per step, " << simulation.recompiles()
-              << " recompiles\n"
+              << " recompiles";
+    if (simulation.recompiles() > 0)
+        std::cout << " (" << simulation.recompile_seconds() * 1e3 << " ms, "
+                  << (stepping_s > 0 ? 100 * simulation.recompile_seconds() / stepping_s : 0.0) << "% of stepping)";
+    std::cout << '\n'
               << "  time: load + build " << build_s * 1e3 << " ms, stepping " << stepping_s * 1e3 << " ms\n"
               << "  simulated time " << simulation.time() << " s, state hash " << std::hex << simulation.state_hash()
               << std::dec << '\n';
@@ -138,7 +142,8 @@ int run(const Common& c, std::uint64_t steps, double dt, unsigned threads, const
         out << "{\"scene\":\"" << c.scene << "\",\"steps\":" << steps << ",\"threads\":" << exec->concurrency()
             << ",\"tasks_per_step\":" << g.task_count() << ",\"edges_per_step\":" << g.edge_count()
             << ",\"steps_per_s\":" << (stepping_s > 0 ? static_cast<double>(steps) / stepping_s : 0.0)
-            << ",\"last_step_wall_ns\":" << rs.wall_ns << ",\"recompiles\":" << simulation.recompiles() << "}\n";
+            << ",\"last_step_wall_ns\":" << rs.wall_ns << ",\"recompiles\":" << simulation.recompiles()
+            << ",\"recompile_s\":" << simulation.recompile_seconds() << "}\n";
         if (!out) throw std::runtime_error("cannot write " + stats);
         std::cout << "  statistics: " << stats << '\n';
     }

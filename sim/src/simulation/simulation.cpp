@@ -2,6 +2,7 @@
 #include "settee/sim/simulation/simulation.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <string>
@@ -179,6 +180,7 @@ Simulation::Simulation(Scene& scene, std::size_t block_size) : scene_(scene), bl
 }
 
 void Simulation::rebuild() {
+    const auto start = std::chrono::steady_clock::now();
     runtime::Graph g("step");
     StepBuilder sb(g, block_size_);
     IntegrationGroups groups;
@@ -194,7 +196,7 @@ void Simulation::rebuild() {
     if (pipeline_) pipeline_->emit_detection(sb);
     graph_ = g.compile();
     sb.bind(graph_);
-    ++compiles_;
+    if (compiles_++ > 0) recompile_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     detection_compiled_ = false;
 }
 

@@ -77,6 +77,8 @@ public:
     [[nodiscard]] std::uint64_t steps() const noexcept { return steps_; }
     /// Compiles after the first.
     [[nodiscard]] std::uint64_t recompiles() const noexcept { return compiles_ - 1; }
+    /// Wall time spent in those recompiles (emission, compile and binding; seconds).
+    [[nodiscard]] double recompile_seconds() const noexcept { return recompile_s_; }
     [[nodiscard]] runtime::CompiledGraph& step_graph() noexcept { return graph_; }
     [[nodiscard]] Scene& scene() noexcept { return scene_; }
     [[nodiscard]] StepParams& params() noexcept { return params_; }
@@ -106,6 +108,7 @@ private:
     double time_ = 0;
     std::uint64_t steps_ = 0;
     std::uint64_t compiles_ = 0;
+    double recompile_s_ = 0;
     ContactSolve contacts_ = ContactSolve::explicit_forces;
     std::size_t groups_ = 0;
 };

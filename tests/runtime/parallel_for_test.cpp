@@ -1,6 +1,7 @@
 // TaskContext::parallel_for: every index exactly once, in blocks fixed by the count alone;
 // several tasks fanning out at once on pools down to one worker; the first exception reaches
 // run(); traced runs show the blocks.
+#include <chrono>
 #include <catch2/catch.hpp>
 
 #include <atomic>
@@ -133,12 +134,22 @@ TEST_CASE("the blocks of a parallel_for run at the same time on a pool", "[concu
         });
     });
     CompiledGraph c = g.compile();
+    // One run may see no overlap when the machine is loaded (a ThreadSanitizer run beside a CPU
+    // hog once ran every block of every configuration on one thread): runs repeat until some
+    // run on a pool overlaps two blocks, or 20 s have passed.
     bool overlapped = false;
-    for (const ExecutorConfig& cfg : few_executor_configs()) {
-        auto exec = cfg.make();
-        c.run(*exec);
-        if (exec->concurrency() > 1 && most.exchange(0) > 1) overlapped = true;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
+    int runs = 0;
+    while (!overlapped && (runs == 0 || std::chrono::steady_clock::now() < deadline)) {
+        for (const ExecutorConfig& cfg : few_executor_configs()) {
+            auto exec = cfg.make();
+            c.run(*exec);
+            ++runs;
+            if (exec->concurrency() > 1 && most.exchange(0) > 1) overlapped = true;
+            most.store(0);
+        }
     }
+    INFO("runs: " << runs);
     CHECK(overlapped);
 }
 

@@ -29,8 +29,17 @@ using settee::sim::test::executor;
 
 namespace {
 
-#if defined(__SANITIZE_THREAD__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
+// ThreadSanitizer, the perturbation build and AddressSanitizer (clang's, -O1) run the pile many
+// times slower than the release build: its comparison with brute force took over the tests'
+// 120 s timeout under AddressSanitizer beside a CPU hog. There the runs are shorter.
+#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
 constexpr bool kSlowBuild = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+constexpr bool kSlowBuild = true;
+#else
+constexpr bool kSlowBuild = false;
+#endif
 #else
 constexpr bool kSlowBuild = false;
 #endif
@@ -220,7 +229,7 @@ TEST_CASE("scenes/pile.scn falls into its box and stays there, finite", "[sim][c
     }
     CHECK(lowest > -tol);
     CHECK(widest < inside + tol);
-    CHECK(sim.collision()->contact_count() > 64);  // every object rests on something
+    CHECK(sim.collision()->contact_count() > 64);  // more contacts than objects (not a per-object check)
     // No energy from nowhere: nothing faster than a fall from the top layer (y = 4.9, the
     // highest point 5.4) to the floor, sqrt(2 g 5.4) = 10.3 m/s.
     CHECK(fastest < 10.3);

@@ -154,43 +154,44 @@ TEST_CASE("an integration group conserves momentum and dissipates a stiff contac
 
 TEST_CASE("touching pairs merge transitively, and the group's bits do not depend on executor or strategy",
           "[sim][collision][groups][determinism]") {
-    // Four balls in a row, all approaching the middle: a-b and c-d touch first, then b-c, which
-    // joins the two groups into one of four solvers.
-    Scene scene = build("<Node name=\"root\" dt=\"0.005\" gravity=\"0 -1 0\">" + kPipeline + ball("a", 0, 1, 1, 500) +
-                        ball("b", 1.12, 0.2, 1, 500) + ball("c", 2.3, -0.2, 1, 500) + ball("d", 3.42, -1, 1, 500) +
-                        "</Node>");
+    // Five balls in scene order a, b, c, d, e along x: a-b and c-d touch from the start (two
+    // groups of two) and move towards e, in the middle, which both reach at the same time. The
+    // pairs in order (b,a), (d,c), (e,b), (e,c) then merge {a, b} with e and that group with
+    // {c, d}: two groups of several solvers joined into one of five.
+    Scene scene = build("<Node name=\"root\" dt=\"0.005\" gravity=\"0 -1 0\">" + kPipeline + ball("a", 0, 0.5, 1, 500) +
+                        ball("b", 1.12, 0.5, 1, 500) + ball("c", 4.6, -0.5, 1, 500) + ball("d", 5.72, -0.5, 1, 500) +
+                        ball("e", 2.86, 0, 1, 500) + "</Node>");
+    const std::vector<std::string> names{"a", "b", "c", "d", "e"};
     std::vector<std::pair<Vec3, Vec3>> start;
-    for (const char* n : {"a", "b", "c", "d"})
-        start.emplace_back(state_at(scene, n).position->at(0), state_at(scene, n).velocity->at(0));
+    for (const std::string& n : names) start.emplace_back(state_at(scene, n).position->at(0), state_at(scene, n).velocity->at(0));
     Simulation sim(scene);
     sim.set_contact_solve(ContactSolve::integration_groups);
     const auto reset = [&] {
-        int i = 0;
-        for (const char* n : {"a", "b", "c", "d"}) {
-            state_at(scene, n).coord(vec::position)[0] = start[i].first;
-            state_at(scene, n).deriv(vec::velocity)[0] = start[i].second;
-            ++i;
+        for (std::size_t i = 0; i < names.size(); ++i) {
+            state_at(scene, names[i]).coord(vec::position)[0] = start[i].first;
+            state_at(scene, names[i]).deriv(vec::velocity)[0] = start[i].second;
         }
     };
-    const int steps = 80;
-    std::size_t largest = 0;
+    const int steps = 250;
+    bool two_groups = false, one_of_five = false;
     const auto hash_after = [&](scheduler::Executor& exec, runtime::Strategy gs, bool watch) {
         reset();
         for (int i = 0; i < steps; ++i) {
             sim.step(exec, gs);
-            if (watch) {
-                // One group holding all four solvers: its scope's roots are counted in the step's
-                // groups, one group at a time.
-                std::size_t touching = 0;
-                for (const auto& p : sim.collision()->pairs()) touching += p->response ? 1 : 0;
-                if (touching == 3 && sim.integration_groups() == 1) largest = 4;
-            }
+            if (!watch) continue;
+            // Which solvers a group holds follows from the pairs with a force field: with a-b
+            // and c-d only, two groups; with e's two pairs too and one group, all five.
+            std::size_t with_field = 0;
+            for (const auto& p : sim.collision()->pairs()) with_field += p->response ? 1 : 0;
+            if (with_field == 2 && sim.integration_groups() == 2) two_groups = true;
+            if (with_field == 4 && sim.integration_groups() == 1) one_of_five = true;
         }
         return sim.state_hash();
     };
     const auto serial = executor(scheduler::ExecutorKind::serial, 1);
     const std::uint64_t reference = hash_after(*serial, runtime::Strategy::fine, true);
-    CHECK(largest == 4);
+    CHECK(two_groups);
+    CHECK(one_of_five);
     std::vector<unsigned> threads{1, 2, 4};
     if (kSlowBuild) threads = {2};
     for (const auto s : {scheduler::ExecutorKind::work_stealing, scheduler::ExecutorKind::central_queue})

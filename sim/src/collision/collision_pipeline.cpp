@@ -468,7 +468,7 @@ bool CollisionPipeline::pair_near(std::size_t k) const {
     return pairs_[k]->overlap.front().near;
 }
 
-bool CollisionPipeline::update_response(Scene& scene) {
+bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
     bool changed = false;
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         ModelPair& p = *pairs_[k];
@@ -477,7 +477,7 @@ bool CollisionPipeline::update_response(Scene& scene) {
         p.touching = touching;
         // Contacts imply near boxes (the narrow phase runs only on near pairs), so a kept force
         // field is one whose pair touches or touched and is still near.
-        const bool keep = touching || (p.response != nullptr && pair_near(k));
+        const bool keep = touching || (!fresh && p.response != nullptr && pair_near(k));
         if (keep != (p.response != nullptr)) changed = true;
     }
     if (!changed) return false;
@@ -487,7 +487,7 @@ bool CollisionPipeline::update_response(Scene& scene) {
     std::vector<bool> kept(pairs_.size());
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         ModelPair& p = *pairs_[k];
-        kept[k] = p.touching || (p.response != nullptr && pair_near(k));
+        kept[k] = p.touching || (!fresh && p.response != nullptr && pair_near(k));
         if (p.response) {
             scene.remove_object(*p.response);
             p.response = nullptr;

@@ -25,7 +25,7 @@ void SweepAndPrune::find_pairs(std::span<const Aabb> boxes, double margin, std::
     for (std::uint32_t i = 0; i < boxes.size(); ++i) (finite(boxes[i]) ? order_ : loose_).push_back(i);
 
     // The axis along which the centres spread most: the sweep keeps fewest pairs there. Empty
-    // boxes (min > max, models without elements) take part with their huge centre, which only
+    // boxes (min > max, models without elements) take part with a centre at 0, which only
     // costs candidates, never pairs. Ties go to the lower axis.
     std::array<double, 3> mean{0, 0, 0}, var{0, 0, 0};
     for (const std::uint32_t i : order_)

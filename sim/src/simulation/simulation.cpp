@@ -51,7 +51,8 @@ void solver_nodes(Node& node, std::vector<Node*>& out) {
     for (Node* c : node.children()) solver_nodes(*c, out);
 }
 
-/// The integration groups of the touching pairs: solver nodes joined by a contact force field
+/// The integration groups of the pairs with a force field (touching, or touched and still near:
+/// CollisionPipeline::update_response): solver nodes joined by a contact force field
 /// outside every solver's subtree, both solvers implicit (one implicit solve can integrate
 /// both), merged transitively (union-find, each set named by its first node in visiting order).
 /// Every solver node without a partner is a group of one (not listed).
@@ -203,7 +204,14 @@ void Simulation::rebuild() {
 void Simulation::set_contact_solve(ContactSolve mode) {
     if (mode == contacts_) return;
     contacts_ = mode;
+    // Before the first step this only replaces the initial graph: not a recompile.
+    const std::uint64_t compiles = compiles_;
+    const double seconds = recompile_s_;
     rebuild();
+    if (steps_ == 0) {
+        compiles_ = compiles;
+        recompile_s_ = seconds;
+    }
 }
 
 void Simulation::detect(scheduler::Executor& exec, const runtime::RunOptions& options) {
@@ -216,7 +224,7 @@ void Simulation::detect(scheduler::Executor& exec, const runtime::RunOptions& op
         detection_compiled_ = true;
     }
     detection_.run(exec, options);
-    if (pipeline_->update_response(scene_)) rebuild();
+    if (pipeline_->update_response(scene_, true)) rebuild();
 }
 
 void Simulation::step(scheduler::Executor& exec, runtime::Strategy strategy) {

@@ -109,7 +109,9 @@ void StaticSolver::emit_solve(StepBuilder& sb, const SolveScope& scope) {
                 ++s.iterations;
                 s.cg_iterations += cg->iterations;
                 const double r2 = ff.value(), d2 = dd.value(), u2 = uu.value();
-                const double previous2 = s.iterations == 1 ? r2 : s.residual * s.residual;
+                // SOFA keeps the previous squared norm; a square of its root may round above it.
+                const double previous2 = s.iterations == 1 ? r2 : s.residual2;
+                s.residual2 = r2;
                 if (s.iterations == 1) s.residual0 = std::sqrt(r2);
                 s.residual = std::sqrt(r2);
                 s.correction = std::sqrt(d2);

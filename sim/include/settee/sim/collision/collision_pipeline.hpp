@@ -34,7 +34,12 @@
 // 200). A force field with no contacts adds nothing, to forces or to stiffness, so keeping it
 // while the boxes are near changes no state (the sums gain +0 terms) and the structure follows
 // the slower-changing "touched and still near". contacts_started()/contacts_ended() count the
-// contacts themselves (a pair's first and last detection with contacts), as before.
+// contacts themselves (a pair's first and last detection with contacts), as before. That holds
+// for explicit forces and for a solve's own contacts; integration groups (simulation.hpp) are
+// formed from the kept force fields, so a group lasts while its pair's boxes are near, and a
+// group's joint CG differs from two separate ones within the CG's tolerance. After a state set
+// from outside (and at the first step), only touching pairs keep one: a restart from a saved
+// state gets the structure of that state, whatever the run did before.
 //
 // Detection runs at the end of a step, on the positions the next step starts from (SOFA detects
 // at the start of a step: the same positions, as nothing moves the states in between); a
@@ -139,8 +144,10 @@ public:
     /// touching now, and those that had one and whose boxes are still near), puts in the scene
     /// the force fields of that set, in pair order (so the structure depends on the set only,
     /// not on the order pairs joined it), and returns true; otherwise leaves the scene and
-    /// returns false.
-    bool update_response(Scene& scene);
+    /// returns false. `fresh`: the state did not come from the previous step (the first step,
+    /// or a state set from outside): only touching pairs keep one, so the structure is a
+    /// function of that state alone, not of an earlier trajectory.
+    bool update_response(Scene& scene, bool fresh = false);
 
     [[nodiscard]] const std::vector<std::unique_ptr<ModelPair>>& pairs() const noexcept { return pairs_; }
     /// Whether the last detection found the boxes of pairs()[k] near (grown by its alarm

@@ -14,10 +14,11 @@
 //   near pairs in pair order, split into blocks of the first model's elements) -> narrow (a
 //   fixed number of tasks; task s takes the list's entries s, s + W, s + 2W, ... and writes its
 //   own results) -> response (one task: per near pair, in pair order, the closest contact per
-//   id from its blocks, in block order; clears the pairs that were near the step before).
+//   id from its blocks, in block order; clears the pairs that had contacts the step before).
 // So the tasks a step no longer grow with the pairs, and the compiled graph does not change
-// when pairs come near or part: the list is data, only the touching pairs (their force fields)
-// are structure, as with brute force.
+// when pairs come near or part: the list is data, only the pairs' force fields are structure
+// (touching pairs, kept while their boxes stay near: collision_pipeline.hpp), as with brute
+// force.
 //
 // Same result as brute force, bit for bit: the pairs, their order (scene order, fixed at the
 // first emission), which model is first, and the box test a pair must pass (Aabb::near with

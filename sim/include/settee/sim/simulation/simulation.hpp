@@ -25,7 +25,8 @@
 // pair, both with an EulerImplicitSolver, transitively, are solved as one implicit system by
 // the solver of the group's first node in visiting order (its Rayleigh factors and CG settings
 // for all), the joining contact force fields inside it (their stiffness in the CG's products).
-// Groups change only when the set of touching pairs does, which rebuilds the graph anyway.
+// Groups follow the pairs that have a force field (touching, or touched and still near:
+// collision_pipeline.hpp), and change only when that set does, which rebuilds the graph anyway.
 //
 //   Simulation sim(scene);
 //   for (int i = 0; i < 100; ++i) sim.step(executor);

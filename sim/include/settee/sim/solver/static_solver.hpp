@@ -56,12 +56,13 @@ public:
     struct NewtonState {
         unsigned iterations = 0;         ///< solves run (0 when the step started at equilibrium)
         double residual0 = 0;            ///< |R| after the first solve (SOFA's R0)
+        double residual2 = 0;            ///< |R|^2 of the last check, kept squared for the growth test
         double residual = 0;             ///< the last |R| computed (the step's first before a solve)
         double correction = 0;           ///< |dx| of the last solve
         double displacement = 0;         ///< |U|, U the sum of the step's corrections
         unsigned cg_iterations = 0;      ///< CG iterations, summed over the step
         bool converged = false;          ///< a residual or correction stop was met
-        bool diverged = false;           ///< stopped on NaN, on U = 0 or because the residual grew
+        bool diverged = false;           ///< stopped on NaN, on |U| below machine epsilon or because the residual grew
         bool stopped = false;            ///< converged or diverged: no more solves this step
     };
 

@@ -33,30 +33,16 @@ using namespace settee::sim;
 using settee::sim::test::executor;
 using settee::sim::test::build;
 using settee::sim::test::error_of;
+using settee::sim::test::kAsanBuild;
+using settee::sim::test::kSlowBuild;
 
 namespace {
-
-#if defined(__SANITIZE_THREAD__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
-constexpr bool kSlowBuild = true;
-#else
-constexpr bool kSlowBuild = false;
-#endif
 
 // AddressSanitizer (clang's, -O1) runs chainAll about 16x slower than the release build: 30
 // steps of its reference test took 85 s on a quiet machine, against 17 s for 100 steps in the
 // release build beside another job, and the tests' timeout is 120 s. There the reference test
-// follows SOFA for 8 steps (contacts from step 1) and the determinism test is left out.
-#if defined(__SANITIZE_ADDRESS__)
-constexpr bool kAsanBuild = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-constexpr bool kAsanBuild = true;
-#else
-constexpr bool kAsanBuild = false;
-#endif
-#else
-constexpr bool kAsanBuild = false;
-#endif
+// follows SOFA for 8 steps (contacts from step 1) and the determinism test is left out
+// (kAsanBuild).
 
 MechanicalObject<Vec3Types>& state_at(Scene& s, const std::string& node) {
     return *s.root().child(node)->find<MechanicalObject<Vec3Types>>();

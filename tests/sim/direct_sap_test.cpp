@@ -32,17 +32,7 @@ namespace {
 // ThreadSanitizer, the perturbation build and AddressSanitizer (clang's, -O1) run the pile many
 // times slower than the release build: its comparison with brute force took over the tests'
 // 120 s timeout under AddressSanitizer beside a CPU hog. There the runs are shorter.
-#if defined(__SANITIZE_THREAD__) || defined(__SANITIZE_ADDRESS__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
-constexpr bool kSlowBuild = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-constexpr bool kSlowBuild = true;
-#else
-constexpr bool kSlowBuild = false;
-#endif
-#else
-constexpr bool kSlowBuild = false;
-#endif
+constexpr bool kSlowBuild = test::kSlowBuild || test::kAsanBuild;
 
 std::vector<SweepAndPrune::Pair> double_loop(const std::vector<Aabb>& boxes, double margin) {
     std::vector<SweepAndPrune::Pair> out;

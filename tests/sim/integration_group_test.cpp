@@ -24,14 +24,10 @@ using namespace settee;
 using namespace settee::sim;
 using settee::sim::test::build;
 using settee::sim::test::executor;
+using settee::sim::test::kSlowBuild;
 
 namespace {
 
-#if defined(__SANITIZE_THREAD__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
-constexpr bool kSlowBuild = true;
-#else
-constexpr bool kSlowBuild = false;
-#endif
 
 const std::string kPipeline =
     "<CollisionPipeline/><BruteForceBroadPhase/><BVHNarrowPhase/>"

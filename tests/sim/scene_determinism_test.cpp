@@ -27,14 +27,10 @@
 using namespace settee;
 using namespace settee::sim;
 using settee::sim::test::executor;
+using settee::sim::test::kSlowBuild;
 
 namespace {
 
-#if defined(__SANITIZE_THREAD__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
-constexpr bool kSlowBuild = true;  // ThreadSanitizer and the perturbation build: ~10x slower
-#else
-constexpr bool kSlowBuild = false;
-#endif
 
 /// A scene of scenes/ and a way back to its initial positions and velocities, so that one
 /// compiled simulation serves every configuration.

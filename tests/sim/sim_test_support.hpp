@@ -17,6 +17,26 @@
 
 namespace settee::sim::test {
 
+/// ThreadSanitizer and the perturbation build run the scenes about 10x slower than release.
+#if defined(__SANITIZE_THREAD__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
+inline constexpr bool kSlowBuild = true;
+#else
+inline constexpr bool kSlowBuild = false;
+#endif
+
+/// AddressSanitizer (clang's, -O1): slower still on the collision scenes (chainAll about 16x).
+#if defined(__SANITIZE_ADDRESS__)
+inline constexpr bool kAsanBuild = true;
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+inline constexpr bool kAsanBuild = true;
+#else
+inline constexpr bool kAsanBuild = false;
+#endif
+#else
+inline constexpr bool kAsanBuild = false;
+#endif
+
 /// The scene an inline `.scn` text describes (errors name "t.scn").
 inline Scene build(const std::string& text) {
     return io::build_scene(io::read_scene_string(text, "t.scn"), default_factory());

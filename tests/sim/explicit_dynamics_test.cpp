@@ -2,8 +2,10 @@
 // fixed points; and the same bits for every executor and strategy.
 #include <catch2/catch.hpp>
 
+#include <array>
 #include <cmath>
 #include <numbers>
+#include <span>
 #include <string>
 
 #include "settee/runtime/strategy.hpp"
@@ -23,12 +25,11 @@ using settee::sim::test::build;
 
 namespace {
 
-#if defined(__SANITIZE_THREAD__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
-/// ThreadSanitizer and the perturbation build are ~10x slower: fewer thread counts there.
-constexpr unsigned kThreadCounts[] = {2u, 4u};
-#else
-constexpr unsigned kThreadCounts[] = {1u, 2u, 4u, 8u};
-#endif
+/// The sanitizer and perturbation builds are ~10x slower: fewer thread counts there.
+constexpr std::array<unsigned, 4> kAllThreadCounts{1u, 2u, 4u, 8u};
+constexpr std::array<unsigned, 2> kFewThreadCounts{2u, 4u};
+constexpr std::span<const unsigned> kThreadCounts =
+    settee::sim::test::kSanitizedBuild ? std::span<const unsigned>(kFewThreadCounts) : std::span<const unsigned>(kAllThreadCounts);
 
 MechanicalObject<Vec3Types>& state(Scene& s, const char* name) {
     return dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().object(name));

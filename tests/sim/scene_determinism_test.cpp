@@ -27,7 +27,7 @@
 using namespace settee;
 using namespace settee::sim;
 using settee::sim::test::executor;
-using settee::sim::test::kSlowBuild;
+using settee::sim::test::kSanitizedBuild;
 
 namespace {
 
@@ -74,7 +74,7 @@ void same_bits_everywhere(const std::string& file, int steps, std::size_t block_
     const std::uint64_t reference = hash_after(*serial, runtime::Strategy::fine);
     REQUIRE(reference != initial);  // the scene moved
     std::vector<unsigned> threads{1, 2, 4, 8};
-    if (kSlowBuild) threads = {2};  // sanitizers: the races show with two workers already
+    if (kSanitizedBuild) threads = {2};  // the races show with two workers already
     for (const auto s : {scheduler::ExecutorKind::serial, scheduler::ExecutorKind::work_stealing,
                          scheduler::ExecutorKind::work_stealing_locality, scheduler::ExecutorKind::central_queue})
         for (const unsigned t : threads) {

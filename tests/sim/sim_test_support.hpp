@@ -33,6 +33,12 @@ inline constexpr bool kAsanBuild = true;
 #else
 inline constexpr bool kAsanBuild = false;
 #endif
+
+/// Any sanitizer or the perturbation build: the "same bits on every executor" tests run fewer
+/// worker counts there. ThreadSanitizer and the perturbed protocols show their races with two
+/// workers already, and what AddressSanitizer checks does not depend on the worker count; the
+/// release build runs every count.
+inline constexpr bool kSanitizedBuild = kSlowBuild || kAsanBuild;
 #else
 inline constexpr bool kAsanBuild = false;
 #endif

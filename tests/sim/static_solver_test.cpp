@@ -99,9 +99,19 @@ std::pair<double, StaticSolver::NewtonState> cantilever(const std::string& metho
     return {tip / expected, s.root().find<StaticSolver>()->last_newton()};
 }
 
+/// The cantilever's 2304 tetrahedra solved to 1e-6 are an accuracy check: the sanitizer builds
+/// (20-45 s each there beside load) skip it, and check the same Newton and CG code on the
+/// smaller beams of this file.
+bool skip_accuracy_run() {
+    if (!test::kSanitizedBuild) return false;
+    WARN("skipped in the sanitizer and perturbation builds: an accuracy check, run by the release build");
+    return true;
+}
+
 }  // namespace
 
 TEST_CASE("StaticSolver: cantilever tip deflection within 5% of Euler-Bernoulli, small", "[sim][solver][static][fem]") {
+    if (skip_accuracy_run()) return;
     const auto [ratio, newton] = cantilever("small", 1);
     INFO("tip / Euler-Bernoulli " << ratio << ", CG iterations " << newton.cg_iterations);
     CHECK(std::abs(ratio - 1) <= 0.05);
@@ -110,6 +120,7 @@ TEST_CASE("StaticSolver: cantilever tip deflection within 5% of Euler-Bernoulli,
 }
 
 TEST_CASE("StaticSolver: cantilever tip deflection within 5% of Euler-Bernoulli, large", "[sim][solver][static][fem]") {
+    if (skip_accuracy_run()) return;
     const auto [ratio, newton] = cantilever("large", 2);
     INFO("tip / Euler-Bernoulli " << ratio << ", CG iterations " << newton.cg_iterations);
     CHECK(std::abs(ratio - 1) <= 0.05);
@@ -140,7 +151,10 @@ TEST_CASE("StaticSolver: a loaded beam ends where a long damped implicit run end
     // rho g A L^4 / (8 E I) with these numbers is a tip sag of ~0.2 = 10% of L: the large
     // method's rotations matter, so Newton needs several iterations.
     const std::string cg = "<CGLinearSolver iterations=\"500\" tolerance=\"1e-12\" threshold=\"1e-300\"/>";
-    for (const std::string method : {"large", "small"}) {
+    // The sanitizer builds take the large method only (its rotations make the longer Newton run).
+    const std::vector<std::string> methods =
+        test::kSanitizedBuild ? std::vector<std::string>{"large"} : std::vector<std::string>{"large", "small"};
+    for (const std::string& method : methods) {
         INFO(method);
         Scene st = test::build(hanging_beam("<StaticSolver newton_iterations=\"30\" "
                                             "relative_correction_tolerance_threshold=\"1e-9\" "
@@ -381,11 +395,9 @@ TEST_CASE("StaticSolver and DiagonalMass: the same bits on every executor and st
         return sim.state_hash();
     };
     const std::uint64_t reference = hash(scheduler::ExecutorKind::serial, 1, runtime::Strategy::fine);
-#if defined(__SANITIZE_THREAD__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
-    constexpr unsigned thread_counts[] = {2u, 4u};  // ~10x slower builds: two counts show the races
-#else
-    constexpr unsigned thread_counts[] = {1u, 2u, 4u, 8u};
-#endif
+    // Sanitizers and perturbation: two counts show the races (kSanitizedBuild).
+    const std::vector<unsigned> thread_counts =
+        test::kSanitizedBuild ? std::vector<unsigned>{2u, 4u} : std::vector<unsigned>{1u, 2u, 4u, 8u};
     for (const unsigned t : thread_counts)
         for (const auto gs : {runtime::Strategy::fine, runtime::Strategy::coarse, runtime::Strategy::static_partition,
                               runtime::Strategy::affinity}) {

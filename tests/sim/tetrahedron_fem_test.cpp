@@ -138,11 +138,9 @@ std::uint64_t run(const std::string& text, std::size_t block, scheduler::Executo
 }  // namespace
 
 TEST_CASE("FEM: the same bits on every executor and strategy", "[sim][fem][determinism]") {
-#if defined(__SANITIZE_THREAD__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
-    constexpr unsigned thread_counts[] = {2u, 4u};
-#else
-    constexpr unsigned thread_counts[] = {1u, 2u, 4u, 8u};
-#endif
+    // Sanitizers and perturbation: two counts show the races (kSanitizedBuild).
+    const std::vector<unsigned> thread_counts =
+        test::kSanitizedBuild ? std::vector<unsigned>{2u, 4u} : std::vector<unsigned>{1u, 2u, 4u, 8u};
     for (const std::string method : {"large", "polar", "small"}) {
         INFO(method);
         const std::string text = hanging_bar(method);  // 81 points, 192 tetrahedra: 2 and 3 blocks of 64

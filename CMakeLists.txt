@@ -37,6 +37,7 @@ endif()
 list(APPEND CMAKE_MODULE_PATH "${PROJECT_SOURCE_DIR}/cmake")
 include(GNUInstallDirs)
 include(settee_target_options)  # settee_target_defaults(<target>)
+include(settee_unity)           # settee_unity_sources(<target>), SETTEE_UNITY_BUILD
 
 # Programs land in one place (build/bin/settee-bench, build/bin/<tests>) whatever folder they are
 # defined in. Only when top level: an embedder decides where its own binaries go.

@@ -19,6 +19,7 @@ add_library(settee_sim STATIC ${settee_sim_sources})
 add_library(settee::sim ALIAS settee_sim)
 set_target_properties(settee_sim PROPERTIES EXPORT_NAME sim)
 settee_target_defaults(settee_sim)
+settee_unity_sources(settee_sim)
 target_include_directories(settee_sim
     PUBLIC
         $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -4,6 +4,7 @@ file(GLOB settee_runtime_test_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_
 add_executable(settee-runtime-tests allocation_counter.cpp ${settee_runtime_test_sources})
 if(COMMAND settee_target_defaults)
     settee_target_defaults(settee-runtime-tests)
+    settee_unity_sources(settee-runtime-tests)
 endif()
 target_link_libraries(settee-runtime-tests PRIVATE settee::runtime settee_catch_main)
 find_package(nlohmann_json 3 QUIET)

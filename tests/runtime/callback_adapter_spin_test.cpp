@@ -30,7 +30,7 @@ using settee::scheduler::ExecutorKind;
 namespace {
 
 /// True on the engine's thread while it is inside an enqueue callback.
-thread_local bool tl_in_enqueue = false;
+thread_local bool tl_in_spin_enqueue = false;
 
 /// What one group of spinning tasks saw. Written by the tasks, read by the engine thread after
 /// finish() (which orders the tasks' writes before its return).
@@ -55,7 +55,7 @@ struct SpinGroup {
     }
 
     void arrive_and_wait() noexcept {
-        if (tl_in_enqueue) stats->ran_in_enqueue.fetch_add(1);
+        if (tl_in_spin_enqueue) stats->ran_in_enqueue.fetch_add(1);
         const int now = stats->running.fetch_add(1) + 1;
         int seen = stats->max_running.load();
         while (now > seen && !stats->max_running.compare_exchange_weak(seen, now)) {
@@ -105,9 +105,9 @@ struct RangeEngine {
     void* user_context = nullptr;
 
     void* call_enqueue(TaskFn fn, int n, int min_range, void* ctx) {
-        tl_in_enqueue = true;
+        tl_in_spin_enqueue = true;
         void* h = enqueue(fn, n, min_range, ctx, user_context);
-        tl_in_enqueue = false;
+        tl_in_spin_enqueue = false;
         return h;
     }
 
@@ -175,9 +175,9 @@ struct TaskEngine {
                 tasks.push_back({&group, &items, slice_begin(items.size(), k, t), slice_begin(items.size(), k, t + 1)});
             std::vector<void*> handles;
             for (SpinTask& t : tasks) {
-                tl_in_enqueue = true;
+                tl_in_spin_enqueue = true;
                 handles.push_back(enqueue(&task, &t, user_context));
-                tl_in_enqueue = false;
+                tl_in_spin_enqueue = false;
             }
             for (void* h : handles)
                 if (h != nullptr) finish(h, user_context);
@@ -193,7 +193,7 @@ std::string describe_stats(settee::scheduler::Executor& exec) {
     return os.str();
 }
 
-enum class Shape { ranges, tasks };
+enum class EngineShape { ranges, tasks };
 
 struct RunResult {
     int gave_up = 0, ran_in_enqueue = 0, max_running = 0, wrong_items = 0;
@@ -203,7 +203,7 @@ struct RunResult {
 /// fresh adapter; counts the items not visited exactly once per pass. Unless `expect_give_up`,
 /// stops after the first frame in which a task gave up (one is enough to fail, and each costs
 /// the patience).
-RunResult run_engine(settee::scheduler::Executor& exec, Shape shape, int k, int frames,
+RunResult run_engine(settee::scheduler::Executor& exec, EngineShape shape, int k, int frames,
                      std::chrono::milliseconds patience, bool expect_give_up = false, int item_count = 997) {
     GroupStats stats;
     SpinGroup group;
@@ -211,7 +211,7 @@ RunResult run_engine(settee::scheduler::Executor& exec, Shape shape, int k, int 
     group.stats = &stats;
     Items items(item_count);
     RunResult r;
-    if (shape == Shape::ranges) {
+    if (shape == EngineShape::ranges) {
         CallbackAdapter adapter(exec);
         RangeEngine engine;
         engine.enqueue = &CallbackAdapter::enqueue_callback;
@@ -239,14 +239,14 @@ RunResult run_engine(settee::scheduler::Executor& exec, Shape shape, int k, int 
     return r;
 }
 
-const char* shape_name(Shape s) { return s == Shape::ranges ? "ranges" : "tasks"; }
+const char* shape_name(EngineShape s) { return s == EngineShape::ranges ? "ranges" : "tasks"; }
 
 }  // namespace
 
 TEST_CASE("spinning engine tasks run at the same time through both adapter shapes", "[concurrency][adapter]") {
     for (const ExecutorKind s : {ExecutorKind::work_stealing, ExecutorKind::work_stealing_locality, ExecutorKind::central_queue})
         for (const unsigned threads : {2u, 4u, 8u})
-            for (const Shape shape : {Shape::ranges, Shape::tasks}) {
+            for (const EngineShape shape : {EngineShape::ranges, EngineShape::tasks}) {
                 const ExecutorConfig cfg{s, threads};
                 auto exec = cfg.make();
                 const int k = static_cast<int>(exec->concurrency());  // the largest group it can serve
@@ -265,7 +265,7 @@ TEST_CASE("a spinning engine stepped from inside a pool job", "[concurrency][ada
     // while it finishes, so groups as large as the concurrency still fit.
     for (const ExecutorKind s : {ExecutorKind::work_stealing, ExecutorKind::work_stealing_locality, ExecutorKind::central_queue})
         for (const unsigned threads : {2u, 4u, 8u})
-            for (const Shape shape : {Shape::ranges, Shape::tasks}) {
+            for (const EngineShape shape : {EngineShape::ranges, EngineShape::tasks}) {
                 const ExecutorConfig cfg{s, threads};
                 auto exec = cfg.make();
                 const int k = static_cast<int>(exec->concurrency());
@@ -289,7 +289,7 @@ TEST_CASE("a spinning engine stepped from an attached thread", "[concurrency][ad
     // runs the same engine through its shared path.
     for (const ExecutorKind s : {ExecutorKind::work_stealing, ExecutorKind::work_stealing_locality, ExecutorKind::central_queue})
         for (const unsigned threads : {2u, 4u, 8u})
-            for (const Shape shape : {Shape::ranges, Shape::tasks}) {
+            for (const EngineShape shape : {EngineShape::ranges, EngineShape::tasks}) {
                 const ExecutorConfig cfg{s, threads};
                 auto exec = cfg.make();
                 const int k = static_cast<int>(exec->concurrency());
@@ -318,7 +318,7 @@ TEST_CASE("spinning groups larger than the concurrency cannot run: one thread an
     const std::chrono::milliseconds patience(20);
     for (const ExecutorConfig cfg : {ExecutorConfig{ExecutorKind::work_stealing, 1}, ExecutorConfig{ExecutorKind::work_stealing_locality, 1},
                                      ExecutorConfig{ExecutorKind::central_queue, 1}, ExecutorConfig{ExecutorKind::serial, 1}})
-        for (const Shape shape : {Shape::ranges, Shape::tasks}) {
+        for (const EngineShape shape : {EngineShape::ranges, EngineShape::tasks}) {
             auto exec = cfg.make();
             REQUIRE(exec->concurrency() == 1);
             const bool serial = cfg.kind == ExecutorKind::serial;

@@ -18,10 +18,6 @@ using namespace settee::runtime::test;
 
 namespace {
 
-void spin(int n) {
-    volatile int x = 0;
-    for (int i = 0; i < n; ++i) x = x + i;
-}
 
 }  // namespace
 

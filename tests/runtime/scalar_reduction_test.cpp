@@ -46,10 +46,6 @@ double tree(const std::vector<double>& p, std::size_t lo, std::size_t hi) {
 
 bool same_bits(double a, double b) { return std::memcmp(&a, &b, sizeof a) == 0; }
 
-void spin(int n) {
-    volatile int x = 0;
-    for (int i = 0; i < n; ++i) x = x + i;
-}
 
 }  // namespace
 

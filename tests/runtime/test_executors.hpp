@@ -63,4 +63,10 @@ inline std::vector<ExecutorConfig> few_executor_configs() {
             {scheduler::ExecutorKind::serial, 1},                 {scheduler::ExecutorKind::work_stealing, 4, false}};
 }
 
+/// Busy work of about n additions, which the optimiser keeps (a task with some cost).
+inline void spin(int n) {
+    volatile int x = 0;
+    for (int i = 0; i < n; ++i) x = x + i;
+}
+
 }  // namespace settee::runtime::test

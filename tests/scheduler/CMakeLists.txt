@@ -3,6 +3,7 @@
 file(GLOB scheduler_test_sources CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp)
 add_executable(settee-scheduler-tests ${scheduler_test_sources})
 settee_target_defaults(settee-scheduler-tests)
+settee_unity_sources(settee-scheduler-tests)
 target_link_libraries(settee-scheduler-tests PRIVATE settee::scheduler settee_catch_main)
 # The fiber layer is internal; its unit test reaches into scheduler/src.
 target_include_directories(settee-scheduler-tests PRIVATE ${PROJECT_SOURCE_DIR}/scheduler/src)

@@ -82,7 +82,7 @@ struct State {
     }
 };
 
-struct Config {
+struct ModelConfig {
     int thieves = 2;
     u8 jobs = 4;      // initially in V's deque
     u8 ops = 4;       // owner operations
@@ -99,7 +99,7 @@ struct Result {
 
 class Explorer {
 public:
-    explicit Explorer(const Config& c) : c_(c) {}
+    explicit Explorer(const ModelConfig& c) : c_(c) {}
 
     Result run() {
         State s;
@@ -324,7 +324,7 @@ private:
         }
     }
 
-    const Config c_;
+    const ModelConfig c_;
     Result result_;
 };
 
@@ -348,7 +348,7 @@ TEST_CASE("batch hand-over model: no answer is lost, no thief waits forever, job
     using namespace bhm;
     for (int thieves : {1, 2, 3}) {
         for (unsigned char cap : {1, 2}) {
-            Config c;
+            ModelConfig c;
             c.thieves = thieves;
             c.cap = cap;
             c.tries = thieves == 3 ? 1 : 2;
@@ -366,7 +366,7 @@ TEST_CASE("batch hand-over model: each broken variant is caught", "[model]") {
     using namespace bhm;
     for (Mutation m : {Mutation::withdraw_blind_store, Mutation::leave_after_failed_withdraw,
                        Mutation::post_blind_store, Mutation::owner_reads_then_clears}) {
-        Config c;
+        ModelConfig c;
         c.mutation = m;
         const Result r = Explorer(c).run();
         INFO("mutation " << name(m) << " states=" << r.states);

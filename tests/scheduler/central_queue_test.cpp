@@ -81,7 +81,6 @@ struct Ctx {
     std::atomic<std::uint64_t>& calls;  // every call of the recursion, counted once
 };
 
-std::uint64_t fib_serial(unsigned n) { return n < 2 ? n : fib_serial(n - 1) + fib_serial(n - 2); }
 
 std::uint64_t fib(Ctx& c, unsigned n) {
     c.calls.fetch_add(1, std::memory_order_relaxed);
@@ -184,11 +183,6 @@ std::uint64_t chain(Ctx& c, std::vector<std::atomic<std::uint32_t>>& seen, unsig
     return rest + here;
 }
 
-std::size_t count_bad(const std::vector<std::atomic<std::uint32_t>>& seen) {
-    std::size_t bad = 0;
-    for (const auto& s : seen) bad += s.load() != 1;
-    return bad;
-}
 
 Options central(unsigned threads) {
     Options o;

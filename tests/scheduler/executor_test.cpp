@@ -36,7 +36,6 @@ struct MarkJob : Job {
     }
 };
 
-std::uint64_t fib_serial(unsigned n) { return n < 2 ? n : fib_serial(n - 1) + fib_serial(n - 2); }
 
 std::uint64_t fib_tasks(Executor& exec, unsigned n) {
     if (n < 2) return n;
@@ -48,11 +47,6 @@ std::uint64_t fib_tasks(Executor& exec, unsigned n) {
     return a + b;
 }
 
-std::size_t count_bad(const std::vector<std::atomic<std::uint32_t>>& seen) {
-    std::size_t bad = 0;
-    for (const auto& s : seen) bad += s.load() != 1;
-    return bad;
-}
 
 }  // namespace
 

@@ -21,12 +21,6 @@ using namespace settee::scheduler::test;
 
 namespace {
 
-template <class F>
-void run_on_pool(Executor& exec, F&& body) {
-    Task root{exec, [&] { body(); }};
-    root.fork();
-    root.join();
-}
 
 std::size_t count_not_once(const std::vector<std::atomic<std::uint32_t>>& seen, std::size_t n) {
     std::size_t bad = 0;

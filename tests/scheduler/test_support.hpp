@@ -2,6 +2,8 @@
 #pragma once
 
 #include <algorithm>
+#include <atomic>
+#include <cstdint>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -68,6 +70,25 @@ inline std::vector<Config> all_configs() {
 inline std::size_t stress_scale() {
     const char* v = std::getenv("SETTEE_STRESS_SCALE");
     return v != nullptr ? std::max<std::size_t>(1, std::strtoull(v, nullptr, 10)) : 1;
+}
+
+/// Runs `body` as a job on the pool (a root task forked and joined from this outside thread), so
+/// what it spawns goes onto a worker's own deque.
+template <class F>
+void run_on_pool(Executor& exec, F&& body) {
+    Task root{exec, [&] { body(); }};
+    root.fork();
+    root.join();
+}
+
+/// fib(n) by plain recursion: the reference for the fork-join fib tests.
+inline std::uint64_t fib_serial(unsigned n) { return n < 2 ? n : fib_serial(n - 1) + fib_serial(n - 2); }
+
+/// How many of the counters are not exactly 1 (every task ran exactly once: 0).
+inline std::size_t count_bad(const std::vector<std::atomic<std::uint32_t>>& seen) {
+    std::size_t bad = 0;
+    for (const auto& s : seen) bad += s.load() != 1;
+    return bad;
 }
 
 }  // namespace settee::scheduler::test

@@ -44,14 +44,6 @@ std::string label(const PoolConfig& c) {
     return std::string(to_string(c.kind)) + (c.asymmetric ? "" : "/sym") + " x" + std::to_string(c.threads);
 }
 
-// Runs `body` as a job on the pool (a root task forked and joined from this outside thread), so
-// what it spawns goes onto a worker's own deque.
-template <class F>
-void run_on_pool(Executor& exec, F&& body) {
-    Task root{exec, [&] { body(); }};
-    root.fork();
-    root.join();
-}
 
 std::size_t count_not_once(const std::vector<std::atomic<std::uint32_t>>& seen) {
     std::size_t bad = 0;
@@ -59,7 +51,7 @@ std::size_t count_not_once(const std::vector<std::atomic<std::uint32_t>>& seen) 
     return bad;
 }
 
-struct Mark {
+struct SeenMark {
     std::atomic<std::uint32_t>* seen;
     void operator()() const noexcept { seen->fetch_add(1, std::memory_order_relaxed); }
 };
@@ -72,14 +64,14 @@ TEST_CASE("pool: flat spawn from one worker runs every task exactly once", "[poo
         INFO(label(c));
         auto exec = make_executor(c.options());
         std::vector<std::atomic<std::uint32_t>> seen(n);
-        TaskGroup<Mark> group(*exec);  // reused across rounds, as the spawn benchmark does
+        TaskGroup<SeenMark> group(*exec);  // reused across rounds, as the spawn benchmark does
         // One round when perturbed or under TSan: 20 configurations of 12500 tasks beside a CPU
         // hog took 37 s perturbed (240 s beside two hogs) with three.
         const int rounds = kTsan || kPerturb ? 1 : 3;
         for (int round = 0; round < rounds; ++round) {
             for (auto& s : seen) s.store(0, std::memory_order_relaxed);
             run_on_pool(*exec, [&] {
-                for (std::size_t i = 0; i < n; ++i) group.run(Mark{&seen[i]});
+                for (std::size_t i = 0; i < n; ++i) group.run(SeenMark{&seen[i]});
                 group.wait();
             });
             REQUIRE(count_not_once(seen) == 0);
@@ -101,8 +93,8 @@ TEST_CASE("pool: flat spawns nested inside stolen tasks run exactly once", "[poo
                 std::atomic<std::uint32_t>* seen;
                 std::size_t inner;
                 void operator()() const {
-                    TaskGroup<Mark> g(*exec);
-                    for (std::size_t i = 0; i < inner; ++i) g.run(Mark{&seen[i]});
+                    TaskGroup<SeenMark> g(*exec);
+                    for (std::size_t i = 0; i < inner; ++i) g.run(SeenMark{&seen[i]});
                     g.wait();
                 }
             };
@@ -265,11 +257,11 @@ TEST_CASE("pool: flat spawn rounds under stress, every task exactly once", "[.st
         INFO(label(c));
         auto exec = make_executor(c.options());
         std::vector<std::atomic<std::uint32_t>> seen(n);
-        TaskGroup<Mark> group(*exec);
+        TaskGroup<SeenMark> group(*exec);
         for (std::size_t round = 0; round < rounds; ++round) {
             for (auto& s : seen) s.store(0, std::memory_order_relaxed);
             run_on_pool(*exec, [&] {
-                for (std::size_t i = 0; i < n; ++i) group.run(Mark{&seen[i]});
+                for (std::size_t i = 0; i < n; ++i) group.run(SeenMark{&seen[i]});
                 group.wait();
             });
             INFO("round " << round);

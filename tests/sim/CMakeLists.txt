@@ -6,6 +6,7 @@ endif()
 file(GLOB settee_sim_test_sources CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*_test.cpp")
 add_executable(settee-sim-tests ${settee_sim_test_sources})
 settee_target_defaults(settee-sim-tests)
+settee_unity_sources(settee-sim-tests)
 # pugixml reads the VTK files back in vtk_recorder_test.cpp, apart from the writer (the sim
 # layer found it already; its imported target is visible in that directory only).
 find_package(pugixml REQUIRED)

@@ -32,7 +32,6 @@ namespace {
 // ThreadSanitizer, the perturbation build and AddressSanitizer (clang's, -O1) run the pile many
 // times slower than the release build: its comparison with brute force took over the tests'
 // 120 s timeout under AddressSanitizer beside a CPU hog. There the runs are shorter.
-constexpr bool kSlowBuild = test::kSlowBuild || test::kAsanBuild;
 
 std::vector<SweepAndPrune::Pair> double_loop(const std::vector<Aabb>& boxes, double margin) {
     std::vector<SweepAndPrune::Pair> out;
@@ -83,11 +82,11 @@ void same_as_brute_force(const std::string& text, int steps) {
     REQUIRE(ref.started >= 2);  // contacts began, so the structure changed during the run
     REQUIRE(ref.contacts > 0);
     std::vector<unsigned> threads{1, 2, 4};
-    if (kSlowBuild) threads = {2};
+    if (test::kSanitizedBuild) threads = {2};
     for (const unsigned t : threads) {
         const auto exec = executor(scheduler::ExecutorKind::work_stealing, t);
         for (const std::string* text_of : {&brute, &sap}) {
-            if (kSlowBuild && text_of == &brute) continue;  // sanitizers: brute force only as the reference
+            if (test::kSanitizedBuild && text_of == &brute) continue;  // sanitizers: brute force only as the reference
             INFO((text_of == &sap ? "DirectSAP" : "BruteForceBroadPhase") << " on " << t << " workers");
             const Run r = run_scene(*text_of, *exec, steps);
             CHECK(r.hash == ref.hash);
@@ -172,20 +171,20 @@ TEST_CASE("the sweep tests boxes with NaN or infinite ends against all, as the d
 TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on falling_objects.scn",
           "[sim][collision][sap][determinism]") {
     same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "falling_objects.scn"),
-                        kSlowBuild ? 40 : 150);
+                        test::kSanitizedBuild ? 40 : 150);
 }
 
 TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on the pile", "[sim][collision][sap][determinism]") {
     // The bottom layer reaches the floor after about 35 steps (contacts with the walls begin,
     // then between objects as the layers above land).
-    same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "pile.scn"), kSlowBuild ? 45 : 80);
+    same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "pile.scn"), test::kSanitizedBuild ? 45 : 80);
 }
 
 TEST_CASE("scenes/pile.scn falls into its box and stays there, finite", "[sim][collision][sap][scenes]") {
     Scene scene = build(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "pile.scn"));
     Simulation sim(scene);
     auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
-    const int steps = kSlowBuild ? 100 : 500;
+    const int steps = test::kSanitizedBuild ? 100 : 500;
     // The box: 6 x 6 inside, walls from y = 0 to 4. Objects may sink into a wall by the
     // contact layer (contactDistance 0.1, radii 0.1 to 0.3) but no point may go through.
     const double inside = 3.0, tol = 0.1;
@@ -226,5 +225,5 @@ TEST_CASE("scenes/pile.scn falls into its box and stays there, finite", "[sim][c
     // After 5 s half of the pile or more is at rest. Not all: there is no friction, and contacts
     // between objects are explicit forces, so a few objects pressed between others keep
     // sliding or rocking (up to about 3 m/s, bounded; the check above).
-    if (!kSlowBuild) CHECK(at_rest >= states.size() / 2);
+    if (!test::kSanitizedBuild) CHECK(at_rest >= states.size() / 2);
 }

@@ -51,7 +51,7 @@ std::pair<std::string, std::string> spring_grid(int n) {
 /// Runs `text` for `steps` steps (blocks of 64 points) on the serial executor and on every
 /// executor kind, thread count and graph strategy, and checks the state hashes are equal
 /// (and that the state moved).
-void same_bits_everywhere(const std::string& text, int steps) {
+void same_bits_for_text(const std::string& text, int steps) {
     const auto run = [&](scheduler::ExecutorKind s, unsigned threads, runtime::Strategy gs, int n) {
         Scene scene = build(text);
         Simulation sim(scene, 64);
@@ -228,7 +228,7 @@ TEST_CASE("explicit dynamics give the same bits on every executor and strategy",
                              "<PlaneForceField normal=\"0 1 0\" d=\"0.8\" stiffness=\"1000\"/></Node>"
                              "<Node name=\"b\"><MechanicalObject position=\"" + pos +
                              "\"/><UniformMass totalMass=\"2\"/><SpringForceField spring=\"" + springs + "\"/></Node></Node>";
-    same_bits_everywhere(text, 50);  // 576 points: 9 blocks of 64 per per-point task
+    same_bits_for_text(text, 50);  // 576 points: 9 blocks of 64 per per-point task
 }
 
 TEST_CASE("recorded states read back as the trajectory that was simulated", "[sim][dynamics][io]") {
@@ -302,7 +302,7 @@ TEST_CASE("implicit dynamics (CG loops, reductions) give the same bits on every 
     // 256 points: 4 blocks of 64 each, 8 pieces per dot product. 48 runs of up to 25 CG
     // iterations per step: 20 steps took 2.1 s in release and 86 s under ASan (8 workers on 2
     // cores), hence 8.
-    same_bits_everywhere(text, 8);
+    same_bits_for_text(text, 8);
 }
 
 TEST_CASE("rigid bodies with many mapped points give the same bits on every executor and strategy",
@@ -323,5 +323,5 @@ TEST_CASE("rigid bodies with many mapped points give the same bits on every exec
                              "<Node name=\"b\">" + body + "</Node>"
                              "<SpringForceField object1=\"@pin/a\" object2=\"@b/m/p\" indices1=\"0 0\" indices2=\"3 160\" stiffness=\"300\" damping=\"1\" lengths=\"1 1.2\"/></Node>"
                              "<Node name=\"explicit\"><EulerExplicitSolver/>" + body + "</Node></Node>";
-    same_bits_everywhere(text, 6);
+    same_bits_for_text(text, 6);
 }

@@ -38,7 +38,7 @@ std::string str(const std::vector<Vec3>& pts) {
 }
 
 /// Random points in [lo, hi], rounded to the 6 decimals the scene text keeps.
-std::vector<Vec3> random_points(int n, const Vec3& lo, const Vec3& hi, unsigned seed) {
+std::vector<Vec3> random_points_6dp(int n, const Vec3& lo, const Vec3& hi, unsigned seed) {
     std::mt19937 rng(seed);
     std::uniform_real_distribution<double> u(0, 1);
     std::vector<Vec3> p;
@@ -144,7 +144,7 @@ void check_interpolation(GridScene& g, const GridSpec& spec, const std::vector<V
 }  // namespace
 
 TEST_CASE("grid mapping: a point in a cell follows the trilinear interpolation of its corners", "[sim][mapping][grid]") {
-    const std::vector<Vec3> pts = random_points(50, kCube.lo, kCube.hi, 11);
+    const std::vector<Vec3> pts = random_points_6dp(50, kCube.lo, kCube.hi, 11);
     for (const std::size_t block : {std::size_t{4}, std::size_t{256}}) {
         INFO("block size " << block);
         GridScene g(pts);
@@ -162,7 +162,7 @@ TEST_CASE("grid mapping: on a flat grid a point follows the bilinear or linear i
         Vec3 lo = spec.lo, hi = spec.hi;
         for (int a = 0; a < 3; ++a)
             if (spec.n[a] == 1) lo[a] -= 0.3, hi[a] += 0.3;
-        const std::vector<Vec3> pts = random_points(40, lo, hi, seed++);
+        const std::vector<Vec3> pts = random_points_6dp(40, lo, hi, seed++);
         for (const std::size_t block : {std::size_t{3}, std::size_t{256}}) {
             INFO("block size " << block);
             GridScene g(pts, spec);
@@ -183,7 +183,7 @@ TEST_CASE("grid mapping: on a flat grid a point follows the bilinear or linear i
 }
 
 TEST_CASE("grid mapping: an affine motion is reproduced inside and outside the grid", "[sim][mapping][grid]") {
-    std::vector<Vec3> pts = random_points(10, Vec3(-1, 0, 1), Vec3(2, 1, 3), 12);
+    std::vector<Vec3> pts = random_points_6dp(10, Vec3(-1, 0, 1), Vec3(2, 1, 3), 12);
     for (const Vec3& q : {Vec3(-2, 0.5, 2), Vec3(3, -1, 0), Vec3(0.5, 2.5, 4.5)}) pts.push_back(q);
     GridScene g(pts);
     Eigen::Matrix3d a;
@@ -210,7 +210,7 @@ TEST_CASE("grid mapping: applyJT is the transpose of applyJ on random vectors", 
         for (const std::size_t block : {std::size_t{3}, std::size_t{256}}) {
             INFO("grid " << spec.attributes() << ", block size " << block);
             // Points a little beyond the box on every axis (beyond the plane on a flat one).
-            GridScene g(random_points(60, spec.lo - Vec3(0.2, 0.1, 0.1), spec.hi + Vec3(0.1, 0.1, 0.1), seed++), spec);
+            GridScene g(random_points_6dp(60, spec.lo - Vec3(0.2, 0.1, 0.1), spec.hi + Vec3(0.1, 0.1, 0.1), seed++), spec);
             std::mt19937 rng(5);
             std::uniform_real_distribution<double> u(-1, 1);
             std::vector<Vec3>& dx = g.grid->deriv(vec::dx);
@@ -244,7 +244,7 @@ TEST_CASE("grid mapping: a sheet hanging from two corners sags smoothly, its map
     // -z (across the flat axis): no spring lies along z, the implicit solve stays finite, the
     // free corners go down, and the mapped points stay the bilinear interpolation of the grid.
     const GridSpec sheet{{5, 5, 1}, Vec3(0, 0, 0), Vec3(1, 1, 0)};
-    const std::vector<Vec3> pts = random_points(12, Vec3(0, 0, -0.2), Vec3(1, 1, 0.2), 31);
+    const std::vector<Vec3> pts = random_points_6dp(12, Vec3(0, 0, -0.2), Vec3(1, 1, 0.2), 31);
     Scene s = build("<Node gravity=\"0 0 -9.81\" dt=\"0.01\"><EulerImplicitSolver rayleighStiffness=\"0.1\"/>"
                     "<CGLinearSolver iterations=\"100\" tolerance=\"1e-12\" threshold=\"1e-18\"/>"
                     "<RegularGridTopology " + sheet.attributes() + "/><MechanicalObject name=\"grid\"/>"
@@ -276,7 +276,7 @@ TEST_CASE("grid mapping: a sheet hanging from two corners sags smoothly, its map
 TEST_CASE("grid mapping: a visual surface follows a translated grid", "[sim][mapping][grid][visual]") {
     // As SOFA's Objects/TorusFFD.xml under <include dx="7.5">: the state moves, the surface is
     // written around the untransformed grid, and the weights come from the grid's geometry.
-    const std::vector<Vec3> pts = random_points(8, Vec3(0, 0, 0), Vec3(1, 1, 1), 14);
+    const std::vector<Vec3> pts = random_points_6dp(8, Vec3(0, 0, 0), Vec3(1, 1, 1), 14);
     Scene s = build("<Node gravity=\"0 -10 0\"><EulerImplicitSolver/><CGLinearSolver/>"
                     "<RegularGridTopology n=\"3 3 3\"/><MechanicalObject dx=\"7.5\"/><UniformMass totalMass=\"1\"/>"
                     "<RegularGridSpringForceField/><Node name=\"v\"><OglModel name=\"surf\" position=\"" +

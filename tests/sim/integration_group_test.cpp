@@ -51,7 +51,7 @@ std::string ball(const std::string& name, double x, double v, double m, double k
     return o.str();
 }
 
-MechanicalObject<Vec3Types>& state_at(Scene& scene, const std::string& path) {
+MechanicalObject<Vec3Types>& state_at_path(Scene& scene, const std::string& path) {
     Node* n = &scene.root();
     std::istringstream in(path);
     for (std::string part; std::getline(in, part, '/');) n = n->child(part);
@@ -92,10 +92,10 @@ TEST_CASE("an integration group follows the same scene solved by one solver abov
         CHECK(sf.integration_groups() == 0);
         for (const char* n : {"a", "b"}) {
             const std::string p1 = n, p2 = std::string("both/") + n;
-            const Vec3 dx = state_at(grouped, p1).position->at(0) - state_at(one, p2).position->at(0);
-            const Vec3 dv = state_at(grouped, p1).velocity->at(0) - state_at(one, p2).velocity->at(0);
+            const Vec3 dx = state_at_path(grouped, p1).position->at(0) - state_at_path(one, p2).position->at(0);
+            const Vec3 dv = state_at_path(grouped, p1).velocity->at(0) - state_at_path(one, p2).velocity->at(0);
             max_diff = std::max({max_diff, dx.norm(), dv.norm()});
-            const Vec3 ev = state_at(forces, p1).velocity->at(0) - state_at(one, p2).velocity->at(0);
+            const Vec3 ev = state_at_path(forces, p1).velocity->at(0) - state_at_path(one, p2).velocity->at(0);
             explicit_diff = std::max(explicit_diff, ev.norm());
         }
     }
@@ -131,11 +131,11 @@ TEST_CASE("an integration group conserves momentum and dissipates a stiff contac
         max_dp = 0;
         for (int i = 0; i < 100; ++i) {
             sim.step(*exec);
-            const Vec3 p = state_at(scene, "a").velocity->at(0) + state_at(scene, "b").velocity->at(0);
+            const Vec3 p = state_at_path(scene, "a").velocity->at(0) + state_at_path(scene, "b").velocity->at(0);
             max_dp = std::max(max_dp, p.norm());
         }
         REQUIRE(sim.collision()->contacts_started() >= 1);
-        const double va = state_at(scene, "a").velocity->at(0).x(), vb = state_at(scene, "b").velocity->at(0).x();
+        const double va = state_at_path(scene, "a").velocity->at(0).x(), vb = state_at_path(scene, "b").velocity->at(0).x();
         return 0.5 * (va * va + vb * vb);  // kinetic energy after the bounce
     };
     double dp_grouped = 0, dp_explicit = 0;
@@ -159,13 +159,13 @@ TEST_CASE("touching pairs merge transitively, and the group's bits do not depend
                         ball("e", 2.86, 0, 1, 500) + "</Node>");
     const std::vector<std::string> names{"a", "b", "c", "d", "e"};
     std::vector<std::pair<Vec3, Vec3>> start;
-    for (const std::string& n : names) start.emplace_back(state_at(scene, n).position->at(0), state_at(scene, n).velocity->at(0));
+    for (const std::string& n : names) start.emplace_back(state_at_path(scene, n).position->at(0), state_at_path(scene, n).velocity->at(0));
     Simulation sim(scene);
     sim.set_contact_solve(ContactSolve::integration_groups);
     const auto reset = [&] {
         for (std::size_t i = 0; i < names.size(); ++i) {
-            state_at(scene, names[i]).coord(vec::position)[0] = start[i].first;
-            state_at(scene, names[i]).deriv(vec::velocity)[0] = start[i].second;
+            state_at_path(scene, names[i]).coord(vec::position)[0] = start[i].first;
+            state_at_path(scene, names[i]).deriv(vec::velocity)[0] = start[i].second;
         }
     };
     const int steps = 250;

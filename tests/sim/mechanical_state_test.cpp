@@ -18,7 +18,7 @@ using settee::sim::test::ScratchDir;
 
 namespace {
 
-Scene build(std::string_view text, const std::filesystem::path& folder = {}, const io::DataPath& roots = {}) {
+Scene build_in(std::string_view text, const std::filesystem::path& folder = {}, const io::DataPath& roots = {}) {
     return io::build_scene(io::read_scene_string(text, "t.scn", folder, roots), default_factory(), roots);
 }
 
@@ -37,7 +37,7 @@ TEST_CASE("SOFA's Euler angles rotate about X, then Y, then Z", "[sim][mechanics
 }
 
 TEST_CASE("a Vec3 state applies scale, then rotation, then translation", "[sim][mechanics]") {
-    Scene s = build("<Node><MechanicalObject name=\"m\" position=\"1 0 0  0 1 0\" scale=\"2\" rx=\"90\" dx=\"1\"/></Node>");
+    Scene s = build_in("<Node><MechanicalObject name=\"m\" position=\"1 0 0  0 1 0\" scale=\"2\" rx=\"90\" dx=\"1\"/></Node>");
     auto& mo = dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().object("m"));
     REQUIRE(mo.size() == 2);
     CHECK(mo.template_name() == "Vec3d");
@@ -52,7 +52,7 @@ TEST_CASE("a Vec3 state applies scale, then rotation, then translation", "[sim][
 }
 
 TEST_CASE("per-axis transform attributes override the vector fields", "[sim][mechanics]") {
-    Scene s = build(
+    Scene s = build_in(
         "<Node><MechanicalObject name=\"m\" position=\"1 1 1\" translation=\"10 20 30\" dy=\"0\" scale3d=\"1 2 3\" sz=\"1\"/>"
         "</Node>");
     auto& mo = dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().object("m"));
@@ -62,7 +62,7 @@ TEST_CASE("per-axis transform attributes override the vector fields", "[sim][mec
 }
 
 TEST_CASE("a Rigid3 state: frames, its transform, one frame by default", "[sim][mechanics]") {
-    Scene s = build(
+    Scene s = build_in(
         "<Node>"
         "<MechanicalObject name=\"r\" template=\"Rigid3\" position=\"3 0 0  0 0 0 2\" velocity=\"1 2 3 4 5 6\" rz=\"90\"/>"
         "<Node name=\"n\"><MechanicalObject name=\"d\" template=\"Rigid3d\" dy=\"1\"/></Node>"
@@ -85,20 +85,20 @@ TEST_CASE("a Rigid3 state: frames, its transform, one frame by default", "[sim][
 
 TEST_CASE("state errors name the field", "[sim][mechanics]") {
     try {
-        (void)build("<Node>\n<MechanicalObject position=\"0 0 0 1 1 1\" velocity=\"0 0 0 0 0 0 0 0 0\"/></Node>");
+        (void)build_in("<Node>\n<MechanicalObject position=\"0 0 0 1 1 1\" velocity=\"0 0 0 0 0 0 0 0 0\"/></Node>");
         FAIL("no error");
     } catch (const io::SceneError& e) {
         CHECK(e.where().line == 2);
         CHECK(e.message().find("'velocity'") != std::string::npos);
     }
-    CHECK_THROWS_AS(build("<Node><MechanicalObject template=\"Vec2d\"/></Node>"), io::SceneError);
-    CHECK_THROWS_AS(build("<Node><MechanicalObject template=\"Rigid3\" position=\"0 0 0 0 0 0 0\"/></Node>"),
+    CHECK_THROWS_AS(build_in("<Node><MechanicalObject template=\"Vec2d\"/></Node>"), io::SceneError);
+    CHECK_THROWS_AS(build_in("<Node><MechanicalObject template=\"Rigid3\" position=\"0 0 0 0 0 0 0\"/></Node>"),
                     io::SceneError);
-    CHECK_THROWS_AS(build("<Node><MeshTopology position=\"0 0 0\" triangles=\"0 0 1\"/></Node>"), io::SceneError);
+    CHECK_THROWS_AS(build_in("<Node><MeshTopology position=\"0 0 0\" triangles=\"0 0 1\"/></Node>"), io::SceneError);
 }
 
 TEST_CASE("shorter state vectors are padded with zeros, with a warning unless all zero", "[sim][mechanics]") {
-    Scene s = build(
+    Scene s = build_in(
         "<Node><MechanicalObject name=\"a\" position=\"0 0 0  1 0 0  2 0 0\" velocity=\"0 0 0\"/>\n"
         "<MechanicalObject name=\"b\" position=\"0 0 0  1 0 0\" velocity=\"1 2 3\"/></Node>");
     auto& a = dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().object("a"));
@@ -116,7 +116,7 @@ TEST_CASE("shorter state vectors are padded with zeros, with a warning unless al
 TEST_CASE("a state takes its points from a loader through the topology", "[sim][mechanics]") {
     ScratchDir dir;
     dir.write("mesh/tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
-    Scene s = build(
+    Scene s = build_in(
         "<Node>\n"
         "  <MeshOBJLoader name=\"loader\" filename=\"mesh/tri.obj\" translation=\"0 0 5\"/>\n"
         "  <MeshTopology src=\"@loader\"/>\n"
@@ -132,7 +132,7 @@ TEST_CASE("a state takes its points from a loader through the topology", "[sim][
     CHECK(near(mo.position->at(2), {1, 1, 5}));  // loader's translation, then the state's dx
     // A missing mesh is an error naming the loader's element and where it looked.
     try {
-        (void)build("<Node>\n<MeshOBJLoader name=\"l\" filename=\"mesh/none.obj\"/></Node>", dir.path());
+        (void)build_in("<Node>\n<MeshOBJLoader name=\"l\" filename=\"mesh/none.obj\"/></Node>", dir.path());
         FAIL("no error");
     } catch (const io::SceneError& e) {
         CHECK(e.where().line == 2);
@@ -146,7 +146,7 @@ TEST_CASE("src copies a loader's points, not its transform, which they already c
     // state has fields of the same names, and copying them would move the points twice.
     ScratchDir dir;
     dir.write("mesh/tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
-    Scene s = build(
+    Scene s = build_in(
         "<Node>\n"
         "  <MeshOBJLoader name=\"loader\" filename=\"mesh/tri.obj\" translation=\"0 0 5\" scale3d=\"2 2 2\""
         " rotation=\"0 0 90\"/>\n"
@@ -172,7 +172,7 @@ TEST_CASE("SOFA's torus: a Gmsh loader feeds topology and state along the data p
         return;
     }
     const io::MeshData raw = io::read_mesh_file(*msh);
-    Scene s = build(
+    Scene s = build_in(
         "<Node>"
         "<MeshGmshLoader name=\"meshLoader\" filename=\"mesh/torus_low_res.msh\"/>"
         "<MeshTopology src=\"@meshLoader\"/>"
@@ -188,16 +188,16 @@ TEST_CASE("SOFA's torus: a Gmsh loader feeds topology and state along the data p
 TEST_CASE("a field can link to another object's field", "[sim][mechanics]") {
     ScratchDir dir;
     dir.write("mesh/tri.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
-    Scene s = build(
+    Scene s = build_in(
         "<Node><MeshOBJLoader name=\"loader\" filename=\"mesh/tri.obj\"/>"
         "<Node name=\"c\"><MechanicalObject name=\"m\" position=\"@../loader.position\"/></Node></Node>",
         dir.path());
     auto& mo = dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().child("c")->object("m"));
     REQUIRE(mo.size() == 3);
     CHECK(mo.position->at(1) == Vec3(1, 0, 0));
-    CHECK_THROWS_AS(build("<Node><MechanicalObject position=\"@nothing.position\"/></Node>"), io::SceneError);
-    CHECK_THROWS_AS(build("<Node><MechanicalObject name=\"a\"/><MechanicalObject position=\"@a.nofield\"/></Node>"),
+    CHECK_THROWS_AS(build_in("<Node><MechanicalObject position=\"@nothing.position\"/></Node>"), io::SceneError);
+    CHECK_THROWS_AS(build_in("<Node><MechanicalObject name=\"a\"/><MechanicalObject position=\"@a.nofield\"/></Node>"),
                     io::SceneError);
-    CHECK_THROWS_AS(build("<Node><MechanicalObject name=\"a\"/><MechanicalObject position=\"@a.showObject\"/></Node>"),
+    CHECK_THROWS_AS(build_in("<Node><MechanicalObject name=\"a\"/><MechanicalObject position=\"@a.showObject\"/></Node>"),
                     io::SceneError);
 }

@@ -35,7 +35,7 @@ std::string pendulum_text() {
     return ss.str();
 }
 
-Scene build(const std::string& text) { return io::build_scene(io::read_scene_string(text, "rigid_pendulum.scn"), default_factory()); }
+Scene build_pendulum(const std::string& text) { return io::build_scene(io::read_scene_string(text, "rigid_pendulum.scn"), default_factory()); }
 
 /// The pendulum's total energy: the body's kinetic (linear and angular) and gravitational
 /// energy, and the tie's elastic energy (the pivot is fixed).
@@ -71,7 +71,7 @@ struct PendulumEnergy {
 }  // namespace
 
 TEST_CASE("the rigid pendulum keeps its energy under symplectic Euler", "[sim][rigid][scenes]") {
-    Scene scene = build(pendulum_text());
+    Scene scene = build_pendulum(pendulum_text());
     PendulumEnergy energy(scene);
     Simulation sim(scene);
     auto exec = executor();
@@ -104,7 +104,7 @@ TEST_CASE("the rigid pendulum loses energy under implicit Euler, never gains it"
     REQUIRE(text.find(explicit_solver) != std::string::npos);
     text.replace(text.find(explicit_solver), explicit_solver.size(),
                  "<EulerImplicitSolver name=\"solver\"/><CGLinearSolver iterations=\"100\" tolerance=\"1e-12\" threshold=\"1e-20\"/>");
-    Scene scene = build(text);
+    Scene scene = build_pendulum(text);
     PendulumEnergy energy(scene);
     Simulation sim(scene);
     auto exec = executor();

@@ -69,7 +69,7 @@ ObjectFactory test_factory(std::vector<std::string>* order = nullptr) {
     return f;
 }
 
-Scene build(const char* text, std::vector<std::string>* order = nullptr) {
+Scene build_ordered(const char* text, std::vector<std::string>* order = nullptr) {
     return io::build_scene(io::read_scene_string(text, "t.scn"), test_factory(order));
 }
 
@@ -77,7 +77,7 @@ Scene build(const char* text, std::vector<std::string>* order = nullptr) {
 }  // namespace
 
 TEST_CASE("a scene is built from its document with fields, names and warnings", "[sim][scene]") {
-    Scene s = build(
+    Scene s = build_ordered(
         "<Node name=\"root\" dt=\"0.005\" gravity=\"0 0 -10\" animate=\"1\">\n"  // 1
         "  <VisualStyle displayFlags=\"showAll\"/>\n"                           // 2
         "  <TestState stiffness=\"250\" fixed=\"true\" count=\"7\"/>\n"          // 3
@@ -116,40 +116,40 @@ TEST_CASE("a scene is built from its document with fields, names and warnings", 
 
 TEST_CASE("scene errors name the file, line, element and attribute", "[sim][scene]") {
     SECTION("a value that does not parse") {
-        const io::SceneError e = error_of([] { (void)build("<Node>\n\n  <TestState stiffness=\"stiff\"/></Node>"); });
+        const io::SceneError e = error_of([] { (void)build_ordered("<Node>\n\n  <TestState stiffness=\"stiff\"/></Node>"); });
         CHECK(e.where().line == 3);
         CHECK(e.element() == "<TestState>");
         CHECK(e.message().find("attribute 'stiffness'") != std::string::npos);
         CHECK(e.message().find("'stiff'") != std::string::npos);
     }
     SECTION("booleans, counts and vectors are checked") {
-        CHECK_THROWS_AS(build("<Node><TestState fixed=\"yes\"/></Node>"), io::SceneError);
-        CHECK_THROWS_AS(build("<Node><TestState count=\"-1\"/></Node>"), io::SceneError);
-        CHECK_THROWS_AS(build("<Node><TestState count=\"1 2\"/></Node>"), io::SceneError);
-        CHECK_THROWS_AS(build("<Node><TestState position=\"0 0 0 1\"/></Node>"), io::SceneError);
-        CHECK_THROWS_AS(build("<Node><TestState stiffness=\"nan\"/></Node>"), io::SceneError);
-        CHECK_THROWS_AS(build("<Node dt=\"0\"/>"), io::SceneError);
-        CHECK_THROWS_AS(build("<Node gravity=\"0 -9.8\"/>"), io::SceneError);
+        CHECK_THROWS_AS(build_ordered("<Node><TestState fixed=\"yes\"/></Node>"), io::SceneError);
+        CHECK_THROWS_AS(build_ordered("<Node><TestState count=\"-1\"/></Node>"), io::SceneError);
+        CHECK_THROWS_AS(build_ordered("<Node><TestState count=\"1 2\"/></Node>"), io::SceneError);
+        CHECK_THROWS_AS(build_ordered("<Node><TestState position=\"0 0 0 1\"/></Node>"), io::SceneError);
+        CHECK_THROWS_AS(build_ordered("<Node><TestState stiffness=\"nan\"/></Node>"), io::SceneError);
+        CHECK_THROWS_AS(build_ordered("<Node dt=\"0\"/>"), io::SceneError);
+        CHECK_THROWS_AS(build_ordered("<Node gravity=\"0 -9.8\"/>"), io::SceneError);
     }
     SECTION("an unknown component, with the nearest names") {
-        const io::SceneError e = error_of([] { (void)build("<Node>\n<TestSprin/></Node>"); });
+        const io::SceneError e = error_of([] { (void)build_ordered("<Node>\n<TestSprin/></Node>"); });
         CHECK(e.where().line == 2);
         CHECK(e.message().find("unknown component 'TestSprin'") != std::string::npos);
         CHECK(e.message().find("'TestSpring'") != std::string::npos);
     }
     SECTION("an unsupported template") {
-        const io::SceneError e = error_of([] { (void)build("<Node><TestState template=\"Rigid3\"/></Node>"); });
+        const io::SceneError e = error_of([] { (void)build_ordered("<Node><TestState template=\"Rigid3\"/></Node>"); });
         CHECK(e.message().find("Rigid3") != std::string::npos);
     }
     SECTION("a src that names nothing") {
-        const io::SceneError e = error_of([] { (void)build("<Node>\n<TestState src=\"@nowhere\"/></Node>"); });
+        const io::SceneError e = error_of([] { (void)build_ordered("<Node>\n<TestState src=\"@nowhere\"/></Node>"); });
         CHECK(e.where().line == 2);
         CHECK(e.message().find("@nowhere") != std::string::npos);
     }
 }
 
 TEST_CASE("src copies the loader's fields except filename and fields set explicitly", "[sim][scene]") {
-    Scene s = build(
+    Scene s = build_ordered(
         "<Node>\n"
         "  <TestLoader name=\"loader\" filename=\"abcd.obj\"/>\n"
         "  <Node name=\"a\"><TestState name=\"st\" src=\"@loader\"/></Node>\n"
@@ -169,7 +169,7 @@ TEST_CASE("src copies the loader's fields except filename and fields set explici
 }
 
 TEST_CASE("links resolve as in SOFA", "[sim][scene]") {
-    Scene s = build(
+    Scene s = build_ordered(
         "<Node name=\"root\">\n"
         "  <TestState name=\"top\"/>\n"
         "  <Node name=\"A\">\n"
@@ -207,7 +207,7 @@ TEST_CASE("links resolve as in SOFA", "[sim][scene]") {
 TEST_CASE("init runs depth first, a node's objects before its children", "[sim][scene]") {
     // (All test components have the default init priority: element order within a node.)
     std::vector<std::string> order;
-    Scene s = build(
+    Scene s = build_ordered(
         "<Node>\n"
         "  <Node name=\"A\"><TestState name=\"a1\"/><Node name=\"AA\"><TestSpring name=\"aa\"/></Node></Node>\n"
         "  <TestState name=\"r1\"/>\n"

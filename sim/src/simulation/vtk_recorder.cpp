@@ -16,7 +16,7 @@ namespace settee::sim {
 
 namespace {
 
-void append(std::vector<double>& out, const Vec3& p) { out.insert(out.end(), {p.x(), p.y(), p.z()}); }
+void append_xyz(std::vector<double>& out, const Vec3& p) { out.insert(out.end(), {p.x(), p.y(), p.z()}); }
 
 /// The positions of a state of either template as x y z per point (a frame's centre), and its
 /// velocities (a frame's linear one) as the point array "velocity".
@@ -24,20 +24,20 @@ VtkRecorder::Gather positions_of(const BaseMechanicalState& s) {
     if (const auto* v = dynamic_cast<const MechanicalObject<Vec3Types>*>(&s))
         return [v](std::vector<double>& out, std::vector<io::VtkPointArray>& data) {
             out.clear();
-            for (const Vec3& p : *v->position) append(out, p);
+            for (const Vec3& p : *v->position) append_xyz(out, p);
             data.resize(1);
             data[0].name = "velocity";
             data[0].values.clear();
-            for (const Vec3& d : *v->velocity) append(data[0].values, d);
+            for (const Vec3& d : *v->velocity) append_xyz(data[0].values, d);
         };
     if (const auto* r = dynamic_cast<const MechanicalObject<Rigid3Types>*>(&s))
         return [r](std::vector<double>& out, std::vector<io::VtkPointArray>& data) {
             out.clear();
-            for (const RigidCoord& c : *r->position) append(out, c.center);
+            for (const RigidCoord& c : *r->position) append_xyz(out, c.center);
             data.resize(1);
             data[0].name = "velocity";
             data[0].values.clear();
-            for (const RigidDeriv& d : *r->velocity) append(data[0].values, d.linear);
+            for (const RigidDeriv& d : *r->velocity) append_xyz(data[0].values, d.linear);
         };
     throw s.error("no VTK output for a state of template " + std::string(s.template_name()));
 }
@@ -131,7 +131,7 @@ VtkRecorder::VtkRecorder(const Scene& scene, const std::filesystem::path& folder
             s.cells = visual_cells(*visual);
             points_.push_back([visual](std::vector<double>& out, std::vector<io::VtkPointArray>& data) {
                 out.clear();
-                for (const Vec3& p : *visual->position) append(out, p);
+                for (const Vec3& p : *visual->position) append_xyz(out, p);
                 data.clear();
             });
             size = visual->position->size();

@@ -2,7 +2,7 @@
 # cache can share between checkouts.
 #
 # Why: scripts/test builds five trees from the same sources, and parsing the same headers (Eigen,
-# the sim layer's, Catch2's) for every one of ~150 translation units is most of a cold build.
+# the sim layer's, Catch2's) again for each of ~150 translation units is most of a cold build.
 # Batches of ~8 sources parse them once per batch: a cold ThreadSanitizer build of the sim
 # library took 243 s of compiler time as 51 units and 76 s as 7 batches (2026-12-18).
 #
@@ -14,11 +14,18 @@
 #
 # What a batch asks of the sources: the files of one target must not define the same name at
 # namespace scope, anonymous namespaces included, and a `using namespace` at file scope reaches
-# the files after it in the batch. The release tree of scripts/test is built without batches, so
-# a source that only compiles thanks to another file's includes still fails there.
+# the files after it in the batch. A source that only compiles thanks to an earlier file's
+# includes goes unnoticed in a batch; it fails in a build with SETTEE_UNITY_BUILD=OFF.
 #
-# SETTEE_UNITY_BUILD (OFF by default; the test presets turn it on) and SETTEE_UNITY_BATCH_SIZE
-# (default 8) are the switches; a target opts in with settee_unity_sources(<target>).
+# Which targets: the sim library and the three test executables (~110 of ~150 files). The
+# scheduler and runtime libraries always compile file by file: they are the code the
+# benchmarks time, and a batch would let the optimiser inline across their files, so a
+# benchmark would measure the build layout too. Batches are dealt afresh when a target gains
+# or loses a file, so that recompiles the whole target once.
+#
+# SETTEE_UNITY_BUILD (OFF by default, for embedders; every preset turns it on) and
+# SETTEE_UNITY_BATCH_SIZE (default 8) are the switches; a target opts in with
+# settee_unity_sources(<target>).
 
 include_guard(GLOBAL)
 

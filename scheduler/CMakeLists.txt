@@ -11,7 +11,6 @@ add_library(settee_scheduler STATIC
 add_library(settee::scheduler ALIAS settee_scheduler)
 set_target_properties(settee_scheduler PROPERTIES EXPORT_NAME scheduler)
 settee_target_defaults(settee_scheduler)
-settee_unity_sources(settee_scheduler)
 target_include_directories(settee_scheduler
     PUBLIC
         $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -221,7 +221,7 @@ void Graph::reserve(std::size_t tasks, std::size_t accesses, std::size_t edges) 
 
 namespace {
 
-using EdgePairs = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
+using EdgeList = std::vector<std::pair<std::uint32_t, std::uint32_t>>;
 
 /// Turns counts in off[k + 1] into CSR starts (off[k] = first slot of k).
 void prefix_sum(std::vector<std::uint32_t>& off) {
@@ -458,7 +458,7 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
                          [](const detail::BuildAccess& a, const detail::BuildAccess& b) { return a.task < b.task; });
     check_summaries(g, tasks_);
     const std::uint32_t tag = g.tag;
-    EdgePairs inferred;
+    EdgeList inferred;
     std::vector<std::uint32_t> exclusion_rep;
     if (!g.accesses.empty()) {
         const std::vector<detail::BufferInfo>& buffers = g.table->buffers;
@@ -492,7 +492,7 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
             for (std::uint32_t t = 0; t < n; ++t) exclusion_rep[t] = inference.find(t);
         }
     }
-    const EdgePairs& expl = g.explicit_edges;
+    const EdgeList& expl = g.explicit_edges;
     c.stats.inferred_edges = inferred.size();
     c.stats.explicit_edges = expl.size();
 
@@ -510,7 +510,7 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
         inferred.clear();
         g.inference->edges().swap(inferred);  // its memory, for the next compile
     } else {
-        EdgePairs().swap(inferred);
+        EdgeList().swap(inferred);
     }
     std::vector<std::uint32_t> mark;  // per-successor stamps, reused by the reduction
     bool forward = true;

@@ -1064,9 +1064,9 @@ void check_holds(const std::vector<Case>& cases, std::size_t limit = state_limit
 }  // namespace ecm
 }  // namespace
 
-using namespace ecm;
 
 TEST_CASE("event count model: the explorer counts states an independent count predicts", "[model]") {
+    using namespace ecm;
     // One worker, no job: one path of 8 states (initial; fetch_add; load epoch; re-check; load
     // state_; load epoch; futex_wait; blocked), the last quiescent.
     const Result one = run(workers_spec("1 worker, no job", {}, 1));
@@ -1089,6 +1089,7 @@ TEST_CASE("event count model: the explorer counts states an independent count pr
 }
 
 TEST_CASE("event count model: the current protocol loses no wake-up", "[model]") {
+    using namespace ecm;
     std::vector<Case> cases;
     cases.push_back(
         {workers_spec("notify_one: 1 submitter x2 jobs, 2 workers", {submitter("N", jobs(2, Notify::one))}, 2), 5000});
@@ -1127,6 +1128,7 @@ TEST_CASE("event count model: the current protocol loses no wake-up", "[model]")
 }
 
 TEST_CASE("event count model: the old protocol (waking_ flag) loses a wake-up", "[model]") {
+    using namespace ecm;
     // The smallest case: one worker, one submitter with two jobs. The worker announces itself,
     // the first notify_one() sets waking_ and bumps the epoch, the worker reads the bumped epoch
     // and sleeps without clearing waking_; the second notify_one() finds it set and returns
@@ -1147,6 +1149,7 @@ TEST_CASE("event count model: the old protocol (waking_ flag) loses a wake-up", 
 }
 
 TEST_CASE("event count model: the first signal-counting version loses both wake-ups", "[model]") {
+    using namespace ecm;
     // d200b27..34781e5: notify_all counted signals, and a thread that took one never passed it on.
     Spec bug1 = waiter_and_work_spec();
     bug1.mutation = Mutation::first_version;
@@ -1165,6 +1168,7 @@ TEST_CASE("event count model: the first signal-counting version loses both wake-
 }
 
 TEST_CASE("event count model: broken variants of the current protocol are caught", "[model]") {
+    using namespace ecm;
     auto mutant = [](Spec s, Mutation m, const char* name) {
         s.mutation = m;
         s.name = name;
@@ -1200,6 +1204,7 @@ TEST_CASE("event count model: broken variants of the current protocol are caught
 }
 
 TEST_CASE("event count model: larger configurations", "[.stress][model-large]") {
+    using namespace ecm;
     // Unset, ~8M states, 15 s and 0.7 GB: 2 workers with 2x2 jobs (with and without spurious
     // wake-ups), 3 workers, and the pool's slot-0 hand-over with a worker and one submitter.
     // SETTEE_STRESS_SCALE >= 10 adds the five-thread pool configuration (two submitters):

@@ -170,18 +170,18 @@ TEST_CASE("the sweep tests boxes with NaN or infinite ends against all, as the d
 
 TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on falling_objects.scn",
           "[sim][collision][sap][determinism]") {
-    same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "falling_objects.scn"),
+    same_as_brute_force(read_text(std::filesystem::path(test::scenes_dir()) / "falling_objects.scn"),
                         test::kSanitizedBuild ? 40 : 150);
 }
 
 TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on the pile", "[sim][collision][sap][determinism]") {
     // The bottom layer reaches the floor after about 35 steps (contacts with the walls begin,
     // then between objects as the layers above land).
-    same_as_brute_force(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "pile.scn"), test::kSanitizedBuild ? 45 : 80);
+    same_as_brute_force(read_text(std::filesystem::path(test::scenes_dir()) / "pile.scn"), test::kSanitizedBuild ? 45 : 80);
 }
 
 TEST_CASE("scenes/pile.scn falls into its box and stays there, finite", "[sim][collision][sap][scenes]") {
-    Scene scene = build(read_text(std::filesystem::path(SETTEE_SCENES_DIR) / "pile.scn"));
+    Scene scene = build(read_text(std::filesystem::path(test::scenes_dir()) / "pile.scn"));
     Simulation sim(scene);
     auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
     const int steps = test::kSanitizedBuild ? 100 : 500;

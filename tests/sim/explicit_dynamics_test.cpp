@@ -2,11 +2,10 @@
 // fixed points; and the same bits for every executor and strategy.
 #include <catch2/catch.hpp>
 
-#include <array>
 #include <cmath>
 #include <numbers>
-#include <span>
 #include <string>
+#include <vector>
 
 #include "settee/runtime/strategy.hpp"
 #include "settee/scheduler/scheduler.hpp"
@@ -25,11 +24,8 @@ using settee::sim::test::build;
 
 namespace {
 
-/// The sanitizer and perturbation builds are ~10x slower: fewer thread counts there.
-constexpr std::array<unsigned, 4> kAllThreadCounts{1u, 2u, 4u, 8u};
-constexpr std::array<unsigned, 2> kFewThreadCounts{2u, 4u};
-constexpr std::span<const unsigned> kThreadCounts =
-    settee::sim::test::kSanitizedBuild ? std::span<const unsigned>(kFewThreadCounts) : std::span<const unsigned>(kAllThreadCounts);
+/// Fewer worker counts in the sanitizer and perturbation builds (sim_test_support.hpp).
+const std::vector<unsigned> kThreadCounts = settee::sim::test::determinism_thread_counts();
 
 MechanicalObject<Vec3Types>& state(Scene& s, const char* name) {
     return dynamic_cast<MechanicalObject<Vec3Types>&>(*s.root().object(name));

@@ -24,7 +24,8 @@ using namespace settee;
 using namespace settee::sim;
 using settee::sim::test::build;
 using settee::sim::test::executor;
-using settee::sim::test::kSanitizedBuild;
+using settee::sim::test::kAsanBuild;
+using settee::sim::test::kSlowBuild;
 
 namespace {
 
@@ -189,7 +190,8 @@ TEST_CASE("touching pairs merge transitively, and the group's bits do not depend
     CHECK(two_groups);
     CHECK(one_of_five);
     std::vector<unsigned> threads{1, 2, 4};
-    if (kSanitizedBuild) threads = {2};
+    if (kSlowBuild) threads = {2};
+    if (kAsanBuild) threads = {2, 8};
     for (const auto s : {scheduler::ExecutorKind::work_stealing, scheduler::ExecutorKind::central_queue})
         for (const unsigned t : threads) {
             const auto exec = executor(s, t);

@@ -29,7 +29,7 @@ using settee::sim::test::executor;
 namespace {
 
 std::string pendulum_text() {
-    std::ifstream in(std::filesystem::path(SETTEE_SCENES_DIR) / "rigid_pendulum.scn");
+    std::ifstream in(std::filesystem::path(test::scenes_dir()) / "rigid_pendulum.scn");
     std::stringstream ss;
     ss << in.rdbuf();
     return ss.str();

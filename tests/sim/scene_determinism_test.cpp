@@ -27,7 +27,8 @@
 using namespace settee;
 using namespace settee::sim;
 using settee::sim::test::executor;
-using settee::sim::test::kSanitizedBuild;
+using settee::sim::test::kAsanBuild;
+using settee::sim::test::kSlowBuild;
 
 namespace {
 
@@ -39,7 +40,7 @@ struct SceneRun {
     std::vector<std::function<void()>> restore;
 
     explicit SceneRun(const std::string& file)
-        : scene(io::build_scene(io::read_scene_file(std::filesystem::path(SETTEE_SCENES_DIR) / file, {}),
+        : scene(io::build_scene(io::read_scene_file(std::filesystem::path(test::scenes_dir()) / file, {}),
                                 default_factory())) {
         keep<Vec3Types>();
         keep<Rigid3Types>();
@@ -74,7 +75,8 @@ void same_bits_everywhere(const std::string& file, int steps, std::size_t block_
     const std::uint64_t reference = hash_after(*serial, runtime::Strategy::fine);
     REQUIRE(reference != initial);  // the scene moved
     std::vector<unsigned> threads{1, 2, 4, 8};
-    if (kSanitizedBuild) threads = {2};  // the races show with two workers already
+    if (kSlowBuild) threads = {2};  // the races show with two workers already
+    if (kAsanBuild) threads = {2, 8};  // and more workers than cores, for memory freed too early
     for (const auto s : {scheduler::ExecutorKind::serial, scheduler::ExecutorKind::work_stealing,
                          scheduler::ExecutorKind::work_stealing_locality, scheduler::ExecutorKind::central_queue})
         for (const unsigned t : threads) {

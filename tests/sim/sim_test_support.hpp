@@ -6,6 +6,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "settee/runtime/compiled_graph.hpp"
 #include "settee/runtime/graph.hpp"
@@ -33,15 +34,27 @@ inline constexpr bool kAsanBuild = true;
 #else
 inline constexpr bool kAsanBuild = false;
 #endif
-
-/// Any sanitizer or the perturbation build: the "same bits on every executor" tests run fewer
-/// worker counts there. ThreadSanitizer and the perturbed protocols show their races with two
-/// workers already, and what AddressSanitizer checks does not depend on the worker count; the
-/// release build runs every count.
-inline constexpr bool kSanitizedBuild = kSlowBuild || kAsanBuild;
 #else
 inline constexpr bool kAsanBuild = false;
 #endif
+
+/// Any sanitizer or the perturbation build: the long scene runs are shorter there.
+inline constexpr bool kSanitizedBuild = kSlowBuild || kAsanBuild;
+
+/// Worker counts for the "same bits on every executor" tests: every count in release; 2 and 4
+/// under ThreadSanitizer and perturbation (~10x slower, and their races show with two workers
+/// already); 2 and the oversubscribed 8 under AddressSanitizer, where a task that touches memory
+/// freed too early is likeliest to be caught by interleavings of more workers than cores.
+inline std::vector<unsigned> determinism_thread_counts() {
+    if (kSlowBuild) return {2u, 4u};
+    if (kAsanBuild) return {2u, 8u};
+    return {1u, 2u, 4u, 8u};
+}
+
+/// The project's scenes/ folder. It is compiled into one generated file (tests/sim/CMakeLists.txt)
+/// rather than passed as a definition to every test file: the compiler cache hashes a
+/// definition's value, so each clone's absolute path would make all of them miss.
+const char* scenes_dir();
 
 /// The scene an inline `.scn` text describes (errors name "t.scn").
 inline Scene build(const std::string& text) {

@@ -138,9 +138,7 @@ std::uint64_t run(const std::string& text, std::size_t block, scheduler::Executo
 }  // namespace
 
 TEST_CASE("FEM: the same bits on every executor and strategy", "[sim][fem][determinism]") {
-    // Sanitizers and perturbation: two counts show the races (kSanitizedBuild).
-    const std::vector<unsigned> thread_counts =
-        test::kSanitizedBuild ? std::vector<unsigned>{2u, 4u} : std::vector<unsigned>{1u, 2u, 4u, 8u};
+    const std::vector<unsigned> thread_counts = test::determinism_thread_counts();
     for (const std::string method : {"large", "polar", "small"}) {
         INFO(method);
         const std::string text = hanging_bar(method);  // 81 points, 192 tetrahedra: 2 and 3 blocks of 64

@@ -3,7 +3,8 @@
 // equilibrium against a long, damped implicit run of the same scene, the Newton iterations of a
 // nonlinear (large-deflection) case; SOFA's stopping tolerances against a linear spring chain
 // (one solve is exact) and a prestressed two-spring truss whose Newton sequence is computed
-// here on its one unknown; SOFA's defaults; bad values as errors naming the object.
+// here on its one unknown; the same model with compressed springs, whose residual grows, for
+// should_diverge_when_residual_is_growing; SOFA's defaults; bad values as errors naming the object.
 #include <catch2/catch.hpp>
 
 #include <cmath>
@@ -306,13 +307,24 @@ struct Truss {
         const double d = std::sqrt(1 + y * y), f = ks * (d - rest), ny = y / d;
         return -2 * ((ks - f / d) * ny * ny + f / d);
     }
+    struct Outcome {
+        unsigned iterations;
+        double y;
+        bool diverged;
+    };
     [[nodiscard]] std::pair<unsigned, double> newton(const Tolerances& t, unsigned max) const {
-        double y = 0, r1 = 0;
-        if (t.abs_res > 0 && std::abs(r(y)) <= t.abs_res) return {0, y};
+        const Outcome o = newton_outcome(t, max, false);
+        return {o.iterations, o.y};
+    }
+    /// The same with SOFA's should_diverge_when_residual_is_growing: after the tolerance tests,
+    /// an iteration whose residual is above the previous iteration's stops as diverged.
+    [[nodiscard]] Outcome newton_outcome(const Tolerances& t, unsigned max, bool diverge) const {
+        double y = 0, r1 = 0, previous = 0;
+        if (t.abs_res > 0 && std::abs(r(y)) <= t.abs_res) return {0, y, false};
         for (unsigned k = 1; k <= max; ++k) {
             const double dy = -r(y) / dr(y);
             y += dy;
-            if (max == 1) return {k, y};
+            if (max == 1) return {k, y, false};
             const double res = std::abs(r(y)), cor = std::abs(dy), u = std::abs(y);
             if (k == 1) r1 = res;
             // A criterion whose value sits within 10% of its threshold would make the count
@@ -323,11 +335,23 @@ struct Truss {
                 return value < threshold;
             };
             if (below(cor, t.abs_cor) || below(cor / u, t.rel_cor) || below(res, t.abs_res) || below(res / r1, t.rel_res))
-                return {k, y};
+                return {k, y, false};
+            if (diverge && k > 1 && res > previous) return {k, y, true};
+            previous = res;
         }
-        return {max, y};
+        return {max, y, false};
     }
 };
+
+/// The truss as a scene (the middle point between fixed points at x = -1 and 1) under `solver`.
+std::string truss_scene(const Truss& t, const std::string& solver) {
+    const std::string spring = std::to_string(t.ks) + " 0 " + std::to_string(t.rest);
+    return "<Node gravity=\"0 0 0\">" + solver +
+           "<CGLinearSolver iterations=\"10\" tolerance=\"1e-14\" threshold=\"1e-300\"/>"
+           "<MechanicalObject position=\"-1 0 0  0 0 0  1 0 0\"/><FixedConstraint indices=\"0 2\"/>"
+           "<SpringForceField spring=\"0 1 " + spring + "  2 1 " + spring + "\"/>"
+           "<ConstantForceField indices=\"1\" force=\"0 -" + std::to_string(t.load) + " 0\"/></Node>";
+}
 
 }  // namespace
 
@@ -379,6 +403,42 @@ TEST_CASE("StaticSolver: the tolerances stop a nonlinear Newton sequence where i
     CHECK(counts[5] == 3);
 }
 
+TEST_CASE("StaticSolver: should_diverge_when_residual_is_growing stops where the residual first grows", "[sim][solver][static]") {
+    // Springs longer than half the span (1.3 > 1) are compressed at the start, so the first
+    // tangent points the wrong way: Newton's first step goes up to y = 0.5, its second overshoots
+    // below with a residual of 46 after 14 (it grew), and later steps still reach the equilibrium
+    // near y = -1.12. The scalar model says where each variant stops.
+    const Truss truss{100, 1.3, 30};
+    const Tolerances defaults;
+    const auto run = [&](bool diverge) {
+        Scene s = test::build(truss_scene(truss, std::string("<StaticSolver newton_iterations=\"30\"") +
+                                                     defaults.attributes() + " should_diverge_when_residual_is_growing=\"" +
+                                                     (diverge ? "true" : "false") + "\"/>"));
+        Simulation sim(s);
+        sim.step(*serial());
+        return std::pair{s.root().find<StaticSolver>()->last_newton(), positions(s)[1]};
+    };
+    for (const bool diverge : {true, false}) {
+        INFO("should_diverge_when_residual_is_growing = " << diverge);
+        const Truss::Outcome model = truss.newton_outcome(defaults, 30, diverge);
+        const auto [newton, x] = run(diverge);
+        INFO("model " << model.iterations << " iterations to y = " << model.y << "; settee " << newton.iterations << " to "
+                      << x.y() << ", residual " << newton.residual);
+        CHECK(newton.iterations == model.iterations);
+        CHECK(newton.diverged == model.diverged);
+        CHECK(newton.converged == !model.diverged);
+        CHECK(std::abs(x.y() - model.y) < 1e-9);
+    }
+    // What the case is about: the flag changes the outcome, and the model's growing residual is
+    // real (the second iterate's residual is above the first's).
+    const Truss::Outcome stopped = truss.newton_outcome(defaults, 30, true), unstopped = truss.newton_outcome(defaults, 30, false);
+    CHECK(stopped.diverged);
+    CHECK(stopped.iterations == 2);
+    CHECK_FALSE(unstopped.diverged);
+    CHECK(unstopped.iterations > 4);
+    CHECK(std::abs(truss.r(unstopped.y)) < 1e-5);
+}
+
 TEST_CASE("StaticSolver and DiagonalMass: the same bits on every executor and strategy", "[sim][solver][static][determinism]") {
     // Several blocks of points and elements (block 32), the CG loop nested in the Newton loop.
     const std::string text = hanging_beam("<StaticSolver newton_iterations=\"2\"/>"
@@ -395,9 +455,7 @@ TEST_CASE("StaticSolver and DiagonalMass: the same bits on every executor and st
         return sim.state_hash();
     };
     const std::uint64_t reference = hash(scheduler::ExecutorKind::serial, 1, runtime::Strategy::fine);
-    // Sanitizers and perturbation: two counts show the races (kSanitizedBuild).
-    const std::vector<unsigned> thread_counts =
-        test::kSanitizedBuild ? std::vector<unsigned>{2u, 4u} : std::vector<unsigned>{1u, 2u, 4u, 8u};
+    const std::vector<unsigned> thread_counts = test::determinism_thread_counts();
     for (const unsigned t : thread_counts)
         for (const auto gs : {runtime::Strategy::fine, runtime::Strategy::coarse, runtime::Strategy::static_partition,
                               runtime::Strategy::affinity}) {

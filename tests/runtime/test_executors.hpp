@@ -5,25 +5,15 @@
 #include <string>
 #include <vector>
 
+#include "../build_flags.hpp"
 #include "settee/scheduler/scheduler.hpp"
 
 namespace settee::runtime::test {
 
-#if defined(SETTEE_PERTURB) && SETTEE_PERTURB
-/// The perturbation build (every scheduler sync point may yield, spin or sleep): the expensive
-/// tests run on fewer executors there, since scripts/test runs that build three times.
-inline constexpr bool kPerturb = true;
-#else
-inline constexpr bool kPerturb = false;
-#endif
-
-#if defined(__SANITIZE_THREAD__)
-/// ThreadSanitizer (about 10x slower, 32 threads on 2 cores): the expensive tests run on the
-/// same smaller executor set as the perturbation build.
-inline constexpr bool kTsan = true;
-#else
-inline constexpr bool kTsan = false;
-#endif
+/// The perturbation build and ThreadSanitizer (about 10x slower, 32 threads on 2 cores): the
+/// expensive tests run on fewer executors there (tests/build_flags.hpp).
+using ::settee::build_flags::kPerturb;
+using ::settee::build_flags::kTsan;
 
 struct ExecutorConfig {
     scheduler::ExecutorKind kind;

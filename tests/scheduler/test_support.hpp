@@ -8,21 +8,13 @@
 #include <string>
 #include <vector>
 
+#include "../build_flags.hpp"
 #include "settee/scheduler/scheduler.hpp"
 
 namespace settee::scheduler::test {
 
-#if defined(__SANITIZE_THREAD__)
-inline constexpr bool kTsan = true;
-#else
-inline constexpr bool kTsan = false;
-#endif
-
-#if defined(SETTEE_PERTURB) && SETTEE_PERTURB
-inline constexpr bool kPerturb = true;
-#else
-inline constexpr bool kPerturb = false;
-#endif
+using ::settee::build_flags::kPerturb;  // tests/build_flags.hpp
+using ::settee::build_flags::kTsan;
 
 /// Sizes shrink under ThreadSanitizer (about 10x slower, and 32 threads on 2 cores) and in the
 /// perturbation build (a yield or spin at a sync point hands the core to one of 32 spinning

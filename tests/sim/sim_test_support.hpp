@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "../build_flags.hpp"
 #include "settee/runtime/compiled_graph.hpp"
 #include "settee/runtime/graph.hpp"
 #include "settee/scheduler/scheduler.hpp"
@@ -18,25 +19,12 @@
 
 namespace settee::sim::test {
 
-/// ThreadSanitizer and the perturbation build run the scenes about 10x slower than release.
-#if defined(__SANITIZE_THREAD__) || (defined(SETTEE_PERTURB) && SETTEE_PERTURB)
-inline constexpr bool kSlowBuild = true;
-#else
-inline constexpr bool kSlowBuild = false;
-#endif
+/// ThreadSanitizer and the perturbation build run the scenes about 10x slower than release
+/// (tests/build_flags.hpp).
+inline constexpr bool kSlowBuild = ::settee::build_flags::kTsan || ::settee::build_flags::kPerturb;
 
 /// AddressSanitizer (clang's, -O1): slower still on the collision scenes (chainAll about 16x).
-#if defined(__SANITIZE_ADDRESS__)
-inline constexpr bool kAsanBuild = true;
-#elif defined(__has_feature)
-#if __has_feature(address_sanitizer)
-inline constexpr bool kAsanBuild = true;
-#else
-inline constexpr bool kAsanBuild = false;
-#endif
-#else
-inline constexpr bool kAsanBuild = false;
-#endif
+inline constexpr bool kAsanBuild = ::settee::build_flags::kAsan;
 
 /// Any sanitizer or the perturbation build: the long scene runs are shorter there.
 inline constexpr bool kSanitizedBuild = kSlowBuild || kAsanBuild;

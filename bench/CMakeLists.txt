@@ -94,6 +94,15 @@ if(settee_bench_fiber)
                INCLUDE_DIRECTORIES "${PROJECT_SOURCE_DIR}/scheduler/src")
 endif()
 
+# Batched compiles (cmake/settee_unity.cmake): every file here includes CLI11 and nlohmann/json,
+# about 8 s of compiler time per file before its own code, so a batch parses them once. The
+# benchmark driver's code is only harness and workloads; what it times is in the scheduler and
+# runtime libraries, which stay file by file. The two files with their own include folders
+# compile alone.
+if(COMMAND settee_unity_sources)
+  settee_unity_sources(settee-bench EXCLUDE deque_main.cpp fiber_switch.cpp)
+endif()
+
 # Smoke runs at tiny sizes: every subcommand still builds its rows and every row's result still
 # matches the serial value (a mismatch aborts settee-bench, which fails the test). Timings are
 # not looked at.

@@ -20,6 +20,13 @@
 #endif
 
 namespace settee::bench {
+double median_of(std::vector<double> v) {
+    if (v.empty()) return 0.0;
+    std::sort(v.begin(), v.end());
+    const std::size_t n = v.size();
+    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
 namespace {
 
 double round3(double v) { return std::round(v * 1000.0) / 1000.0; }
@@ -34,9 +41,7 @@ Stats per_task_stats(const Timing& t, std::uint64_t tasks) {
     const double div = tasks == 0 ? 1.0 : static_cast<double>(tasks);
     for (double& x : v) x /= div;
     std::sort(v.begin(), v.end());
-    const std::size_t n = v.size();
-    const double median = n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-    return {v.front(), median, v.back()};
+    return {v.front(), median_of(v), v.back()};
 }
 
 std::string fmt(double v) {

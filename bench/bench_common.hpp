@@ -179,6 +179,9 @@ private:
     std::vector<std::string> notes_;
 };
 
+/// The median of `v` (the mean of the two middle values for an even count); 0 when empty.
+[[nodiscard]] double median_of(std::vector<double> v);
+
 /// Options every subcommand understands (given before or after the subcommand name).
 struct CommonOptions {
     std::vector<unsigned> threads;         ///< worker counts to run; default {1, all cores}

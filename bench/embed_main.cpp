@@ -254,13 +254,6 @@ struct Medians {
     std::map<std::tuple<std::string, std::string, unsigned>, double> ns_per_frame;
 };
 
-double median_of(std::vector<double> v) {
-    if (v.empty()) return 0;
-    std::sort(v.begin(), v.end());
-    const std::size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 std::string fixed(double v, int digits) {
     std::ostringstream os;
     os.setf(std::ios::fixed);

@@ -89,17 +89,6 @@ void check_or_abort(const GraphCase& gc, Checker& checker, unsigned replays, con
     if (checker.finish_rep(replays, who) != gc.graph.size()) std::abort();
 }
 
-namespace {
-
-double median_of(std::vector<double> v) {
-    if (v.empty()) return 0.0;
-    std::sort(v.begin(), v.end());
-    const std::size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
-}  // namespace
-
 void add_contender(const RunSpec& spec, ContenderSpec cs, std::vector<Contender>& out) {
     const GraphCase& gc = *spec.gc;
     const runtime::SyntheticGraph& g = gc.graph;

@@ -49,13 +49,6 @@ struct LoopOptions {
     std::vector<std::string> modes{"nested", "direct"};
 };
 
-double median_of(std::vector<double> v) {
-    if (v.empty()) return 0;
-    std::sort(v.begin(), v.end());
-    const std::size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 /// The CG state and its block kernels, shared by the plain loop and the graph.
 struct Cg {
     std::size_t n;

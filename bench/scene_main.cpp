@@ -58,13 +58,6 @@ sim::ContactSolve contact_solve(const std::string& name) {
     return name == "groups" ? sim::ContactSolve::integration_groups : sim::ContactSolve::explicit_forces;
 }
 
-double median_of(std::vector<double> v) {
-    if (v.empty()) return 0;
-    std::sort(v.begin(), v.end());
-    const std::size_t n = v.size();
-    return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
-}
-
 /// A loaded scene and its initial positions and velocities, to restore between repetitions.
 struct LoadedScene {
     std::unique_ptr<sim::Scene> scene;

@@ -17,9 +17,9 @@
 # the files after it in the batch. A source that only compiles thanks to an earlier file's
 # includes goes unnoticed in a batch; it fails in a build with SETTEE_UNITY_BUILD=OFF.
 #
-# Which targets: the sim library and the three test executables (~110 of ~150 files). The
-# scheduler and runtime libraries always compile file by file: they are the code the
-# benchmarks time, and a batch would let the optimiser inline across their files, so a
+# Which targets: the sim library, the three test executables and the benchmark driver (~125 of
+# ~150 files). The scheduler and runtime libraries always compile file by file: they are the
+# code the benchmarks time, and a batch would let the optimiser inline across their files, so a
 # benchmark would measure the build layout too. Batches are dealt afresh when a target gains
 # or loses a file, so that recompiles the whole target once.
 #
@@ -32,11 +32,19 @@ include_guard(GLOBAL)
 option(SETTEE_UNITY_BUILD "Compile settee's larger targets in batches of sources (faster cold builds)" OFF)
 set(SETTEE_UNITY_BATCH_SIZE 8 CACHE STRING "Sources per batch when SETTEE_UNITY_BUILD is on")
 
+## settee_unity_sources(<target> [EXCLUDE <source>...])
 ## Replaces the .cpp sources of <target> (all of them added before this call) by batch files in
 ## <target's binary dir>/unity/, each including up to SETTEE_UNITY_BATCH_SIZE of them. The
 ## sources stay in the target as headers (IDEs still list them; editing one rebuilds its batch).
-## Does nothing when SETTEE_UNITY_BUILD is off or the target has fewer than two sources.
+## EXCLUDE names sources (absolute, or relative to the target's source dir) that keep compiling
+## on their own: a file with its own source properties (include folders, definitions), which a
+## batch would ignore. Does nothing when SETTEE_UNITY_BUILD is off or fewer than two sources
+## are left to batch.
 function(settee_unity_sources target)
+    cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "EXCLUDE")
+    if(arg_UNPARSED_ARGUMENTS)
+        message(FATAL_ERROR "settee_unity_sources(${target}): unexpected arguments '${arg_UNPARSED_ARGUMENTS}'")
+    endif()
     if(NOT SETTEE_UNITY_BUILD)
         return()
     endif()
@@ -46,13 +54,22 @@ function(settee_unity_sources target)
     get_target_property(sources ${target} SOURCES)
     get_target_property(source_dir ${target} SOURCE_DIR)
     get_target_property(binary_dir ${target} BINARY_DIR)
+    set(excluded "")
+    foreach(e IN LISTS arg_EXCLUDE)
+        if(NOT IS_ABSOLUTE "${e}")
+            set(e "${source_dir}/${e}")
+        endif()
+        list(APPEND excluded "${e}")
+    endforeach()
     set(cpp "")
     foreach(s IN LISTS sources)
         if(s MATCHES "\\.cpp$")
             if(NOT IS_ABSOLUTE "${s}")
                 set(s "${source_dir}/${s}")
             endif()
-            list(APPEND cpp "${s}")
+            if(NOT s IN_LIST excluded)
+                list(APPEND cpp "${s}")
+            endif()
         endif()
     endforeach()
     list(LENGTH cpp count)

@@ -17,11 +17,11 @@ option(SETTEE_WERROR "Treat compiler warnings in settee's own targets as errors"
 # Test builds only: every synchronisation point of the scheduler's protocols may yield, spin or
 # sleep, drawn from a seed (scheduler/src/sync_point.cpp; the `perturb` preset, scripts/test).
 option(SETTEE_PERTURB "Perturb the scheduler's synchronisation points at random (tests only)" OFF)
-# Test builds only: the libFuzzer target of the scene reader (clang; the `fuzz` preset).
+# Test builds only: the libFuzzer target of the scene reader (clang; the asan preset, whose
+# `fuzz` build preset builds it). Coverage instrumentation goes on the sim library only.
 option(SETTEE_FUZZ "Build the scene reader's libFuzzer target (clang; tests only)" OFF)
 set(SETTEE_SANITIZE "" CACHE STRING "Sanitizers for settee's targets: '', 'thread', 'address,undefined'")
-set_property(CACHE SETTEE_SANITIZE PROPERTY STRINGS "" "thread" "address" "undefined" "address,undefined"
-             "address,undefined,fuzzer-no-link")
+set_property(CACHE SETTEE_SANITIZE PROPERTY STRINGS "" "thread" "address" "undefined" "address,undefined")
 
 # Compile through ccache when it is installed, in top-level builds only (an embedder chooses its
 # own launcher): scripts/test configures six build trees from the same sources, and compiling is

@@ -166,8 +166,10 @@ TEST_CASE("a data-dependent loop matches the serial loop bitwise", "[concurrency
         // Perturbed, 17 executors x every strategy x every replayed CG iteration took 70-100 s
         // on the two-core machine (30 s unperturbed, both while it was loaded); the smaller set
         // keeps every executor kind, fibers on and off, and the oversubscribed pool.
-        // Under TSan beside load it passed 120 s (2026-12-17), so TSan takes the smaller set too.
-        for (const ExecutorConfig& cfg : kPerturb || kTsan ? few_executor_configs() : all_executor_configs()) {
+        // Under TSan beside load it passed 120 s (2026-12-17), so TSan takes the smaller set too,
+        // and so does ASan (26 s quiet, 2026-12-18): what the sanitizers look for shows on every
+        // executor kind; the release build keeps the whole set.
+        for (const ExecutorConfig& cfg : kPerturb || kTsan || kAsan ? few_executor_configs() : all_executor_configs()) {
             auto exec = cfg.make();
             for (const Strategy s : all_strategies) {
                 side_runs.store(0);
@@ -250,25 +252,25 @@ TEST_CASE("a loop body in a fine run is placed by affinity and runs each task on
     // the trips. The body is referenced, so its per-task worker records can be read: under
     // fine they are kept only because a body replays with affinity placement (a fine run of its
     // own records nothing).
-    constexpr std::uint32_t kBlocks = 32;
-    const int trips = kTsan || kPerturb ? 40 : 300;
-    std::vector<int> first(kBlocks, 0), second(kBlocks, 0);
+    constexpr std::uint32_t kBodyBlocks = 32;
+    constexpr int trips = kTsan || kPerturb ? 40 : 300;
+    std::vector<int> first(kBodyBlocks, 0), second(kBodyBlocks, 0);
     std::atomic<int> bad{0};
     Graph outer("outer");
-    const DataHandle x = outer.buffer("x", kBlocks);
+    const DataHandle x = outer.buffer("x", kBodyBlocks);
     Graph b = outer.subgraph("body");
-    for (std::uint32_t k = 0; k < kBlocks; ++k)
-        b.emit("first", [&first, k] { ++first[k]; }).read_write(x.block(k, kBlocks));
-    for (std::uint32_t k = 0; k < kBlocks; ++k) {
-        const std::uint32_t n = (k + 1) % kBlocks;
+    for (std::uint32_t k = 0; k < kBodyBlocks; ++k)
+        b.emit("first", [&first, k] { ++first[k]; }).read_write(x.block(k, kBodyBlocks));
+    for (std::uint32_t k = 0; k < kBodyBlocks; ++k) {
+        const std::uint32_t n = (k + 1) % kBodyBlocks;
         b.emit("second", [&first, &second, &bad, k, n] {
              if (first[k] != second[k] + 1 || first[n] != second[k] + 1) bad.fetch_add(1, std::memory_order_relaxed);
              ++second[k];
-         }).read(x.block(k, kBlocks)).read(x.block(n, kBlocks));
+         }).read(x.block(k, kBodyBlocks)).read(x.block(n, kBodyBlocks));
     }
     CompiledGraph body = b.compile();
     int trip = 0;
-    outer.emit_loop("loop", body, [&trip, trips] { return trip++ < trips; }).read_write(x);
+    outer.emit_loop("loop", body, [&trip] { return trip++ < trips; }).read_write(x);
     CompiledGraph c = outer.compile();
     for (const ExecutorConfig& cfg : few_executor_configs()) {
         INFO(cfg.describe());
@@ -279,8 +281,8 @@ TEST_CASE("a loop body in a fine run is placed by affinity and runs each task on
             trip = 0;
             c.run(*exec, Strategy::fine);
             CHECK(bad.load() == 0);
-            CHECK(first == std::vector<int>(kBlocks, trips));
-            CHECK(second == std::vector<int>(kBlocks, trips));
+            CHECK(first == std::vector<int>(kBodyBlocks, trips));
+            CHECK(second == std::vector<int>(kBodyBlocks, trips));
         }
         int recorded = 0;
         for (std::uint32_t t = 0; t < body.task_count(); ++t) {

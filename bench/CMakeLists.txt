@@ -95,12 +95,20 @@ if(settee_bench_fiber)
 endif()
 
 # Batched compiles (cmake/settee_unity.cmake): every file here includes CLI11 and nlohmann/json,
-# about 8 s of compiler time per file before its own code, so a batch parses them once. The
-# benchmark driver's code is only harness and workloads; what it times is in the scheduler and
-# runtime libraries, which stay file by file. The two files with their own include folders
-# compile alone.
+# about 8 s of compiler time per file before its own code, so a batch parses them once. Alone:
+# the files with their own include folders, and plain_step.cpp, the plain-loop baseline of
+# `settee-bench scene`, so that it is never inlined into the timed code that calls it (the
+# runtime it is compared with is a library compiled file by file). The other baselines (serial
+# loops, the peers' task bodies) sit in the file that times them, as before batching.
 if(COMMAND settee_unity_sources)
-  settee_unity_sources(settee-bench EXCLUDE deque_main.cpp fiber_switch.cpp)
+  set(settee_bench_alone deque_main.cpp)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/plain_step.cpp")
+    list(APPEND settee_bench_alone plain_step.cpp)
+  endif()
+  if(settee_bench_fiber)
+    list(APPEND settee_bench_alone fiber_switch.cpp)
+  endif()
+  settee_unity_sources(settee-bench EXCLUDE ${settee_bench_alone})
 endif()
 
 # Smoke runs at tiny sizes: every subcommand still builds its rows and every row's result still

@@ -31,6 +31,10 @@
 
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+#ifdef SETTEE_BENCH_HAS_TBB
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/task_arena.h>
+#endif
 
 #include "settee/scheduler/scheduler.hpp"
 
@@ -178,6 +182,17 @@ private:
     std::vector<Json> rows_;
     std::vector<std::string> notes_;
 };
+
+#ifdef SETTEE_BENCH_HAS_TBB
+/// oneTBB at T threads: an arena of T slots (one reserved for the calling thread) and a cap on
+/// the process's TBB threads, alive for as long as the contender that owns it.
+struct TbbEnv {
+    explicit TbbEnv(unsigned threads)
+        : cap(tbb::global_control::max_allowed_parallelism, threads), arena(static_cast<int>(threads)) {}
+    tbb::global_control cap;
+    tbb::task_arena arena;
+};
+#endif
 
 /// The median of `v` (the mean of the two middle values for an even count); 0 when empty.
 [[nodiscard]] double median_of(std::vector<double> v);

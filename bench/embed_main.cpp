@@ -239,16 +239,6 @@ struct TaskEngine {
     }
 };
 
-#ifdef SETTEE_BENCH_HAS_TBB
-/// oneTBB at T threads: an arena of T slots (one for the calling thread) and a process cap.
-struct TbbEnv {
-    explicit TbbEnv(unsigned threads)
-        : cap(tbb::global_control::max_allowed_parallelism, threads), arena(static_cast<int>(threads)) {}
-    tbb::global_control cap;
-    tbb::task_arena arena;
-};
-#endif
-
 /// Medians kept for the target notes: per instance, contender (runtime/strategy) and threads.
 struct Medians {
     std::map<std::tuple<std::string, std::string, unsigned>, double> ns_per_frame;

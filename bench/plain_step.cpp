@@ -22,8 +22,7 @@ using sim::StepFactor;
 using sim::Vec3;
 using State = sim::MechanicalObject<sim::Vec3Types>;
 
-// Named, not anonymous: PlainStep::Group (external linkage) holds these as members.
-namespace plain_step_detail {
+namespace {
 
 /// One state's vectors: x and v are the state's own, the others the loop's.
 struct Vectors {
@@ -59,11 +58,7 @@ double tree(const std::vector<double>& p, std::size_t lo, std::size_t hi) {
     return tree(p, lo, mid) + tree(p, mid, hi);
 }
 
-}  // namespace plain_step_detail
-
-using plain_step_detail::Force;
-using plain_step_detail::Vectors;
-using plain_step_detail::Which;
+}  // namespace
 
 struct PlainStep::Group {
     const sim::EulerImplicitSolver* solver = nullptr;
@@ -103,7 +98,7 @@ struct PlainStep::Group {
                 partials.push_back(sum);
             }
         }
-        return plain_step_detail::tree(partials, 0, partials.size());
+        return tree(partials, 0, partials.size());
     }
 
     void add_force(const sim::StepParams& params) {

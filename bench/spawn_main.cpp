@@ -331,17 +331,6 @@ struct SpawnOptions {
     unsigned queens = 12;
 };
 
-#ifdef SETTEE_BENCH_HAS_TBB
-/// oneTBB at T threads: an arena of T slots (one reserved for the calling thread) and a cap on
-/// the process's TBB threads, alive for as long as the contender that owns it.
-struct TbbEnv {
-    explicit TbbEnv(unsigned threads)
-        : cap(tbb::global_control::max_allowed_parallelism, threads), arena(static_cast<int>(threads)) {}
-    tbb::global_control cap;
-    tbb::task_arena arena;
-};
-#endif
-
 /// Builds, for each workload and thread count, the contenders of every selected runtime and
 /// runs them together (run_contenders), so their ratios come from the same stretch of time.
 class SpawnBench {

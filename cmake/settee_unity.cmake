@@ -38,8 +38,10 @@ set(SETTEE_UNITY_BATCH_SIZE 8 CACHE STRING "Sources per batch when SETTEE_UNITY_
 ## sources stay in the target as headers (IDEs still list them; editing one rebuilds its batch).
 ## EXCLUDE names sources (absolute, or relative to the target's source dir) that keep compiling
 ## on their own: a file with its own source properties (include folders, definitions), which a
-## batch would ignore. Does nothing when SETTEE_UNITY_BUILD is off or fewer than two sources
-## are left to batch.
+## batch would ignore, or one whose code must not be inlined into its callers. Naming a file
+## that is not a source of the target is an error (a misspelt name would otherwise batch the
+## file and drop its properties without a word). Does nothing when SETTEE_UNITY_BUILD is off or
+## fewer than two sources are left to batch.
 function(settee_unity_sources target)
     cmake_parse_arguments(PARSE_ARGV 1 arg "" "" "EXCLUDE")
     if(arg_UNPARSED_ARGUMENTS)
@@ -56,20 +58,24 @@ function(settee_unity_sources target)
     get_target_property(binary_dir ${target} BINARY_DIR)
     set(excluded "")
     foreach(e IN LISTS arg_EXCLUDE)
-        if(NOT IS_ABSOLUTE "${e}")
-            set(e "${source_dir}/${e}")
-        endif()
+        cmake_path(ABSOLUTE_PATH e BASE_DIRECTORY "${source_dir}" NORMALIZE)
         list(APPEND excluded "${e}")
     endforeach()
     set(cpp "")
+    set(matched "")
     foreach(s IN LISTS sources)
         if(s MATCHES "\\.cpp$")
-            if(NOT IS_ABSOLUTE "${s}")
-                set(s "${source_dir}/${s}")
-            endif()
-            if(NOT s IN_LIST excluded)
+            cmake_path(ABSOLUTE_PATH s BASE_DIRECTORY "${source_dir}" NORMALIZE)
+            if(s IN_LIST excluded)
+                list(APPEND matched "${s}")
+            else()
                 list(APPEND cpp "${s}")
             endif()
+        endif()
+    endforeach()
+    foreach(e IN LISTS excluded)
+        if(NOT e IN_LIST matched)
+            message(FATAL_ERROR "settee_unity_sources(${target}): EXCLUDE '${e}' is not a .cpp source of the target")
         endif()
     endforeach()
     list(LENGTH cpp count)

@@ -18,10 +18,17 @@ option(SETTEE_WERROR "Treat compiler warnings in settee's own targets as errors"
 # sleep, drawn from a seed (scheduler/src/sync_point.cpp; the `perturb` preset, scripts/test).
 option(SETTEE_PERTURB "Perturb the scheduler's synchronisation points at random (tests only)" OFF)
 # Test builds only: the libFuzzer target of the scene reader (clang; the asan preset, whose
-# `fuzz` build preset builds it). Coverage instrumentation goes on the sim library only.
+# `fuzz` build preset builds it). Coverage instrumentation goes on the code a scene reaches
+# (the sim and runtime libraries, below), not on the scheduler or the tests.
 option(SETTEE_FUZZ "Build the scene reader's libFuzzer target (clang; tests only)" OFF)
 set(SETTEE_SANITIZE "" CACHE STRING "Sanitizers for settee's targets: '', 'thread', 'address,undefined'")
 set_property(CACHE SETTEE_SANITIZE PROPERTY STRINGS "" "thread" "address" "undefined" "address,undefined")
+# The instrumented libraries call libFuzzer's coverage callbacks, which a sanitizer runtime
+# defines (empty) for every other executable of the build: without one, those would not link.
+if(SETTEE_FUZZ AND (NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang" OR SETTEE_SANITIZE STREQUAL ""))
+    message(FATAL_ERROR "SETTEE_FUZZ=ON needs clang and a sanitizer (SETTEE_SANITIZE, e.g. "
+                        "'address,undefined'): configure with the asan preset")
+endif()
 
 # Compile through ccache when it is installed, in top-level builds only (an embedder chooses its
 # own launcher): scripts/test configures six build trees from the same sources, and compiling is
@@ -56,6 +63,16 @@ foreach(layer IN ITEMS runtime sim)
         add_subdirectory(${layer})
     endif()
 endforeach()
+if(SETTEE_FUZZ)
+    # libFuzzer's coverage feedback (tests/fuzz): the scene reader and the components in the sim
+    # library, and the runtime that compiles the scene's step graph. The scheduler and the test
+    # executables stay uninstrumented, which keeps the asan tree's compiles and tests cheaper.
+    foreach(target IN ITEMS settee_runtime settee_sim)
+        if(TARGET ${target})
+            target_compile_options(${target} PRIVATE -fsanitize=fuzzer-no-link)
+        endif()
+    endforeach()
+endif()
 
 # Umbrella: settee::settee links every layer this build has.
 add_library(settee_settee INTERFACE)

@@ -5,11 +5,12 @@
 # sanitizers.
 #
 # Sanitizers (SETTEE_SANITIZE = "", "thread", "address", "undefined" or "address,undefined"; the
-# fuzz build's coverage instrumentation is not one of them: SETTEE_FUZZ puts it on the sim
-# library only, sim/CMakeLists.txt): compile flags are PRIVATE. Link flags are PRIVATE on executables and shared libraries; a static
-# library is never linked itself, so on those the link flags go to the in-tree build interface
-# ($<BUILD_INTERFACE:...>): whatever links an instrumented archive inside this build also links
-# the sanitizer runtime it needs. Installed packages never carry them.
+# fuzz build's coverage instrumentation is not one of them: SETTEE_FUZZ puts it on the sim and
+# runtime libraries, CMakeLists.txt): compile flags are PRIVATE. Link flags are PRIVATE on
+# executables and shared libraries; a static library is never linked itself, so on those the
+# link flags go to the in-tree build interface ($<BUILD_INTERFACE:...>): whatever links an
+# instrumented archive inside this build also links the sanitizer runtime it needs. Installed
+# packages never carry them.
 
 include_guard(GLOBAL)
 
@@ -17,7 +18,7 @@ set(_settee_sanitize_allowed "" "thread" "address" "undefined" "address,undefine
 if(NOT SETTEE_SANITIZE IN_LIST _settee_sanitize_allowed)
     message(FATAL_ERROR
         "SETTEE_SANITIZE='${SETTEE_SANITIZE}': expected one of '', 'thread', 'address', "
-        "'undefined', 'address,undefined'")
+        "'undefined', 'address,undefined' (libFuzzer's coverage instrumentation is SETTEE_FUZZ=ON)")
 endif()
 
 ## Applies settee's build defaults to <target>: C++20 (PUBLIC on libraries so consumers compile

@@ -28,13 +28,6 @@ target_include_directories(settee_sim
 target_link_libraries(settee_sim
     PUBLIC settee::runtime Eigen3::Eigen
     PRIVATE pugixml::pugixml ZLIB::ZLIB)
-if(SETTEE_FUZZ)
-    # libFuzzer's coverage feedback (tests/fuzz): the scene reader and everything it builds live
-    # here. The scheduler, the runtime and the test executables stay uninstrumented, which keeps
-    # their compiles and the asan tests cheaper; the sanitizer runtime that every executable of
-    # that build links provides the coverage callbacks' default (empty) definitions.
-    target_compile_options(settee_sim PRIVATE -fsanitize=fuzzer-no-link)
-endif()
 
 install(TARGETS settee_sim EXPORT settee-targets
     ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

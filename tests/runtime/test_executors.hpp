@@ -10,8 +10,9 @@
 
 namespace settee::runtime::test {
 
-/// The perturbation build and ThreadSanitizer (about 10x slower, 32 threads on 2 cores): the
-/// expensive tests run on fewer executors there (tests/build_flags.hpp).
+/// The perturbation build and ThreadSanitizer (about 10x slower, 32 threads on 2 cores), and
+/// for some tests AddressSanitizer: the expensive tests run on fewer executors there
+/// (tests/build_flags.hpp).
 using ::settee::build_flags::kAsan;
 using ::settee::build_flags::kPerturb;
 using ::settee::build_flags::kTsan;

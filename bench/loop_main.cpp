@@ -14,6 +14,14 @@
 // the reductions' tree, so both produce the same bits; the result (checked for every
 // repetition) is a hash of x.
 //
+// Every row runs the same machine code on the same memory: the block kernels are compiled once
+// (not inlined into the plain loop or into the task closures) and all rows share one CG state,
+// reset before each repetition. Without that the comparison measured code placement and page
+// placement: on one 2-vCPU machine the same graph row was 1.17x the plain loop in one build
+// and 1.01-1.07x in another that only added a debug print, with the runtime's own
+// functions under 1% of the samples (perf, cpu-clock). Pin the process (taskset) to compare
+// runs: the two vCPUs of a VM need not be equally fast.
+//
 // Rows:
 //   serial  plain/loop              the body as a plain C++ loop, 1 thread: the floor
 //   settee  <exec>/<graph>/nested   one outer task, Graph::emit_loop over the body graph
@@ -37,6 +45,12 @@
 #include <vector>
 
 #include "settee/runtime/runtime.hpp"
+
+#if defined(_MSC_VER)
+#define SETTEE_BENCH_NOINLINE __declspec(noinline)
+#else
+#define SETTEE_BENCH_NOINLINE __attribute__((noinline))
+#endif
 
 namespace settee::bench {
 namespace {
@@ -72,7 +86,7 @@ struct Cg {
         for (const double v : r) s += v * v;
         rr = s;
     }
-    double matvec_dot(unsigned k) {
+    SETTEE_BENCH_NOINLINE double matvec_dot(unsigned k) {
         double s = 0;
         for (std::size_t i = lo(k), e = hi(k); i < e; ++i) {
             const double left = i > 0 ? p[i - 1] : 0.0, right = i + 1 < n ? p[i + 1] : 0.0;
@@ -81,7 +95,7 @@ struct Cg {
         }
         return s;
     }
-    double update_dot(unsigned k, double alpha) {
+    SETTEE_BENCH_NOINLINE double update_dot(unsigned k, double alpha) {
         double s = 0;
         for (std::size_t i = lo(k), e = hi(k); i < e; ++i) {
             x[i] += alpha * p[i];
@@ -90,7 +104,7 @@ struct Cg {
         }
         return s;
     }
-    void direction(unsigned k, double beta) {
+    SETTEE_BENCH_NOINLINE void direction(unsigned k, double beta) {
         for (std::size_t i = lo(k), e = hi(k); i < e; ++i) p[i] = r[i] + beta * p[i];
     }
     [[nodiscard]] std::uint64_t hash() const {
@@ -197,8 +211,9 @@ public:
 
         auto plain_median = std::make_shared<double>(0);
         std::vector<Contender> cs;
+        // One state for every row (see the top note); each repetition's prepare resets it.
+        const auto cg = std::make_shared<Cg>(o_.n, o_.blocks);
         {
-            auto cg = std::make_shared<Cg>(o_.n, o_.blocks);
             auto scratch = std::make_shared<std::vector<double>>(o_.blocks);
             Contender c = contender(cg, shape, "serial", "plain/loop", 1, expected, plain_median, true);
             c.run = [cg, scratch, its = o_.iterations] {
@@ -216,7 +231,6 @@ public:
                     for (const std::string& gname : o_.graph_strategies) {
                         const runtime::Strategy gs = runtime::parse_strategy(gname);
                         for (const std::string& mode : o_.modes) {
-                            auto cg = std::make_shared<Cg>(o_.n, o_.blocks);
                             std::shared_ptr<CgGraphs> graphs = build_graphs(*cg, o_.iterations);
                             graphs->body.prepare(gs, exec->concurrency());
                             graphs->outer.prepare(gs, exec->concurrency());

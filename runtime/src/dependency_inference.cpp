@@ -31,9 +31,10 @@ void DependencyInference::reset(std::uint32_t tasks, std::uint32_t buffers, std:
     trees.resize(buffers);
     for (std::uint32_t b = 0; b < buffers; ++b) trees[b].id = static_cast<std::int32_t>(b);
     trees_ = std::move(trees);
-    leaves.clear();
+    // The nodes stay constructed: new_leaf() and new_inner() hand them out again from index 0
+    // and reset only their headers (a leaf is 32 segments, about 1.3 KB, which a fresh
+    // construction would write for every buffer of every compile).
     leaves_ = std::move(leaves);
-    inners.clear();
     inners_ = std::move(inners);
     nodes.clear();
     nodes.reserve(accesses_hint);
@@ -54,7 +55,7 @@ void DependencyInference::plan_buffer(std::uint32_t buffer, std::uint64_t size, 
     }
     // Leaves for about half-full leaves of one new segment per access (planned before any
     // access, so growing the empty pool only costs an allocation).
-    leaves_.reserve(leaves_.capacity() + accesses / (kLeaf / 2));
+    leaves_.reserve(std::max(leaves_.size(), leaves_used_ + accesses / (kLeaf / 2)));
     // At most about two entries per access: the table stays proportional to the annotations.
     unsigned shift = 0;
     while ((size >> shift) > 2 * accesses) ++shift;
@@ -70,8 +71,8 @@ std::int32_t DependencyInference::new_leaf(std::int32_t owner) {
         k = free_leaves_.back();
         free_leaves_.pop_back();
     } else {
-        leaves_.emplace_back();
-        k = static_cast<std::int32_t>(leaves_.size() - 1);
+        if (leaves_used_ == leaves_.size()) leaves_.emplace_back();
+        k = static_cast<std::int32_t>(leaves_used_++);
     }
     Leaf& l = leaves_[static_cast<std::size_t>(k)];
     l.n = 0;
@@ -89,8 +90,12 @@ std::int32_t DependencyInference::new_inner() {
         in.parent = -1;
         return k;
     }
-    inners_.emplace_back();
-    return static_cast<std::int32_t>(inners_.size() - 1);
+    if (inners_used_ == inners_.size()) inners_.emplace_back();
+    Inner& in = inners_[inners_used_];
+    in.n = 0;
+    in.parent = -1;
+    in.leaf_children = true;
+    return static_cast<std::int32_t>(inners_used_++);
 }
 
 namespace {
@@ -439,6 +444,101 @@ void DependencyInference::apply(State& s, Kind kind, ConsMemo& readers_memo, Con
     }
 }
 
+bool DependencyInference::access_in_leaf(Tree& t, std::uint64_t begin, std::uint64_t end, Kind kind,
+                                         ConsMemo& readers_memo, ConsMemo& frontier_memo) {
+    Leaf& l = leaves_[static_cast<std::size_t>(t.root)];
+    Segment* const seg = l.seg;
+    const std::int32_t n = l.n;
+    // [i0, i1): the segments overlapping [begin, end).
+    std::int32_t i0 = 0;
+    while (i0 < n && seg[i0].end <= begin) ++i0;
+    std::int32_t i1 = i0;
+    std::int32_t gaps = 0;
+    std::uint64_t pos = begin;
+    for (; i1 < n && seg[i1].begin < end; ++i1) {
+        gaps += seg[i1].begin > pos ? 1 : 0;
+        pos = seg[i1].end;
+    }
+    gaps += pos < end ? 1 : 0;
+    work_count_ += static_cast<std::uint64_t>(i1 + 1);
+    if (gaps == 0 && i1 == i0 + 1 && seg[i0].begin == begin && seg[i0].end == end) {
+        apply(seg[i0], kind, readers_memo, frontier_memo);
+        return true;
+    }
+    // The rewritten run [lo, hi): the overlapped segments and one neighbour on each side.
+    const std::int32_t lo = i0 > 0 ? i0 - 1 : 0;
+    const std::int32_t hi = i1 < n ? i1 + 1 : n;
+    const bool split_left = i1 > i0 && seg[i0].begin < begin;
+    const bool split_right = i1 > i0 && seg[i1 - 1].end > end;
+    const std::int32_t pieces = (hi - lo) + gaps + (split_left ? 1 : 0) + (split_right ? 1 : 0);
+    if (n - (hi - lo) + pieces > kLeaf) return false;
+
+    // pieces <= kLeaf from here on. The buffer is a member: a local Segment array would be
+    // constructed (written) on every access.
+    Segment* const piece = leaf_work_.data();
+    bool inside[kLeaf];
+    std::int32_t m = 0;
+    const auto push = [&](const Segment& s, bool in) {
+        piece[m] = s;
+        inside[m++] = in;
+    };
+    if (lo < i0) push(seg[lo], false);
+    pos = begin;
+    for (std::int32_t k = i0; k < i1; ++k) {
+        Segment s = seg[k];
+        if (s.begin < begin) {
+            Segment left = s;
+            left.end = begin;
+            push(left, false);
+            s.begin = begin;
+        }
+        if (s.begin > pos) {
+            Segment gap;
+            gap.begin = pos;
+            gap.end = s.begin;
+            push(gap, true);
+        }
+        if (s.end > end) {
+            Segment right = s;
+            right.begin = end;
+            s.end = end;
+            push(s, true);
+            push(right, false);
+        } else {
+            push(s, true);
+        }
+        pos = s.end;
+    }
+    if (pos < end) {
+        Segment gap;
+        gap.begin = pos;
+        gap.end = end;
+        push(gap, true);
+    }
+    if (i1 < hi) push(seg[i1], false);
+
+    for (std::int32_t p = 0; p < m; ++p)
+        if (inside[p]) apply(piece[p], kind, readers_memo, frontier_memo);
+    std::int32_t out = 0;
+    for (std::int32_t p = 1; p < m; ++p) {
+        if (piece[out].end == piece[p].begin && piece[out].same_state(piece[p]))
+            piece[out].end = piece[p].end;
+        else
+            piece[++out] = piece[p];
+    }
+    ++out;
+    // The tail after the run moves once, then the merged pieces are copied in.
+    const std::int32_t shift = out - (hi - lo);
+    if (shift > 0)
+        std::copy_backward(seg + hi, seg + n, seg + n + shift);
+    else if (shift < 0)
+        std::copy(seg + hi, seg + n, seg + hi + shift);
+    std::copy(piece, piece + out, seg + lo);
+    l.n = n + shift;
+    work_count_ += static_cast<std::uint64_t>(m + (n - hi));
+    return true;
+}
+
 void DependencyInference::access(std::uint32_t buffer, std::uint64_t begin, std::uint64_t end, Access a,
                                  AccumulateOrder o) {
     const Kind kind = a == Access::read                                            ? Kind::read
@@ -452,6 +552,8 @@ void DependencyInference::access(std::uint32_t buffer, std::uint64_t begin, std:
         work_count_ += end - begin;
         return;
     }
+
+    if (t.root >= 0 && t.root_is_leaf && access_in_leaf(t, begin, end, kind, readers_memo, frontier_memo)) return;
 
     // Fast path: the whole range is exactly one existing segment (whole-buffer handles, and
     // elements accessed again).

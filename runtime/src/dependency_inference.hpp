@@ -51,6 +51,13 @@
 // child. Underfull nodes are not merged: depth stays within log of the largest size the tree
 // ever had, which is what the compile of one graph needs.
 //
+// Small trees. Most buffers of a simulation step (one object's vector, in a few blocks) never
+// hold more segments than one leaf. While a tree is a single leaf, an access edits the leaf's
+// array directly: the overlapped run is found by scanning, the pieces are built on the stack,
+// and the tail is moved once; no cursors, no lookup candidates, no parent keys. The rules and
+// the order in which pieces see them are those of the general case, so the edges are the same.
+// When the result would not fit in the leaf, the general case below runs instead and splits it.
+//
 // Access. A lookup first tries a few candidate leaves, each checked against its own bounds
 // (a stale candidate only costs the check): the buffer's hint for the position's block (a
 // table sized by plan_buffer, updated by every lookup: repeated and nearby positions hit it
@@ -87,6 +94,7 @@
 // chain for strategies that do not use tokens).
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <limits>
 #include <utility>
@@ -239,6 +247,10 @@ private:
 
     template <class State>
     void apply(State& s, Kind kind, ConsMemo& readers_memo, ConsMemo& frontier_memo);
+    /// access() on a tree that is one leaf, edited as an array; false (nothing done) when the
+    /// result would not fit in the leaf.
+    bool access_in_leaf(Tree& t, std::uint64_t begin, std::uint64_t end, Kind kind, ConsMemo& readers_memo,
+                        ConsMemo& frontier_memo);
     void depend_on_list(std::int32_t head);
     /// Adds p -> current once. The current task's first few edges are deduplicated by scanning
     /// them (they are in cache; a stamp per predecessor is a random access into a task-sized
@@ -284,12 +296,15 @@ private:
     std::vector<Inner> inners_;
     std::vector<std::int32_t> free_leaves_;
     std::vector<std::int32_t> free_inners_;
+    std::size_t leaves_used_ = 0;  ///< leaves_[0, leaves_used_) are handed out (in a tree or free)
+    std::size_t inners_used_ = 0;  ///< likewise for inners_
     std::vector<ListNode> nodes_;
     std::uint32_t tasks_ = 0;
     std::vector<std::uint32_t> stamp_;
     std::vector<std::uint32_t> parent_;
     std::vector<Edge> edges_;
     std::vector<Segment> work_;
+    std::array<Segment, kLeaf> leaf_work_;  ///< access_in_leaf's pieces
     std::vector<std::uint8_t> inside_;
     std::uint64_t work_count_ = 0;
     std::uint32_t current_ = 0;

@@ -662,6 +662,13 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     c.compute_paths();
     c.build_fine_plan();
 
+    // What this stream needed, so that the next one (a re-emit of the same step, usually)
+    // starts with room for it instead of growing every column from empty again.
+    const std::size_t names_size = c.tasks.names.size();
+    const bool had_clusters = !c.tasks.cluster.empty(), had_costs = !c.cost.empty();
+    const std::size_t access_count = g.accesses.size(), edge_count = g.explicit_edges.size();
+    const std::size_t buffer_count = g.uses.size();
+
     // Leave the builder empty and reusable. A root starts a new buffer table (its handles are
     // stale from here on); a sub-graph keeps sharing its root's.
     std::shared_ptr<detail::BufferTable> table = std::move(g.table);
@@ -685,6 +692,15 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
     d_->tag = d_->table->tag();
     tasks_ = detail::TaskTable{};
     arena_.clear();
+    reserve(n, access_count, edge_count);
+    tasks_.names.reserve(names_size);
+    if (had_clusters) {
+        tasks_.cluster.reserve(n);
+        tasks_.has_cluster.reserve(n);
+    }
+    if (had_costs) tasks_.cost.reserve(n);
+    d_->uses.reserve(buffer_count);
+    if (owns_table) d_->table->buffers.reserve(buffer_count);
     return CompiledGraph(std::move(out));
 }
 

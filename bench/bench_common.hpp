@@ -288,6 +288,7 @@ std::uint64_t run_root(const BenchContext& ctx, scheduler::Executor& exec, F&& f
 // ---- subcommands: each file defines one; main.cpp calls them in this order ----
 void register_spawn(CLI::App& app, BenchContext& ctx);  // bench/spawn_main.cpp
 void register_deque(CLI::App& app, BenchContext& ctx);  // bench/deque_main.cpp
+void register_cpus(CLI::App& app, BenchContext& ctx);   // bench/cpus_main.cpp
 #ifdef SETTEE_BENCH_HAS_GRAPH
 void register_graph(CLI::App& app, BenchContext& ctx);  // bench/graph_main.cpp
 #endif

@@ -7,6 +7,7 @@
 //   settee-bench embed  [--items 100,1000,10000] ... (with the runtime: bench/embed_main.cpp)
 //   settee-bench loop   [--iterations 100] ...       (with the runtime: bench/loop_main.cpp)
 //   settee-bench scene  SCENE [--steps 20] ...       (with the simulation: bench/scene_main.cpp)
+//   settee-bench cpus   [--kib 32] [--ms 20]         (are this machine's CPUs equally fast? bench/cpus_main.cpp)
 // Common options (before or after the subcommand): --threads 1,2 --reps 7
 //   --strategy ws,ws-locality,central,serial --runtime settee,tbb,omp,serial --table --json
 #include "bench_common.hpp"
@@ -33,6 +34,7 @@ int main(int argc, char** argv) {
     ctx.add_common_options(app);
     settee::bench::register_spawn(app, ctx);
     settee::bench::register_deque(app, ctx);
+    settee::bench::register_cpus(app, ctx);
 #ifdef SETTEE_BENCH_HAS_GRAPH
     settee::bench::register_graph(app, ctx);
 #endif

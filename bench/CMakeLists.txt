@@ -120,6 +120,11 @@ if(SETTEE_BUILD_TESTS)
                                                  --flat-n 5000 --queens 7 ${settee_bench_smoke_common})
   add_test(NAME settee-bench-deque-smoke COMMAND settee-bench deque --items 20000 ${settee_bench_smoke_common})
   set(settee_bench_smoke_tests settee-bench-spawn-smoke settee-bench-deque-smoke)
+  if(CMAKE_SYSTEM_NAME STREQUAL "Linux")
+    # Each CPU's checksum is checked against the calling thread's, per repetition.
+    add_test(NAME settee-bench-cpus-smoke COMMAND settee-bench cpus --kib 4 --ms 1 --reps 2 --json)
+    list(APPEND settee_bench_smoke_tests settee-bench-cpus-smoke)
+  endif()
   if(TARGET settee::runtime)
     add_test(NAME settee-bench-embed-smoke COMMAND settee-bench embed --ranges 4 --items 1,100 --cost-ns 20
                                                    --frames 3 ${settee_bench_smoke_common})

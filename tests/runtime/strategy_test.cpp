@@ -86,6 +86,55 @@ TEST_CASE("static partition: the critical path goes first", "[strategy]") {
     for (std::uint32_t t = 1; t <= 10; ++t) CHECK(m[t] != m[0]);
 }
 
+TEST_CASE("static partition: block k of every phase of a CG-shaped body stays on one worker", "[strategy]") {
+    // Three data-parallel phases over the blocks of four vectors, joined by two reductions, as
+    // one CG iteration: per block a matrix-vector product (reads p around the block, writes q),
+    // an update (reads p and q, writes x and r), a direction (reads r, writes p). Block k's data
+    // is touched by one task per phase; on a 2-vCPU VM moving 8 KiB between cores costs about
+    // as much as the task. Edges from phase to phase go through the reductions only (the direct
+    // ones are implied), so nothing in the edges says block k's tasks belong together; the
+    // partition must still keep them on one worker and give each worker a contiguous share.
+    constexpr std::uint32_t kBlocks = 16, kLen = 1024, n = kBlocks * kLen;
+    for (const unsigned workers : {2u, 4u}) {
+        Graph g;
+        const DataHandle x = g.buffer("x", n), r = g.buffer("r", n), p = g.buffer("p", n), q = g.buffer("q", n);
+        const DataHandle pq = g.buffer("pq partials", kBlocks), rr = g.buffer("rr partials", kBlocks);
+        const DataHandle pq_sum = g.buffer("pq", 1), rr_sum = g.buffer("rr", 1);
+        std::vector<TaskId> matvec, update, direction;
+        for (std::uint32_t k = 0; k < kBlocks; ++k)
+            matvec.push_back(g.emit("matvec", [] {})
+                                 .read(p.sub(k == 0 ? 0 : k * kLen - 1, std::min(n, (k + 1) * kLen + 1)))
+                                 .write(q.block(k, kBlocks))
+                                 .write(pq.block(k, kBlocks)));
+        g.emit("pq sum", [] {}).read(pq).write(pq_sum);
+        for (std::uint32_t k = 0; k < kBlocks; ++k)
+            update.push_back(g.emit("update", [] {})
+                                 .read(pq_sum)
+                                 .read(p.block(k, kBlocks))
+                                 .read(q.block(k, kBlocks))
+                                 .read_write(x.block(k, kBlocks))
+                                 .read_write(r.block(k, kBlocks))
+                                 .write(rr.block(k, kBlocks)));
+        g.emit("rr sum", [] {}).read(rr).write(rr_sum);
+        for (std::uint32_t k = 0; k < kBlocks; ++k)
+            direction.push_back(g.emit("direction", [] {})
+                                    .read(rr_sum)
+                                    .read(r.block(k, kBlocks))
+                                    .read_write(p.block(k, kBlocks)));
+        CompiledGraph c = g.compile();
+        const auto m = c.static_mapping(workers);
+        INFO(workers << " workers");
+        std::vector<int> per(workers, 0);
+        for (std::uint32_t k = 0; k < kBlocks; ++k) {
+            CHECK(m[update[k].value] == m[matvec[k].value]);
+            CHECK(m[direction[k].value] == m[matvec[k].value]);
+            if (k > 0) CHECK(m[matvec[k].value] >= m[matvec[k - 1].value]);  // contiguous shares, in order
+            ++per[m[matvec[k].value]];
+        }
+        CHECK(per == std::vector<int>(workers, static_cast<int>(kBlocks / workers)));
+    }
+}
+
 TEST_CASE("static partition: the mapping is kept per worker count and recomputed on change",
           "[concurrency][strategy]") {
     const SyntheticGraph sg = make_synthetic_graph(Shape::layered, 400, 11);

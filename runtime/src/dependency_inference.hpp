@@ -94,6 +94,7 @@
 // chain for strategies that do not use tokens).
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <limits>
@@ -121,6 +122,9 @@ public:
     /// leaf) for buffers accessed often, or, for element-only buffers not much larger than
     /// their access count, replaces the tree by one state per element.
     void plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses, bool elements_only);
+    /// Optional, before the first access: room for `trees` more trees of one leaf (the buffers
+    /// about to be accessed), so that the leaf pool (1.3 KB a leaf) is not grown by doubling.
+    void reserve_trees(std::size_t trees) { leaves_.reserve(std::max(leaves_.size(), leaves_used_ + trees)); }
 
     /// Starts task t's accesses. Tasks come in strictly increasing order.
     void begin_task(std::uint32_t t) noexcept {

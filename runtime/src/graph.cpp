@@ -468,6 +468,9 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
         else
             g.inference->reset(n, static_cast<std::uint32_t>(buffers.size()), g.accesses.size());
         detail::DependencyInference& inference = *g.inference;
+        std::size_t used = 0;
+        for (std::uint32_t b = 0; b < g.uses.size(); ++b) used += g.uses[b].accesses != 0;
+        inference.reserve_trees(used);
         for (std::uint32_t b = 0; b < g.uses.size(); ++b)
             if (g.uses[b].accesses != 0)
                 inference.plan_buffer(b, buffers[b].size, g.uses[b].accesses, g.uses[b].elements_only);

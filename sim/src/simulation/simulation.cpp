@@ -182,7 +182,10 @@ Simulation::Simulation(Scene& scene, std::size_t block_size) : scene_(scene), bl
 
 void Simulation::rebuild() {
     const auto start = std::chrono::steady_clock::now();
-    runtime::Graph g("step");
+    // compile() leaves the builder empty; an emission or compile that threw may not have.
+    if (!builder_empty_) builder_ = runtime::Graph("step");
+    builder_empty_ = false;
+    runtime::Graph& g = builder_;
     StepBuilder sb(g, block_size_);
     IntegrationGroups groups;
     if (pipeline_ && contacts_ == ContactSolve::integration_groups) groups = find_integration_groups(scene_.root(), *pipeline_);
@@ -196,6 +199,7 @@ void Simulation::rebuild() {
     // Detection last: on the positions the next step starts from (the solves wrote them).
     if (pipeline_) pipeline_->emit_detection(sb);
     graph_ = g.compile();
+    builder_empty_ = true;
     sb.bind(graph_);
     if (compiles_++ > 0) recompile_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     detection_compiled_ = false;

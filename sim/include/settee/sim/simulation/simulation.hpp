@@ -37,6 +37,7 @@
 #include <vector>
 
 #include "settee/runtime/compiled_graph.hpp"
+#include "settee/runtime/graph.hpp"
 #include "settee/runtime/strategy.hpp"
 #include "settee/sim/core/scene.hpp"
 #include "settee/sim/simulation/step_builder.hpp"
@@ -98,6 +99,11 @@ private:
     Scene& scene_;
     std::size_t block_size_;
     StepParams params_;
+    /// The step's builder, kept between rebuilds: a Graph keeps its dependency inference's
+    /// memory and reserves room for the stream it last compiled, so a recompile of a step of
+    /// about the same size grows nothing.
+    runtime::Graph builder_{"step"};
+    bool builder_empty_ = true;  ///< false from the start of an emission until its compile() returned
     runtime::CompiledGraph graph_;
     CollisionPipeline* pipeline_ = nullptr;
     std::vector<BaseMechanicalState*> states_;  // every mechanical state, depth-first (rebuild)

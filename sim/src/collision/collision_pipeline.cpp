@@ -258,9 +258,17 @@ void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::D
     std::unordered_map<const CollisionModel*, std::size_t> at;
     for (std::size_t i = 0; i < models_.size(); ++i) at.emplace(models_[i], i);
     const auto index = [&](const CollisionModel* m) { return at.at(m); };
+    // Each model's qualified name once (building one walks its node path): a scene of n models
+    // has up to n^2 / 2 pairs.
+    std::vector<std::string> model_name(models_.size());
+    const auto name_of = [&](const CollisionModel* m) -> const std::string& {
+        std::string& q = model_name[index(m)];
+        if (q.empty()) q = StepBuilder::qualified(*m);
+        return q;
+    };
     for (const auto& pp : pairs_) {
         ModelPair* p = pp.get();
-        const std::string name = "collision " + StepBuilder::qualified(*p->first) + " " + StepBuilder::qualified(*p->second);
+        const std::string name = "collision " + name_of(p->first) + " " + name_of(p->second);
         const double alarm = alarm0 + *p->first->contact_distance + *p->second->contact_distance;
         const runtime::DataHandle b1 = box[index(p->first)], b2 = box[index(p->second)];
         const runtime::DataHandle ov = sb.storage(name + ".near", p->overlap);

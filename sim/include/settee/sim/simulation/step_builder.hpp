@@ -91,7 +91,7 @@ public:
     template <class DataTypes>
     runtime::DataHandle coord(MechanicalObject<DataTypes>& state, int id) {
         return vector(&state, 0, id, [&state, id] { return &state.coord(id); },
-                      qualified(state) + (id == vec::position ? ".x" : ".x0"));
+                      [&state, id] { return qualified(state) + (id == vec::position ? ".x" : ".x0"); });
     }
     /// The handle of derivative vector `id` of `state`.
     /// (vec::force names vec::interaction_force in an explicit_interactions() builder.)
@@ -99,8 +99,9 @@ public:
     runtime::DataHandle deriv(MechanicalObject<DataTypes>& state, int id) {
         if (id == vec::force) id = force_target_;
         const bool fresh = id == vec::interaction_force && !find_deriv(state, id);
-        const runtime::DataHandle h = vector(&state, 1, id, [&state, id] { return &state.deriv(id); },
-                                             qualified(state) + "." + MechanicalObject<DataTypes>::deriv_name(id));
+        const runtime::DataHandle h =
+            vector(&state, 1, id, [&state, id] { return &state.deriv(id); },
+                   [&state, id] { return qualified(state) + "." + MechanicalObject<DataTypes>::deriv_name(id); });
         if (fresh) emit_zero<typename DataTypes::Deriv>(h, qualified(state) + ".reset.fi");
         return h;
     }
@@ -168,12 +169,15 @@ private:
             .category("vector");
     }
 
-    template <class Get>
-    runtime::DataHandle vector(const void* state, int kind, int id, Get get, const std::string& name) {
+    /// The handle of a state's vector, declared on first use. `name` makes the buffer's name,
+    /// called only then: most calls find the vector (a pair of collision models asks for both
+    /// states' positions), and a qualified name walks the node path and allocates.
+    template <class Get, class Name>
+    runtime::DataHandle vector(const void* state, int kind, int id, Get get, Name name) {
         if (const Entry* e = entries_->find(state, kind, id)) return e->handle;
         auto* v = get();
         using Element = typename std::remove_reference_t<decltype(*v)>::value_type;
-        const runtime::DataHandle h = graph_->buffer<Element>(name, std::max<std::size_t>(v->size(), 1));
+        const runtime::DataHandle h = graph_->buffer<Element>(name(), std::max<std::size_t>(v->size(), 1));
         entries_->add({state, kind, id, h, [v](runtime::CompiledGraph& c, const runtime::DataHandle& handle) {
                            c.bind(handle, *v);
                        }});

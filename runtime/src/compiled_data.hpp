@@ -159,11 +159,21 @@ struct ListPlan {
     std::uint32_t nonempty = 0;
 };
 
+/// The worker list of each task in a static partition for `workers` workers of the graph a
+/// recompile replaced (carry_over.cpp); kNone: placed afresh by the next static plan.
+struct StaticPins {
+    unsigned workers = 0;
+    std::vector<std::uint32_t> owner;
+};
+
 struct CompiledData {
     std::string name;
     CallableArena arena;
     TaskTable tasks;
     std::vector<double> cost;  ///< per task; empty: every cost is 1
+    /// Per task, 1 when its cost was learnt (set or measured on this graph, or inherited such):
+    /// the costs a recompile carries over (carry_over.cpp); empty: none was.
+    std::vector<std::uint8_t> cost_learnt;
     /// The buffer table the graph was built against (shared with its root and sub-graphs);
     /// null for a default-constructed graph.
     std::shared_ptr<const BufferTable> table;
@@ -190,6 +200,9 @@ struct CompiledData {
     std::unique_ptr<DagPlan> fine;
     std::unique_ptr<DagPlan> coarse;
     std::vector<std::unique_ptr<ListPlan>> statics;  ///< one per worker count used
+    /// Lists inherited from the previous graph, per worker count; dropped with the plans when
+    /// a cost changes.
+    std::vector<StaticPins> static_pins;
 
     RunState run;
     std::atomic<bool> running{false};
@@ -220,6 +233,13 @@ struct CompiledData {
     [[nodiscard]] double cost_of(std::uint32_t t) const noexcept { return cost.empty() ? 1.0 : cost[t]; }
     /// Sets one task's cost (materialising the cost column) and invalidates what depends on it.
     void set_cost(std::uint32_t t, double c);
+    /// set_cost for a cost that was set or measured after compile: a recompile carries it.
+    void learn_cost(std::uint32_t t, double c);
+
+    /// Takes over, for every task with the same name and accesses as one of `previous`, its
+    /// cost, its last worker and its static partition lists (carry_over.cpp). Call before
+    /// compute_paths().
+    void inherit_from(const CompiledData& previous);
 
     // Derived data (plans.cpp).
     void compute_paths();          ///< levels, span, work, the critical path's last task

@@ -331,18 +331,20 @@ const GraphStats& CompiledGraph::stats() const noexcept { return d_->stats; }
 void CompiledGraph::set_cost(TaskId t, double estimate) {
     check_task(*d_, t);
     if (!(estimate >= 0)) throw std::invalid_argument("CompiledGraph::set_cost: negative or NaN cost");
-    d_->set_cost(t.value, estimate);
+    d_->learn_cost(t.value, estimate);
     d_->compute_paths();
     d_->statics.clear();
+    d_->static_pins.clear();
 }
 
 bool CompiledGraph::costs_from_trace() {
     CompiledData& d = *d_;
     if (!d.trace_complete || d.trace.size() != d.size()) return false;
     for (std::uint32_t t = 0; t < d.size(); ++t)
-        if (d.trace[t].start_ns >= 0) d.set_cost(t, static_cast<double>(d.trace[t].end_ns - d.trace[t].start_ns));
+        if (d.trace[t].start_ns >= 0) d.learn_cost(t, static_cast<double>(d.trace[t].end_ns - d.trace[t].start_ns));
     d.compute_paths();
     d.statics.clear();
+    d.static_pins.clear();
     return true;
 }
 

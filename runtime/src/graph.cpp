@@ -446,7 +446,19 @@ void Graph::check_later(TaskBuilder t, const detail::CompiledData* body) {
     if (body != nullptr) d_->checked_bodies.push_back({t.id().value, body});
 }
 
-CompiledGraph Graph::compile(const CompileOptions& options) {
+CompiledGraph Graph::compile(const CompileOptions& options) { return compile_impl(options, nullptr); }
+
+CompiledGraph Graph::compile(CompiledGraph&& previous, const CompileOptions& options) {
+    detail::CompiledData* const before = previous.d_.get();
+    if (before != nullptr && before->running.load())
+        throw std::logic_error("Graph::compile: the previous graph '" + before->name + "' of graph '" + d_->name +
+                               "' is running");
+    CompiledGraph out = compile_impl(options, before);
+    previous.d_.reset();  // only once the new graph exists: a throwing compile leaves it usable
+    return out;
+}
+
+CompiledGraph Graph::compile_impl(const CompileOptions& options, const detail::CompiledData* previous) {
     detail::GraphData& g = *d_;
     const auto n = static_cast<std::uint32_t>(tasks_.size());
     auto out = std::make_unique<detail::CompiledData>();
@@ -659,6 +671,7 @@ CompiledGraph Graph::compile(const CompileOptions& options) {
 
     c.stats.tasks = n;
     c.stats.edges = c.succ.size();
+    if (previous != nullptr) c.inherit_from(*previous);
     c.compute_paths();
     c.build_fine_plan();
 

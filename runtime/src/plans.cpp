@@ -49,6 +49,12 @@
 //
 // Both plans also order each relaxed-accumulate exclusion class as a chain (they have no
 // tokens).
+//
+// Inherited lists. A graph compiled with Graph::compile(previous) may carry, per worker count,
+// the list of each task that was unchanged since `previous` (StaticPins, carry_over.cpp). The
+// list schedule then puts those tasks on their lists whatever their start time there, and
+// chooses for the others as above; the level split is not tried, since it would move them.
+// Each list still keeps the assignment order, so the deadlock argument is unchanged.
 #include <algorithm>
 #include <numeric>
 #include <queue>
@@ -154,6 +160,12 @@ void CompiledData::compute_critical_path() {
 void CompiledData::set_cost(std::uint32_t t, double c) {
     if (cost.empty()) cost.assign(size(), 1.0);
     cost[t] = c;
+}
+
+void CompiledData::learn_cost(std::uint32_t t, double c) {
+    set_cost(t, c);
+    if (cost_learnt.empty()) cost_learnt.assign(size(), 0);
+    cost_learnt[t] = 1;
 }
 
 void CompiledData::build_fine_plan() {
@@ -399,6 +411,11 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
     ordering_successors(off, out);
     std::vector<std::uint32_t> indeg(n, 0);
     for (const std::uint32_t s : out) ++indeg[s];
+    // Lists inherited from the graph this one replaced (carry_over.cpp): those tasks stay on
+    // them, the list schedule chooses only for the others.
+    const std::vector<std::uint32_t>* pins = nullptr;
+    for (const StaticPins& sp : static_pins)
+        if (sp.workers == workers && sp.owner.size() == n) pins = &sp.owner;
 
     // Bottom levels, in reverse topological order (valid for the chains too: they follow it).
     std::vector<double> bottom(n, 0.0);
@@ -437,9 +454,10 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
             if (o1[t] != kNone) at = w == o1[t] ? std::max(m1[t], m2[t] < 0 ? 0 : m2[t] + comm) : m1[t] + comm;
             return std::max(free_at[w], at);
         };
-        unsigned best = o1[t] != kNone ? o1[t] : 0;
+        const std::uint32_t pin = pins != nullptr ? (*pins)[t] : kNone;
+        unsigned best = pin != kNone ? pin : o1[t] != kNone ? o1[t] : 0;
         double best_start = start_on(best);
-        for (unsigned w = 0; w < workers; ++w) {
+        for (unsigned w = 0; w < workers && pin == kNone; ++w) {
             const double start = start_on(w);
             if (start < best_start) {
                 best = w;
@@ -547,7 +565,8 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         std::vector<std::uint32_t> lv_order;
         level_split(lv_order, owner);
         lists[0] = std::move(lv_order);
-    } else {
+    } else if (pins == nullptr) {
+        // With inherited lists the list schedule stands: the level split would move them.
         std::vector<std::uint32_t> lv_order, lv_owner;
         level_split(lv_order, lv_owner);
         std::vector<std::vector<std::uint32_t>> lv_lists(workers);

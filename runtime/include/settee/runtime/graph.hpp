@@ -226,6 +226,23 @@ public:
     /// faults in no fresh pages); destroying the Graph frees it.
     [[nodiscard]] CompiledGraph compile(const CompileOptions& options = {});
 
+    /// A recompile: as compile(), and every task with the same name and the same accesses
+    /// (the same buffers compared by name, ranges, modes and accumulate orders, in the same
+    /// order) as a task of `previous` keeps what `previous` learnt about it: its cost when that
+    /// was set (CompiledGraph::set_cost) or measured (costs_from_trace) there, replacing the
+    /// estimate given at emit; the worker of its last recorded run (affinity); and its list in
+    /// every static partition `previous` had built or inherited (the new plan places only the
+    /// other tasks there). Tasks with equal descriptions match in emission order (the k-th
+    /// with the k-th). A task that changed starts fresh, as in compile(). Only plans and
+    /// history carry over, never closures, bindings or results: a run computes the same as
+    /// after compile(). Leaves `previous` moved-from when the compile succeeds and untouched
+    /// when it throws (CycleError, std::invalid_argument as compile()); throws
+    /// std::logic_error, compiling nothing, while `previous` is running. Same thread rules as
+    /// compile(). See runtime/src/carry_over.cpp.
+    ///
+    ///   step = g.compile(std::move(step));  // after re-emitting a changed step into g
+    [[nodiscard]] CompiledGraph compile(CompiledGraph&& previous, const CompileOptions& options = {});
+
 private:
     friend class TaskBuilder;
 
@@ -238,6 +255,7 @@ private:
                }).category("loop");
     }
 
+    CompiledGraph compile_impl(const CompileOptions& options, const detail::CompiledData* previous);
     /// Compiles a sub-graph handed to emit/emit_loop; throws unless it shares this graph's table.
     CompiledGraph compile_body(std::string_view task, Graph&& body);
     /// Adds the union of `body`'s accesses to task t.

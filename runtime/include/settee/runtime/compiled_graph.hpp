@@ -205,7 +205,8 @@ public:
     [[nodiscard]] const GraphStats& stats() const noexcept;
 
     /// Replaces a cost estimate (for instance by a measured duration); span, critical path and
-    /// static partition plans are recomputed.
+    /// static partition plans are recomputed. Set and measured costs (not those given at emit)
+    /// carry over to the same task of a graph compiled with Graph::compile(previous).
     void set_cost(TaskId t, double estimate);
     /// Sets every task's cost to its duration in the last traced run (ns; skipped tasks keep
     /// theirs). Returns false, changing nothing, when no traced run has completed.
@@ -219,7 +220,8 @@ public:
     /// atomic decrement each); computed on first use for that count, as static_mapping.
     [[nodiscard]] StaticPartitionStats static_partition_stats(unsigned workers);
     /// The worker that ran t in the last run that recorded it (affinity, traced and stats runs),
-    /// -1 when unknown or when it ran outside the pool.
+    /// -1 when unknown or when it ran outside the pool. Before this graph's first such run, a
+    /// graph compiled with Graph::compile(previous) has the record of the same task there.
     [[nodiscard]] int last_worker(TaskId t) const;
 
     // ---- observability -----------------------------------------------------------------------

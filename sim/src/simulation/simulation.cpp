@@ -195,7 +195,9 @@ void Simulation::rebuild() {
     if (!states_.empty()) emit_finite_checks(sb, states_, sb.storage("step.finite", finite_));
     // Detection last: on the positions the next step starts from (the solves wrote them).
     if (pipeline_) pipeline_->emit_detection(sb);
-    graph_ = g.compile();
+    // From the previous step graph: its unchanged tasks keep their learnt costs, last workers
+    // and static lists (plans only; what a step computes does not depend on them).
+    graph_ = g.compile(std::move(graph_));
     sb.bind(graph_);
     if (compiles_++ > 0) recompile_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     detection_compiled_ = false;
@@ -219,7 +221,7 @@ void Simulation::detect(scheduler::Executor& exec, const runtime::RunOptions& op
         runtime::Graph g("detection");
         StepBuilder sb(g, block_size_);
         pipeline_->emit_detection(sb);
-        detection_ = g.compile();
+        detection_ = g.compile(std::move(detection_));  // as the step graph (rebuild)
         sb.bind(detection_);
         detection_compiled_ = true;
     }

@@ -64,7 +64,9 @@ public:
     void step(scheduler::Executor& exec, runtime::Strategy strategy = runtime::Strategy::fine);
     void step(scheduler::Executor& exec, const runtime::RunOptions& options);
 
-    /// Re-emits and recompiles the step graph (after the scene's structure changed).
+    /// Re-emits and recompiles the step graph (after the scene's structure changed); tasks
+    /// that did not change keep what the previous step graph learnt about them (costs set on
+    /// step_graph(), last workers, static lists: runtime::Graph::compile(previous)).
     void rebuild();
 
     /// Chooses how contacts between objects of different solvers are solved (rebuilds when it

@@ -9,6 +9,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "settee/runtime/graph.hpp"
@@ -310,6 +311,89 @@ TEST_CASE("two spheres in a head-on collision conserve momentum, touch once and 
     CHECK(sim.collision()->contacts_started() == 1);
     CHECK(sim.collision()->contacts_ended() == 1);
     CHECK(sim.recompiles() == 2);
+}
+
+TEST_CASE("a recompile on a contact keeps the costs set on the step graph for unchanged tasks", "[sim][collision]") {
+    // The head-on scene of the test above: its step graph is recompiled when the contact
+    // starts. Costs set on the step graph before must reach every task whose name and accesses
+    // did not change, found here by a brute-force comparison of the two graphs' descriptions.
+    const std::string text = "<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + pipeline(0.2, 0.1) +
+                             "<Node name=\"a\"><EulerExplicitSolver/><MechanicalObject position=\"0 0 0\" velocity=\"1 0 0\"/>"
+                             "<UniformMass totalMass=\"1\"/><SphereCollisionModel radius=\"0.5\"/></Node>"
+                             "<Node name=\"b\"><EulerExplicitSolver/><MechanicalObject position=\"2 0.1 0\" velocity=\"-0.25 0 0\"/>"
+                             "<UniformMass totalMass=\"2\"/><SphereCollisionModel radius=\"0.5\"/></Node></Node>";
+    struct Described {
+        std::string name;
+        std::vector<std::tuple<std::string, std::uint64_t, std::uint64_t, int, int>> accesses;
+        double cost = 0;
+        bool operator==(const Described& o) const { return name == o.name && accesses == o.accesses; }
+    };
+    const auto describe = [](const runtime::CompiledGraph& c) {
+        std::vector<Described> out;
+        for (std::uint32_t t = 0; t < c.task_count(); ++t) {
+            Described d{std::string(c.task_name(runtime::TaskId{t})), {}, c.task_cost(runtime::TaskId{t})};
+            for (const runtime::AccessRecord& a : c.accesses(runtime::TaskId{t}))
+                d.accesses.emplace_back(std::string(c.buffer_name(a.handle.buffer())), a.handle.begin(), a.handle.end(),
+                                        static_cast<int>(a.access), static_cast<int>(a.order));
+            out.push_back(std::move(d));
+        }
+        return out;
+    };
+    Scene scene = build(text);
+    Simulation sim(scene);
+    auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
+    const auto set_costs = [&] {
+        runtime::CompiledGraph& c = sim.step_graph();
+        for (std::uint32_t t = 0; t < c.task_count(); ++t) c.set_cost(runtime::TaskId{t}, 100.0 + 3 * t);
+    };
+    set_costs();
+
+    SECTION("a rebuild of an unchanged scene keeps every cost") {
+        const std::vector<Described> was = describe(sim.step_graph());
+        sim.rebuild();
+        const std::vector<Described> now = describe(sim.step_graph());
+        REQUIRE(now.size() == was.size());
+        for (std::size_t t = 0; t < now.size(); ++t) {
+            INFO("task " << t << " " << now[t].name);
+            CHECK(now[t] == was[t]);
+            CHECK(now[t].cost == was[t].cost);
+        }
+    }
+    SECTION("the contact's recompile keeps the costs of the tasks it did not change") {
+        std::vector<Described> was = describe(sim.step_graph());
+        for (int i = 0; i < 1500 && sim.recompiles() == 0; ++i) {
+            sim.step(*exec, runtime::Strategy::static_partition);
+            if (sim.recompiles() == 0) was = describe(sim.step_graph());
+        }
+        REQUIRE(sim.recompiles() >= 1);
+        const std::vector<Described> now = describe(sim.step_graph());
+        std::vector<bool> used(was.size(), false);
+        std::size_t kept = 0, fresh = 0;
+        for (std::size_t t = 0; t < now.size(); ++t) {
+            std::size_t p = 0;
+            while (p < was.size() && (used[p] || !(was[p] == now[t]))) ++p;
+            INFO("task " << t << " " << now[t].name);
+            if (p < was.size()) {
+                used[p] = true;
+                ++kept;
+                CHECK(now[t].cost == was[p].cost);
+            } else {
+                ++fresh;
+            }
+        }
+        CHECK(kept > 0);
+        CHECK(fresh > 0);  // the contact's tasks
+        // And the bits: carried costs and static lists change plans only.
+        Scene other_scene = build(text);
+        Simulation other(other_scene);
+        for (int i = 0; i < 1500 && other.recompiles() == 0; ++i) other.step(*exec, runtime::Strategy::static_partition);
+        REQUIRE(other.steps() == sim.steps());
+        for (int i = 0; i < 50; ++i) {
+            sim.step(*exec, runtime::Strategy::static_partition);
+            other.step(*exec, runtime::Strategy::static_partition);
+        }
+        CHECK(sim.state_hash() == other.state_hash());
+    }
 }
 
 namespace {

@@ -203,6 +203,10 @@ struct CompiledData {
     /// Lists inherited from the previous graph, per worker count; dropped with the plans when
     /// a cost changes.
     std::vector<StaticPins> static_pins;
+    /// Per task, the hash of its name and accesses that a recompile matches tasks by
+    /// (carry_over.cpp); filled by a compile given a previous graph, so that the next such
+    /// compile need not hash this graph again; empty otherwise.
+    std::vector<std::uint64_t> description_hash;
 
     RunState run;
     std::atomic<bool> running{false};

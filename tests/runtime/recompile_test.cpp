@@ -5,8 +5,10 @@
 // must not be inherited), never written into the test.
 #include <catch2/catch.hpp>
 
+#include <random>
 #include <stdexcept>
 #include <string>
+#include <tuple>
 #include <vector>
 
 #include "settee/runtime/cycle_error.hpp"
@@ -203,6 +205,110 @@ TEST_CASE("a recompile matches equally described tasks in emission order", "[rec
         CompiledGraph after = g.compile(std::move(before));
         REQUIRE(after.task_count() == 4);
         for (std::uint32_t t = 0; t < 4; ++t) CHECK(after.task_cost(TaskId{t}) == was[t]);
+    }
+}
+
+namespace {
+
+/// One task of a random stream: a name out of three, one or two accesses on different buffers
+/// out of six (two per name), with one of three ranges and four modes.
+struct RandomTask {
+    int name = 0;
+    std::vector<std::tuple<int, int, int>> accesses;  // buffer, range, mode
+};
+
+RandomTask random_task(std::mt19937& rng) {
+    RandomTask t;
+    t.name = static_cast<int>(rng() % 3);
+    const int first = static_cast<int>(rng() % 6);
+    t.accesses.emplace_back(first, static_cast<int>(rng() % 3), static_cast<int>(rng() % 4));
+    if (rng() % 2 == 0)
+        t.accesses.emplace_back((first + 1 + static_cast<int>(rng() % 5)) % 6, static_cast<int>(rng() % 3),
+                                static_cast<int>(rng() % 4));
+    return t;
+}
+
+void emit_random_stream(Graph& g, const std::vector<RandomTask>& tasks) {
+    const char* names[] = {"p", "q", "r"};
+    std::vector<DataHandle> buffers;
+    for (int b = 0; b < 6; ++b) buffers.push_back(g.buffer(std::string(1, static_cast<char>('a' + b / 2)), 8));
+    for (const RandomTask& t : tasks) {
+        TaskBuilder tb = g.emit(names[t.name], [] {});
+        for (const auto& [b, range, mode] : t.accesses) {
+            const DataHandle h = range == 2 ? buffers[b] : buffers[b].block(static_cast<std::uint64_t>(range), 2);
+            if (mode == 0) tb.read(h);
+            if (mode == 1) tb.write(h);
+            if (mode == 2) tb.read_write(h);
+            if (mode == 3) tb.accumulate(h);
+        }
+    }
+}
+
+/// A task's name and accesses as the public API shows them (buffers by name).
+using PublicDescription =
+    std::pair<std::string, std::vector<std::tuple<std::string, std::uint64_t, std::uint64_t, int, int>>>;
+
+std::vector<PublicDescription> public_descriptions(const CompiledGraph& c) {
+    std::vector<PublicDescription> out;
+    for (std::uint32_t t = 0; t < c.task_count(); ++t) {
+        PublicDescription d{std::string(c.task_name(TaskId{t})), {}};
+        for (const AccessRecord& a : c.accesses(TaskId{t}))
+            d.second.emplace_back(std::string(c.buffer_name(a.handle.buffer())), a.handle.begin(), a.handle.end(),
+                                  static_cast<int>(a.access), static_cast<int>(a.order));
+        out.push_back(std::move(d));
+    }
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("a recompile of a random edited stream matches a brute-force k-th-equal matching", "[recompile]") {
+    // Many equal descriptions (three names, buffers named in pairs): the matching's chains and
+    // probing are exercised. The expected match of each new task is the first previous task,
+    // in emission order, with an equal public description that no earlier new task took.
+    std::mt19937 rng(20261218);
+    for (int round = 0; round < 4; ++round) {
+        std::vector<RandomTask> was;
+        for (int i = 0; i < 400; ++i) was.push_back(random_task(rng));
+        std::vector<RandomTask> now;
+        for (const RandomTask& t : was) {
+            const unsigned r = rng() % 20;
+            if (r == 0) continue;                        // removed
+            if (r == 1) now.push_back(random_task(rng));  // inserted before it
+            now.push_back(r == 2 ? random_task(rng) : t);  // changed or kept
+        }
+        Graph g;
+        emit_random_stream(g, was);
+        CompiledGraph before = g.compile();
+        for (std::uint32_t t = 0; t < before.task_count(); ++t) before.set_cost(TaskId{t}, 2.0 + t);
+        const std::vector<PublicDescription> old_d = public_descriptions(before);
+        std::vector<double> old_cost;
+        for (std::uint32_t t = 0; t < before.task_count(); ++t) old_cost.push_back(before.task_cost(TaskId{t}));
+
+        emit_random_stream(g, now);
+        CompiledGraph after = g.compile(std::move(before));
+        Graph fresh_g;
+        emit_random_stream(fresh_g, now);
+        const CompiledGraph fresh = fresh_g.compile();
+        const std::vector<PublicDescription> new_d = public_descriptions(after);
+        REQUIRE(new_d.size() == now.size());
+        std::vector<bool> used(old_d.size(), false);
+        int matched = 0, unmatched = 0;
+        for (std::uint32_t t = 0; t < new_d.size(); ++t) {
+            std::size_t p = 0;
+            while (p < old_d.size() && (used[p] || old_d[p] != new_d[t])) ++p;
+            INFO("round " << round << " task " << t);
+            if (p < old_d.size()) {
+                used[p] = true;
+                ++matched;
+                CHECK(after.task_cost(TaskId{t}) == old_cost[p]);
+            } else {
+                ++unmatched;
+                CHECK(after.task_cost(TaskId{t}) == fresh.task_cost(TaskId{t}));
+            }
+        }
+        CHECK(matched > 0);
+        CHECK(unmatched > 0);
     }
 }
 

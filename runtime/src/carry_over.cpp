@@ -146,18 +146,18 @@ void CompiledData::inherit_from(const CompiledData& previous) {
     // The previous tasks by hash, in an open-addressing table (linear probing, at most half
     // full): per slot the first task with that hash (`key`, kNone: empty) and the first not yet
     // matched (`cursor`); per task the next one with its hash, in emission order.
-    std::uint32_t capacity = 2;
-    while (capacity < 2 * static_cast<std::uint64_t>(m)) capacity <<= 1;
-    const std::uint32_t mask = capacity - 1;
+    std::size_t capacity = 2;
+    while (capacity < 2 * static_cast<std::size_t>(m)) capacity <<= 1;
+    const std::size_t mask = capacity - 1;
     std::vector<std::uint32_t> key(capacity, kNone), cursor(capacity, kNone), tail(capacity, kNone);
     std::vector<std::uint32_t> next(m, kNone);
     auto slot_of = [&](std::uint64_t h) {
-        std::uint32_t s = static_cast<std::uint32_t>(h ^ h >> 32) & mask;
+        std::size_t s = static_cast<std::size_t>(h ^ h >> 32) & mask;
         while (key[s] != kNone && before[key[s]] != h) s = (s + 1) & mask;
         return s;
     };
     for (std::uint32_t t = 0; t < m; ++t) {
-        const std::uint32_t s = slot_of(before[t]);
+        const std::size_t s = slot_of(before[t]);
         if (key[s] == kNone) {
             key[s] = cursor[s] = t;
         } else {
@@ -167,7 +167,7 @@ void CompiledData::inherit_from(const CompiledData& previous) {
     }
     std::vector<std::uint32_t> match(n, kNone);  // previous task of each task
     for (std::uint32_t t = 0; t < n; ++t) {
-        const std::uint32_t s = slot_of(description_hash[t]);
+        const std::size_t s = slot_of(description_hash[t]);
         const std::uint32_t p = cursor[s];
         if (key[s] == kNone || p == kNone) continue;
         if (!same_task(*this, t, previous, p)) continue;  // a hash collision: no inheritance

@@ -16,6 +16,9 @@
 // the measured compiles warm (the allocator holds the previous compile's memory).
 // `tasks` = tasks per graph x compiles, so ns_per_task is the cost per task of re-emit +
 // compile; issue 8's target is <= 50 ns. `result` is a hash of the compiled graph's edges.
+// Rows: `emit+compile` (Graph::compile()) and `emit+compile(previous)` (Graph::compile(previous),
+// what the simulation does: the new graph's unchanged tasks are matched to the old graph's, by
+// name and accesses, to keep their costs, last workers and static lists).
 #include "bench_common.hpp"
 
 #ifdef SETTEE_BENCH_HAS_RUNTIME
@@ -38,8 +41,10 @@ struct RecompileOptions {
     unsigned blocks = 4;
 };
 
-/// Emits the step graph of `objects` objects into `g` (empty) and compiles it.
-runtime::CompiledGraph emit_step(runtime::Graph& g, unsigned objects, unsigned blocks, std::vector<double>& sink) {
+/// Emits the step graph of `objects` objects into `g` (empty) and compiles it, from `previous`
+/// when given (Graph::compile(previous): unchanged tasks keep what the old graph learnt).
+runtime::CompiledGraph emit_step(runtime::Graph& g, unsigned objects, unsigned blocks, std::vector<double>& sink,
+                                 runtime::CompiledGraph* previous = nullptr) {
     using runtime::DataHandle;
     const std::uint64_t n = 64ull * blocks;  // elements per vector
     std::vector<DataHandle> xs(objects), fs(objects);
@@ -69,7 +74,7 @@ runtime::CompiledGraph emit_step(runtime::Graph& g, unsigned objects, unsigned b
                 .cluster(o);
         g.emit("integrate", [out, o] { out[o] -= 1; }).read(v).read_write(x).cluster(o);
     }
-    return g.compile();
+    return previous != nullptr ? g.compile(std::move(*previous)) : g.compile();
 }
 
 std::uint64_t edge_hash(const runtime::CompiledGraph& c) {
@@ -85,7 +90,8 @@ public:
 
     void run() {
         std::vector<Contender> cs;
-        for (const unsigned want : o_.tasks) {
+        for (const unsigned want : o_.tasks)
+            for (const bool from_previous : {false, true}) {
             const unsigned per_object = 2 * o_.blocks + 3;
             const unsigned objects = std::max(1u, want / per_object);
             struct State {
@@ -104,7 +110,7 @@ public:
             Contender c;
             c.record.bench = "recompile";
             c.record.runtime = "settee";
-            c.record.strategy = "emit+compile";
+            c.record.strategy = from_previous ? "emit+compile(previous)" : "emit+compile";
             c.record.threads = 1;
             c.record.tasks = tasks * compiles;
             c.record.extra["shape"] = "step,objects=" + std::to_string(objects) + ",blocks=" + std::to_string(o_.blocks);
@@ -113,8 +119,9 @@ public:
             c.record.extra["compiles_per_rep"] = compiles;
             c.expected = expected;
             const unsigned blocks = o_.blocks;
-            c.run = [st, objects, blocks, compiles] {
-                for (unsigned k = 0; k < compiles; ++k) st->compiled = emit_step(st->g, objects, blocks, st->sink);
+            c.run = [st, objects, blocks, compiles, from_previous] {
+                for (unsigned k = 0; k < compiles; ++k)
+                    st->compiled = emit_step(st->g, objects, blocks, st->sink, from_previous ? &st->compiled : nullptr);
                 return std::uint64_t{0};
             };
             c.finish = [st] { return edge_hash(st->compiled); };

@@ -32,7 +32,7 @@ void DependencyInference::reset(std::uint32_t tasks, std::uint32_t buffers, std:
     for (std::uint32_t b = 0; b < buffers; ++b) trees[b].id = static_cast<std::int32_t>(b);
     trees_ = std::move(trees);
     // The nodes stay constructed: new_leaf() and new_inner() hand them out again from index 0
-    // and reset only their headers (a leaf is 32 segments, about 1.3 KB, which a fresh
+    // and reset only their headers (a leaf is 32 segments, about 1 KiB, which a fresh
     // construction would write for every buffer of every compile).
     leaves_ = std::move(leaves);
     inners_ = std::move(inners);
@@ -55,7 +55,7 @@ void DependencyInference::plan_buffer(std::uint32_t buffer, std::uint64_t size, 
     }
     // Leaves for about half-full leaves of one new segment per access (planned before any
     // access, so growing the empty pool only costs an allocation).
-    leaves_.reserve(std::max(leaves_.size(), leaves_used_ + accesses / (kLeaf / 2)));
+    planned_leaves_ += accesses / (kLeaf / 2);  // reserved with the trees (reserve_trees)
     // At most about two entries per access: the table stays proportional to the annotations.
     unsigned shift = 0;
     while ((size >> shift) > 2 * accesses) ++shift;
@@ -460,8 +460,8 @@ bool DependencyInference::access_in_leaf(Tree& t, std::uint64_t begin, std::uint
         pos = seg[i1].end;
     }
     gaps += pos < end ? 1 : 0;
-    work_count_ += static_cast<std::uint64_t>(i1 + 1);
     if (gaps == 0 && i1 == i0 + 1 && seg[i0].begin == begin && seg[i0].end == end) {
+        work_count_ += static_cast<std::uint64_t>(i1 + 1);
         apply(seg[i0], kind, readers_memo, frontier_memo);
         return true;
     }
@@ -471,7 +471,8 @@ bool DependencyInference::access_in_leaf(Tree& t, std::uint64_t begin, std::uint
     const bool split_left = i1 > i0 && seg[i0].begin < begin;
     const bool split_right = i1 > i0 && seg[i1 - 1].end > end;
     const std::int32_t pieces = (hi - lo) + gaps + (split_left ? 1 : 0) + (split_right ? 1 : 0);
-    if (n - (hi - lo) + pieces > kLeaf) return false;
+    if (n - (hi - lo) + pieces > kLeaf) return false;  // the general path counts its own work
+    work_count_ += static_cast<std::uint64_t>(i1 + 1);
 
     // pieces <= kLeaf from here on. The buffer is a member: a local Segment array would be
     // constructed (written) on every access.

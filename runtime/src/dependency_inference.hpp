@@ -53,8 +53,8 @@
 //
 // Small trees. Most buffers of a simulation step (one object's vector, in a few blocks) never
 // hold more segments than one leaf. While a tree is a single leaf, an access edits the leaf's
-// array directly: the overlapped run is found by scanning, the pieces are built on the stack,
-// and the tail is moved once; no cursors, no lookup candidates, no parent keys. The rules and
+// array directly: the overlapped run is found by scanning, the pieces are built in a member
+// buffer, and the tail is moved once; no cursors, no lookup candidates, no parent keys. The rules and
 // the order in which pieces see them are those of the general case, so the edges are the same.
 // When the result would not fit in the leaf, the general case below runs instead and splits it.
 //
@@ -122,9 +122,13 @@ public:
     /// leaf) for buffers accessed often, or, for element-only buffers not much larger than
     /// their access count, replaces the tree by one state per element.
     void plan_buffer(std::uint32_t buffer, std::uint64_t size, std::size_t accesses, bool elements_only);
-    /// Optional, before the first access: room for `trees` more trees of one leaf (the buffers
-    /// about to be accessed), so that the leaf pool (1.3 KB a leaf) is not grown by doubling.
-    void reserve_trees(std::size_t trees) { leaves_.reserve(std::max(leaves_.size(), leaves_used_ + trees)); }
+    /// Optional, after the plan_buffer() calls and before the first access: room for `trees`
+    /// one-leaf trees (the buffers about to be accessed) plus the leaves plan_buffer() asked
+    /// for, reserved at once, so that the leaf pool (about 1 KiB a leaf) is not grown by
+    /// doubling during the inference.
+    void reserve_trees(std::size_t trees) {
+        leaves_.reserve(std::max(leaves_.size(), leaves_used_ + planned_leaves_ + trees));
+    }
 
     /// Starts task t's accesses. Tasks come in strictly increasing order.
     void begin_task(std::uint32_t t) noexcept {
@@ -301,6 +305,7 @@ private:
     std::vector<std::int32_t> free_leaves_;
     std::vector<std::int32_t> free_inners_;
     std::size_t leaves_used_ = 0;  ///< leaves_[0, leaves_used_) are handed out (in a tree or free)
+    std::size_t planned_leaves_ = 0;  ///< what plan_buffer() asked for since the last reset
     std::size_t inners_used_ = 0;  ///< likewise for inners_
     std::vector<ListNode> nodes_;
     std::uint32_t tasks_ = 0;

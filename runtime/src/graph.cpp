@@ -481,11 +481,12 @@ CompiledGraph Graph::compile_impl(const CompileOptions& options, const detail::C
             g.inference->reset(n, static_cast<std::uint32_t>(buffers.size()), g.accesses.size());
         detail::DependencyInference& inference = *g.inference;
         std::size_t used = 0;
-        for (std::uint32_t b = 0; b < g.uses.size(); ++b) used += g.uses[b].accesses != 0;
-        inference.reserve_trees(used);
         for (std::uint32_t b = 0; b < g.uses.size(); ++b)
-            if (g.uses[b].accesses != 0)
+            if (g.uses[b].accesses != 0) {
+                ++used;
                 inference.plan_buffer(b, buffers[b].size, g.uses[b].accesses, g.uses[b].elements_only);
+            }
+        inference.reserve_trees(used);
         // One pass over the accesses (tens of bytes each, so a pass is a stream through memory):
         // inference, and the compiled access table with its per-task offsets.
         c.access_off.assign(n + 1, 0);
@@ -668,6 +669,7 @@ CompiledGraph Graph::compile_impl(const CompileOptions& options, const detail::C
             c.bindings[b].type = table_buffers[b].type;
             c.typed_buffers.push_back(b);
         }
+    const bool had_costs = !tasks_.cost.empty();  // emitted ones (inherit_from may add a column)
     c.cost = std::move(tasks_.cost);  // empty: every cost is 1
     c.tasks = std::move(tasks_);
     c.arena = std::move(arena_);
@@ -681,7 +683,7 @@ CompiledGraph Graph::compile_impl(const CompileOptions& options, const detail::C
     // What this stream needed, so that the next one (a re-emit of the same step, usually)
     // starts with room for it instead of growing every column from empty again.
     const std::size_t names_size = c.tasks.names.size();
-    const bool had_clusters = !c.tasks.cluster.empty(), had_costs = !c.cost.empty();
+    const bool had_clusters = !c.tasks.cluster.empty();
     const std::size_t access_count = g.accesses.size(), edge_count = g.explicit_edges.size();
     const std::size_t buffer_count = g.uses.size();
 
@@ -708,15 +710,19 @@ CompiledGraph Graph::compile_impl(const CompileOptions& options, const detail::C
     d_->tag = d_->table->tag();
     tasks_ = detail::TaskTable{};
     arena_.clear();
-    reserve(n, access_count, edge_count);
-    tasks_.names.reserve(names_size);
-    if (had_clusters) {
-        tasks_.cluster.reserve(n);
-        tasks_.has_cluster.reserve(n);
+    // Only a root: a sub-graph is usually a loop body or composite part, compiled once by
+    // emit_loop/emit and then destroyed, so the room would be allocated and freed unused.
+    if (owns_table) {
+        reserve(n, access_count, edge_count);
+        tasks_.names.reserve(names_size);
+        if (had_clusters) {
+            tasks_.cluster.reserve(n);
+            tasks_.has_cluster.reserve(n);
+        }
+        if (had_costs) tasks_.cost.reserve(n);
+        d_->uses.reserve(buffer_count);
+        d_->table->buffers.reserve(buffer_count);
     }
-    if (had_costs) tasks_.cost.reserve(n);
-    d_->uses.reserve(buffer_count);
-    if (owns_table) d_->table->buffers.reserve(buffer_count);
     return CompiledGraph(std::move(out));
 }
 

@@ -30,19 +30,20 @@
 // mean position of its tasks' predecessors in their levels (the barycentre heuristic of
 // layered graph drawing: neighbours stay neighbours from level to level) and cut into equal-
 // cost runs, one per worker; the lists run level after level, a topological order again. It is
-// used when it needs no more counted cross edges (below) than the list schedule and its
-// simulated makespan (each edge between lists `comm` late) is within 10% of the list
-// schedule's. A tie goes to the level split for data locality: phases of block tasks joined by
-// reductions (a CG iteration: q = A p per block, a dot product, x and r per block, another, p per
-// block) have no edge from block k of one phase to block k of the next (it is implied through
-// the reduction and dropped), so the list schedule places each phase on its own (a trace showed
-// even blocks on one worker and odd ones on the other in one phase, another split in the next:
-// block data moving between cores at every phase), while the level split cuts each phase, in
-// emission order, into the same contiguous shares. The CG loop of `settee-bench loop` (16
-// blocks, 2 threads, static) took 34-38 us per iteration with the tie rule, 44-46 without, in
-// one back-to-back comparison while one vCPU ran streaming loops 2.5x slower than the other. On the 1e5-task benchmark
-// DAGs with 2 workers counted edges go from 50695 to 630 (wavefront), 10116 to 525 (random),
-// 3694 to 3467 (layered); narrow or unevenly costed graphs keep the list schedule. Inside a
+// used when it needs fewer counted cross edges (below) than the list schedule, or as many but
+// at least one, and its simulated makespan (each edge between lists `comm` late) is within 10%
+// of the list schedule's. The tie rule is for data locality: phases of block tasks joined by
+// reductions (a CG iteration: q = A p per block, a dot product, x and r per block, another, p
+// per block) have no edge from block k of one phase to block k of the next (the reduction
+// implies it and it is dropped), so the list schedule places each phase on its own (a trace
+// showed even blocks on one worker and odd ones on the other in one phase, another split in the
+// next: block data changing cores at every phase), while the level split cuts each phase, in
+// emission order, into the same contiguous shares. `settee-bench loop` (16 blocks, 2 threads,
+// static, quiet machine) took 30-37 us per iteration with the tie rule and 48 without, back to
+// back. With no counted edge at all (a chain, one list's worth of work) the list schedule stays.
+// On the 1e5-task benchmark DAGs with 2 workers counted edges go from 50695 to 630 (wavefront),
+// 10116 to 525 (random), 3694 to 3467 (layered); narrow or unevenly costed graphs keep the list
+// schedule. Inside a
 // level (independent tasks) each worker first runs the tasks that feed another list, so the
 // consumers on the next level do not wait for the whole level (a cut through every level
 // otherwise makes the lists meet at each one), then the rest in task order, so memory indexed
@@ -582,7 +583,7 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         for (const std::uint32_t t : lv_order) lv_lists[lv_owner[t]].push_back(t);
         const std::size_t etf_counted = counted_cross_edges(lists, owner, off, out).size();
         const std::size_t lv_counted = counted_cross_edges(lv_lists, lv_owner, off, out).size();
-        if (lv_counted <= etf_counted &&
+        if ((lv_counted < etf_counted || (lv_counted == etf_counted && lv_counted > 0)) &&
             simulate(lv_order, lv_owner) <= 1.1 * simulate(etf_order, owner)) {
             lists = std::move(lv_lists);
             owner = std::move(lv_owner);

@@ -90,8 +90,8 @@ TEST_CASE("static partition: block k of every phase of a CG-shaped body stays on
     // Three data-parallel phases over the blocks of four vectors, joined by two reductions, as
     // one CG iteration: per block a matrix-vector product (reads p around the block, writes q),
     // an update (reads p and q, writes x and r), a direction (reads r, writes p). Block k's data
-    // is touched by one task per phase; on a 2-vCPU VM moving 8 KiB between cores costs about
-    // as much as the task. Edges from phase to phase go through the reductions only (the direct
+    // is touched by one task per phase, so keeping those tasks on one worker keeps the block in
+    // that core's cache. Edges from phase to phase go through the reductions only (the direct
     // ones are implied), so nothing in the edges says block k's tasks belong together; the
     // partition must still keep them on one worker and give each worker a contiguous share.
     constexpr std::uint32_t kBlocks = 16, kLen = 1024, n = kBlocks * kLen;

@@ -223,9 +223,9 @@ public:
     /// a cycle, std::invalid_argument when a hand-written loop or composite summary misses an
     /// access of its body (the graph is then left as it was). The graph keeps the memory of
     /// the dependency inference for its next compile (a recompile of a same-sized graph then
-    /// faults in no fresh pages) and reserves room for as many tasks, names, accesses and
-    /// buffers as this stream had (a re-emit of the same step grows no column); destroying the
-    /// Graph frees both.
+    /// faults in no fresh pages) and, for a root graph, reserves room for as many tasks, names,
+    /// accesses and buffers as this stream had (a re-emit of the same step grows no column);
+    /// destroying the Graph frees both.
     [[nodiscard]] CompiledGraph compile(const CompileOptions& options = {});
 
     /// A recompile: as compile(), and every task with the same name and the same accesses

@@ -6,9 +6,10 @@
 // Why. Every parallel benchmark here assumes that its workers run at the same speed. On the
 // 2-vCPU development VM that does not always hold: on 2026-12-18 one vCPU ran a streaming loop
 // 2.5 times slower than the other for minutes at a time, then both were equal again, and later
-// the other one was the slow one, while a register-only loop ran at the same speed on both (what
-// a busy sibling hyperthread on the host would do). A 2-thread row measured in such a period
-// says nothing about the runtime: a balanced static plan is then as slow as its slower half.
+// the other one was the slow one, while a register-only loop ran at the same speed on both (a
+// busy sibling hyperthread on the host would do that; a guess, the guest cannot see the host).
+// A 2-thread row measured in such a period says nothing about the runtime: a balanced static
+// plan is then as slow as its slower half.
 // Run this before and after a benchmark whose thread scaling matters, and compare.
 //
 // Rows (runtime `machine`, one per CPU and loop; `tasks` = elements or steps per repetition, so

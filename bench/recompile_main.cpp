@@ -18,7 +18,8 @@
 // compile; issue 8's target is <= 50 ns. `result` is a hash of the compiled graph's edges.
 // Rows: `emit+compile` (Graph::compile()) and `emit+compile(previous)` (Graph::compile(previous),
 // what the simulation does: the new graph's unchanged tasks are matched to the old graph's, by
-// name and accesses, to keep their costs, last workers and static lists).
+// name and accesses, to keep their costs, last workers and static lists; the previous graph
+// here never ran, so the row times the matching, not the copying of learnt state).
 #include "bench_common.hpp"
 
 #ifdef SETTEE_BENCH_HAS_RUNTIME

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <filesystem>
 #include <random>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "settee/sim/components.hpp"
 #include "settee/sim/forcefield/tetrahedron_fem_force_field.hpp"
 #include "settee/sim/io/scene_builder.hpp"
+#include "settee/sim/io/scene_file.hpp"
 #include "settee/sim/core/node.hpp"
 #include "settee/sim/simulation/simulation.hpp"
 #include "sim_test_support.hpp"
@@ -187,5 +189,33 @@ TEST_CASE("FEM large and polar tasks: no force after a rigid rotation of every n
             CHECK(worst > 1);
         else
             CHECK(worst <= 1e-9);
+    }
+}
+
+TEST_CASE("FEM: the static partition splits the element blocks evenly between workers", "[sim][fem][strategy]") {
+    // scenes/fem_large.scn: 10080 tetrahedra in 40 blocks of about 252, next to dozens of small
+    // tasks (vector operations, the mass, the constraint). Without cost estimates the partition
+    // balanced task counts, so the worker that took the small tasks got fewer element blocks
+    // (461 against 619 over five steps' CG products in a trace of the 2-worker run).
+    const std::filesystem::path file = std::filesystem::path(test::scenes_dir()) / "fem_large.scn";
+    const io::DataPath roots({std::filesystem::path(test::scenes_dir())});
+    Scene scene = io::build_scene(io::read_scene_file(file, roots), default_factory(), roots);
+    Simulation sim(scene);
+    runtime::CompiledGraph& g = sim.step_graph();
+    for (const unsigned workers : {2u, 3u}) {
+        INFO(workers << " workers");
+        const auto m = g.static_mapping(workers);
+        std::vector<int> blocks(workers, 0);
+        int total = 0;
+        for (std::uint32_t t = 0; t < g.task_count(); ++t) {
+            const std::string_view name = g.task_name(runtime::TaskId{t});
+            if (name.size() >= 18 && name.substr(name.size() - 18) == ".addForce.elements") {
+                ++blocks[m[t]];
+                ++total;
+            }
+        }
+        REQUIRE(total == 40);  // 10080 elements in blocks of at most 256
+        const auto [lo, hi] = std::minmax_element(blocks.begin(), blocks.end());
+        CHECK(*hi - *lo <= 1);
     }
 }

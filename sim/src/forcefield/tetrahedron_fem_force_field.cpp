@@ -14,6 +14,20 @@ namespace settee::sim {
 
 namespace {
 
+// Cost estimates of the block tasks, for the static partition (runtime::TaskBuilder::cost). The
+// unit is a task without an estimate (cost 1): the step's small tasks, a vector operation or a
+// mass product over a few hundred points, take about 0.1-0.8 us on the 2-vCPU development VM, so
+// 1 stands for about 0.3 us. Without estimates the partition balances task counts: on
+// scenes/fem_large.scn with 2 workers one list got 619 of the 1080 element blocks of five steps
+// and the other 461 plus the small CG tasks (a trace). Per item, from one traced step of
+// fem_large on one thread (`settee run scenes/fem_large.scn --steps 5 --threads 1 --strategy
+// static --trace t.json`, means over the blocks): addDForce 16.2 us per block of 252 elements,
+// addForce 29.1 us (it also computes the rotations), a gather 14-19 us per block of about 4480
+// element-node entries. Ratios matter, not the unit's exact value.
+constexpr double kElementForceCost = 0.39;   // per element: 116 ns
+constexpr double kElementDForceCost = 0.21;  // per element: 64 ns
+constexpr double kGatherEntryCost = 0.012;   // per element-node entry: about 3.5 ns
+
 using Method = TetrahedronFEMForceField::Method;
 using Frame = TetrahedronFEMForceField::Frame;
 using Element = TetrahedronFEMForceField::Element;
@@ -259,6 +273,7 @@ void TetrahedronFEMForceField::emit_gather(StepBuilder& sb, const std::string& n
             })
             .read(fh)
             .accumulate(ob)
+            .cost(std::max(1.0, kGatherEntryCost * (start_[p1] - start_[p0])))
             .category("force");
     }
 }
@@ -300,6 +315,7 @@ void TetrahedronFEMForceField::emit_add_force(StepBuilder& sb) {
             .read(xh)
             .write(fr)
             .write(out)
+            .cost(std::max(1.0, kElementForceCost * (k.end - k.begin)))
             .category("force");
     }
     emit_gather(sb, name, scratch, f);
@@ -341,6 +357,7 @@ void TetrahedronFEMForceField::emit_add_dforce(StepBuilder& sb, int dx, int df, 
             .read(dh)
             .read(fr)
             .write(out)
+            .cost(std::max(1.0, kElementDForceCost * (k.end - k.begin)))
             .category("force");
     }
     emit_gather(sb, name, scratch, o);

@@ -48,11 +48,15 @@ void refit(const CollisionModel& m, std::span<const Vec3> x, std::span<Aabb> box
     for (std::size_t j = 0; j < e.size(); ++j) boxes[1 + j] = element_box(e[j], x);
 }
 
+/// A model's tree over its element boxes (`boxes`, refit's [1..]), refit in its box task.
+void refit_tree(std::span<const Aabb> boxes, BoxTree& tree) { tree.refit(boxes.subspan(1)); }
+
 /// The narrow phase of elements [begin, end) of the pair's first model against all of the second;
-/// `boxes1` and `boxes2` are the models' element boxes (refit's [1..]).
+/// `boxes1` and `boxes2` are the models' element boxes (refit's [1..]), `tree2` the second
+/// model's tree over `boxes2`.
 void narrow_block(const ModelPair& p, double alarm, std::size_t begin, std::size_t end, std::span<const Vec3> x1,
                   std::span<const Vec3> x2, std::span<const Aabb> boxes1, std::span<const Aabb> boxes2,
-                  std::vector<Contact>& out) {
+                  const BoxTree& tree2, std::vector<Contact>& out) {
     const std::span<const CollisionElement> e1 = p.first->elements(), e2 = p.second->elements();
     if (begin == end) return;
     Aabb mine;
@@ -60,56 +64,41 @@ void narrow_block(const ModelPair& p, double alarm, std::size_t begin, std::size
         mine.add(boxes1[i].min);
         mine.add(boxes1[i].max);
     }
-    std::vector<std::uint32_t> near;  // the second model's elements that may touch this block
-    std::vector<Aabb> near_box;
-    for (std::uint32_t j = 0; j < e2.size(); ++j) {
-        if (boxes2[j].near(mine, alarm)) {
-            near.push_back(j);
-            near_box.push_back(boxes2[j]);
-        }
-    }
+    // Element i's candidates are exactly the j with boxes2[j] near boxes1[i], in ascending j (the
+    // order of the plain double loop: the response keeps the first of equally close contacts).
+    // The block's own candidates first: any j near an element's box is near the block's box
+    // (which holds it), so those are a superset, found by one tree query, and most blocks stop
+    // there with none. A short list is then filtered per element in its (ascending) order;
+    // past `short_list` boxes, a tree query per element prunes more than the list's scan costs.
+    constexpr std::size_t short_list = 48;
+    std::vector<std::uint32_t> near;
+    tree2.query(mine, alarm, boxes2, near);
     if (near.empty()) return;
-    // Sweep on x: the near elements sorted by their boxes' lower x; element i's candidates are
-    // those whose lower x lies within [i's lower x - alarm - widest, i's upper x + alarm], found
-    // by binary search, then tested in their original order, so the contacts come out in the
-    // order of the plain double loop (the response keeps the first of equally close ones).
-    std::vector<std::uint32_t> by_x(near.size());
-    double widest = 0;
-    for (std::uint32_t c = 0; c < near.size(); ++c) {
-        by_x[c] = c;
-        widest = std::max(widest, near_box[c].max.x() - near_box[c].min.x());
-    }
-    std::sort(by_x.begin(), by_x.end(), [&](std::uint32_t a, std::uint32_t b) {
-        return near_box[a].min.x() < near_box[b].min.x() || (near_box[a].min.x() == near_box[b].min.x() && a < b);
-    });
-    std::vector<double> lower_x(near.size());
-    for (std::size_t k = 0; k < by_x.size(); ++k) lower_x[k] = near_box[by_x[k]].min.x();
     std::vector<std::uint32_t> candidates;
     const auto candidates_of = [&](const Aabb& bi) -> const std::vector<std::uint32_t>& {
-        candidates.clear();
-        const auto first = std::lower_bound(lower_x.begin(), lower_x.end(), bi.min.x() - alarm - widest);
-        const auto last = std::upper_bound(first, lower_x.end(), bi.max.x() + alarm);
-        for (auto it = first; it != last; ++it) {
-            const std::uint32_t c = by_x[static_cast<std::size_t>(it - lower_x.begin())];
-            if (bi.near(near_box[c], alarm)) candidates.push_back(c);
+        if (near.size() > short_list) {
+            tree2.query(bi, alarm, boxes2, candidates);
+            return candidates;
         }
-        std::sort(candidates.begin(), candidates.end());
+        candidates.clear();
+        for (const std::uint32_t j : near)
+            if (bi.near(boxes2[j], alarm)) candidates.push_back(j);
         return candidates;
     };
     const ElementKind k1 = p.first->element_kind(), k2 = p.second->element_kind();
     if (k1 == ElementKind::triangle && k2 == ElementKind::triangle) {
         const std::span<const std::uint8_t> f1 = p.first->triangle_flags(), f2 = p.second->triangle_flags();
         for (std::size_t i = begin; i < end; ++i)
-            for (const std::uint32_t c : candidates_of(boxes1[i]))
-                triangle_triangle(e1[i], f1[i], static_cast<std::uint32_t>(i), e1.size(), x1, e2[near[c]], f2[near[c]],
-                                  near[c], x2, alarm, out);
+            for (const std::uint32_t j : candidates_of(boxes1[i]))
+                triangle_triangle(e1[i], f1[i], static_cast<std::uint32_t>(i), e1.size(), x1, e2[j], f2[j], j, x2,
+                                  alarm, out);
         return;
     }
     for (std::size_t i = begin; i < end; ++i)
-        for (const std::uint32_t c : candidates_of(boxes1[i]))
-            if (proximity(k1, e1[i], x1, k2, e2[near[c]], x2, alarm, out)) {
+        for (const std::uint32_t j : candidates_of(boxes1[i]))
+            if (proximity(k1, e1[i], x1, k2, e2[j], x2, alarm, out)) {
                 out.back().element1 = static_cast<std::uint32_t>(i);
-                out.back().element2 = near[c];
+                out.back().element2 = j;
                 out.back().id = p.id_from_first ? out.back().element1 : out.back().element2;
             }
 }
@@ -185,9 +174,17 @@ void CollisionPipeline::prepare() {
     models_.clear();
     gather(*node(), models_);
     boxes_.resize(models_.size());
+    trees_.assign(models_.size(), std::vector<BoxTree>(1));
+    std::vector<Aabb> rest;
     for (std::size_t i = 0; i < models_.size(); ++i) {
         boxes_[i].assign(1 + models_[i]->elements().size(), Aabb{});
-        if (!*models_[i]->moving) refit(*models_[i], *models_[i]->state().position, boxes_[i]);
+        // The tree's topology from the boxes at the first detection's positions; a model that
+        // moves refits it each step in its box task, one that does not keeps it as built.
+        const bool moving = *models_[i]->moving;
+        std::vector<Aabb>& at_rest = moving ? rest : boxes_[i];
+        at_rest.assign(boxes_[i].size(), Aabb{});
+        refit(*models_[i], *models_[i]->state().position, at_rest);
+        trees_[i].front().build(std::span<const Aabb>(at_rest).subspan(1));
     }
     pairs_.clear();
     const ProximityOptions o = intersection_->options();
@@ -229,31 +226,37 @@ void CollisionPipeline::emit_detection(StepBuilder& sb) {
     std::unordered_map<const CollisionModel*, std::size_t> at;
     for (std::size_t i = 0; i < models_.size(); ++i) at.emplace(models_[i], i);
     const auto index = [&](const CollisionModel* m) { return at.at(m); };
-    std::vector<runtime::DataHandle> box(models_.size());
+    std::vector<runtime::DataHandle> box(models_.size()), tree(models_.size());
     std::vector<bool> used(models_.size(), false);
     for (const auto& p : pairs_) used[index(p->first)] = used[index(p->second)] = true;
-    // Boxes of the moving models, refit every step.
+    // Boxes and trees of the moving models, refit every step.
     for (std::size_t i = 0; i < models_.size(); ++i) {
         if (!used[i]) continue;
         CollisionModel* m = models_[i];
-        box[i] = sb.storage(StepBuilder::qualified(*m) + ".box", boxes_[i]);
+        const std::string name = StepBuilder::qualified(*m);
+        box[i] = sb.storage(name + ".box", boxes_[i]);
+        tree[i] = sb.storage(name + ".tree", trees_[i]);
         if (!*m->moving) continue;
-        const runtime::DataHandle x = sb.coord(m->state(), vec::position), bh = box[i];
+        const runtime::DataHandle x = sb.coord(m->state(), vec::position), bh = box[i], th = tree[i];
         sb.graph()
-            .emit(StepBuilder::qualified(*m) + ".boundingBox", [m, x, bh](runtime::TaskContext& ctx) {
-                refit(*m, ctx.data<const Vec3>(x), ctx.data<Aabb>(bh));
+            .emit(name + ".boundingBox", [m, x, bh, th](runtime::TaskContext& ctx) {
+                const std::span<Aabb> boxes = ctx.data<Aabb>(bh);
+                refit(*m, ctx.data<const Vec3>(x), boxes);
+                refit_tree(boxes, ctx.data<BoxTree>(th)[0]);
             })
             .read(x)
             .write(bh)
+            .write(th)
             .category("collision");
     }
     if (broad_->sweep())
-        emit_sweep(sb, box, used);
+        emit_sweep(sb, box, tree, used);
     else
-        emit_pairs(sb, box);
+        emit_pairs(sb, box, tree);
 }
 
-void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::DataHandle>& box) {
+void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::DataHandle>& box,
+                                   const std::vector<runtime::DataHandle>& tree) {
     const double alarm0 = *intersection_->alarm_distance;
     std::unordered_map<const CollisionModel*, std::size_t> at;
     for (std::size_t i = 0; i < models_.size(); ++i) at.emplace(models_[i], i);
@@ -289,6 +292,7 @@ void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::D
         // The element boxes (refit's [1..]); a model without elements has no contacts.
         const std::size_t n2 = p->second->elements().size();
         const runtime::DataHandle e1 = n > 0 ? b1.sub(1, 1 + n) : b1, e2 = n2 > 0 ? b2.sub(1, 1 + n2) : b2;
+        const runtime::DataHandle t2 = tree[index(p->second)];
         for (std::uint64_t b = 0; b < nb && n > 0 && n2 > 0; ++b) {
             // Named copies, not a structured binding: lambdas capture those only from C++20
             // compilers newer than clang 14 (the asan tree's).
@@ -296,18 +300,20 @@ void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::D
             const auto begin = range.first, end = range.second;
             const runtime::DataHandle ob = out.sub(b, b + 1);
             sb.graph()
-                .emit(name + ".narrow", [p, alarm, begin, end, ov, x1, x2, e1, e2, ob](runtime::TaskContext& ctx) {
+                .emit(name + ".narrow", [p, alarm, begin, end, ov, x1, x2, e1, e2, t2, ob](runtime::TaskContext& ctx) {
                     std::vector<Contact>& found = ctx.data<ContactBlock>(ob)[0].contacts;
                     found.clear();
                     if (!ctx.data<const PairOverlap>(ov)[0].near) return;
                     narrow_block(*p, alarm, begin, end, ctx.data<const Vec3>(x1), ctx.data<const Vec3>(x2),
-                                 ctx.data<const Aabb>(e1), ctx.data<const Aabb>(e2), found);
+                                 ctx.data<const Aabb>(e1), ctx.data<const Aabb>(e2), ctx.data<const BoxTree>(t2)[0],
+                                 found);
                 })
                 .read(ov)
                 .read(x1)
                 .read(x2)
                 .read(e1)
                 .read(e2)
+                .read(t2)
                 .write(ob)
                 .category("collision");
         }
@@ -326,7 +332,7 @@ void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::D
 }
 
 void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::DataHandle>& box,
-                                   const std::vector<bool>& used) {
+                                   const std::vector<runtime::DataHandle>& tree, const std::vector<bool>& used) {
     const double alarm0 = *intersection_->alarm_distance;
     // The models of some pair, numbered in scene order: the sweep's boxes.
     constexpr std::uint32_t none = ~std::uint32_t{0};
@@ -375,13 +381,14 @@ void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::D
     const runtime::DataHandle results = sb.storage("collision.sweep.results", sweep_results_);
     const runtime::DataHandle filled = sb.storage("collision.sweep.filled", sweep_filled_);
 
-    std::vector<runtime::DataHandle> model_box(nu), element_boxes(nu), positions(nu), distinct_positions;
+    std::vector<runtime::DataHandle> model_box(nu), element_boxes(nu), trees(nu), positions(nu), distinct_positions;
     std::unordered_map<const void*, runtime::DataHandle> state_position;
     for (std::size_t u = 0; u < nu; ++u) {
         const CollisionModel* m = models_[model_of[u]];
         const std::size_t n = m->elements().size();
         model_box[u] = box[model_of[u]].sub(0, 1);
         element_boxes[u] = n > 0 ? box[model_of[u]].sub(1, 1 + n) : box[model_of[u]];
+        trees[u] = tree[model_of[u]];
         positions[u] = sb.coord(m->state(), vec::position);
         if (state_position.emplace(&m->state(), positions[u]).second) distinct_positions.push_back(positions[u]);
     }
@@ -417,7 +424,8 @@ void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::D
     for (std::size_t s = 0; s < tasks; ++s) {
         const runtime::DataHandle mine = results.sub(s, s + 1);
         runtime::TaskBuilder t = sb.graph().emit(
-            "collision.narrow", [info, list, mine, s, tasks, positions, element_boxes](runtime::TaskContext& ctx) {
+            "collision.narrow",
+            [info, list, mine, s, tasks, positions, element_boxes, trees](runtime::TaskContext& ctx) {
                 const SweepList& l = ctx.data<const SweepList>(list)[0];
                 std::vector<ContactBlock>& out = ctx.data<SweepResults>(mine)[0].blocks;
                 const std::size_t count = s < l.items.size() ? (l.items.size() - s + tasks - 1) / tasks : 0;
@@ -428,12 +436,14 @@ void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::D
                     out[q].contacts.clear();
                     narrow_block(*pi.pair, pi.alarm, it.begin, it.end, ctx.data<const Vec3>(positions[pi.u1]),
                                  ctx.data<const Vec3>(positions[pi.u2]), ctx.data<const Aabb>(element_boxes[pi.u1]),
-                                 ctx.data<const Aabb>(element_boxes[pi.u2]), out[q].contacts);
+                                 ctx.data<const Aabb>(element_boxes[pi.u2]),
+                                 ctx.data<const BoxTree>(trees[pi.u2])[0], out[q].contacts);
                 }
             });
         t.read(list);
         for (const runtime::DataHandle& h : distinct_positions) t.read(h);
         for (const runtime::DataHandle& h : element_boxes) t.read(h);
+        for (const runtime::DataHandle& h : trees) t.read(h);
         t.write(mine).category("collision");
     }
 

@@ -58,11 +58,14 @@
 // is evaluated explicitly before the solves (StepBuilder::explicit_interactions), and under a
 // solver it is part of that solve.
 //
-// Narrow phase: brute force over element pairs, cut by boxes: each block task takes the box of
-// its elements (grown by the alarm distance) and tests only the second model's elements whose
-// box meets it. SOFA builds a bounding-volume hierarchy (BVHNarrowPhase); the contacts are the
-// same, the cost is not. Determinism: each block writes its own entry, in element order of both
-// models, so the contacts and their order never depend on workers or strategy.
+// Narrow phase: each element of a block of the first model is tested against the second
+// model's elements whose boxes are near its own (grown by the alarm distance), found through
+// the second model's BoxTree (box_tree.hpp): built at the first emission from the boxes then,
+// refit in the model's box task each step (`<model>.boundingBox` writes `<model>.box` and
+// `<model>.tree`; narrow tasks read both). The candidates are exactly those of a scan over
+// every element box, in ascending element order, so the tree changes the cost, never the
+// contacts. Determinism: each block writes its own entry, in element order of both models, so
+// the contacts and their order never depend on workers or strategy.
 #pragma once
 
 #include <cstdint>
@@ -70,6 +73,7 @@
 #include <string>
 #include <vector>
 
+#include "settee/sim/collision/box_tree.hpp"
 #include "settee/sim/collision/collision_model.hpp"
 #include "settee/sim/collision/direct_sap.hpp"
 #include "settee/sim/collision/penalty_contact_force_field.hpp"
@@ -131,7 +135,7 @@ public:
 /// CollisionPipeline (DefaultPipeline).
 class CollisionPipeline final : public Object {
 public:
-    Field<int> depth{*this, "depth", 6, "bounding-tree depth (kept: the narrow phase is brute force)"};
+    Field<int> depth{*this, "depth", 6, "bounding-tree depth (kept: the tree's depth follows from its leaf size)"};
     Field<bool> verbose{*this, "verbose", false};
     Field<bool> draw{*this, "draw", false, "display only"};
 
@@ -163,9 +167,11 @@ public:
 private:
     void prepare();
     /// The brute-force detection: a broad task, narrow tasks and a filter task per pair.
-    void emit_pairs(StepBuilder& sb, const std::vector<runtime::DataHandle>& box);
+    void emit_pairs(StepBuilder& sb, const std::vector<runtime::DataHandle>& box,
+                    const std::vector<runtime::DataHandle>& tree);
     /// DirectSAP's: one sweep task, a fixed number of narrow tasks, one response task.
-    void emit_sweep(StepBuilder& sb, const std::vector<runtime::DataHandle>& box, const std::vector<bool>& used);
+    void emit_sweep(StepBuilder& sb, const std::vector<runtime::DataHandle>& box,
+                    const std::vector<runtime::DataHandle>& tree, const std::vector<bool>& used);
 
     /// DirectSAP's per-step data, each vector a buffer of the step graph (one entry, or one per
     /// narrow task), so its tasks' accesses are annotated like any other.
@@ -196,6 +202,7 @@ private:
     bool prepared_ = false;
     std::vector<CollisionModel*> models_;
     std::vector<std::vector<Aabb>> boxes_;  // per model: its box, then its elements' (a buffer each)
+    std::vector<std::vector<BoxTree>> trees_;  // per model: its tree over its elements' boxes (a buffer of one each)
     std::vector<std::unique_ptr<ModelPair>> pairs_;
     std::vector<ContactBlock> responses_;  // per pair, its response contacts (ModelPair::responses)
     std::uint64_t started_ = 0, ended_ = 0;

@@ -59,48 +59,67 @@ void narrow_block(const ModelPair& p, double alarm, std::size_t begin, std::size
                   const BoxTree& tree2, std::vector<Contact>& out) {
     const std::span<const CollisionElement> e1 = p.first->elements(), e2 = p.second->elements();
     if (begin == end) return;
-    Aabb mine;
-    for (std::size_t i = begin; i < end; ++i) {
-        mine.add(boxes1[i].min);
-        mine.add(boxes1[i].max);
-    }
     // Element i's candidates are exactly the j with boxes2[j] near boxes1[i], in ascending j (the
     // order of the plain double loop: the response keeps the first of equally close contacts).
-    // The block's own candidates first: any j near an element's box is near the block's box
-    // (which holds it), so those are a superset, found by one tree query, and most blocks stop
-    // there with none. A short list is then filtered per element in its (ascending) order;
-    // past `short_list` boxes, a tree query per element prunes more than the list's scan costs.
-    constexpr std::size_t short_list = 48;
-    std::vector<std::uint32_t> near;
+    // They are narrowed in three levels: the block, groups of `group` consecutive elements (a
+    // mesh's neighbouring elements tend to have neighbouring indices, so a group's box is
+    // small), and the element. A j near a box is near any box holding it, so each level's list
+    // is a superset of the next one's: a list of at most `short_list` is filtered in its
+    // (ascending) order, a longer one is replaced by a tree query, and an empty one skips all
+    // the elements below it (most blocks and groups of a pair whose models only interlock).
+    constexpr std::size_t group = 8, short_list = 32;
+    const std::size_t groups = (end - begin + group - 1) / group;
+    std::vector<Aabb> group_box(groups);
+    Aabb mine;
+    for (std::size_t g = 0; g < groups; ++g) {
+        Aabb& b = group_box[g];
+        for (std::size_t i = begin + g * group; i < std::min(end, begin + (g + 1) * group); ++i) {
+            b.min = b.min.cwiseMin(boxes1[i].min);
+            b.max = b.max.cwiseMax(boxes1[i].max);
+        }
+        mine.min = mine.min.cwiseMin(b.min);
+        mine.max = mine.max.cwiseMax(b.max);
+    }
+    std::vector<std::uint32_t> near, near_group, candidates;
     tree2.query(mine, alarm, boxes2, near);
     if (near.empty()) return;
-    std::vector<std::uint32_t> candidates;
-    const auto candidates_of = [&](const Aabb& bi) -> const std::vector<std::uint32_t>& {
-        if (near.size() > short_list) {
-            tree2.query(bi, alarm, boxes2, candidates);
-            return candidates;
+    // `to` = the j of `from` (a superset, ascending) near box `q`.
+    const auto narrow = [&](const std::vector<std::uint32_t>& from, const Aabb& q, std::vector<std::uint32_t>& to) {
+        if (from.size() > short_list) {
+            tree2.query(q, alarm, boxes2, to);
+            return;
         }
-        candidates.clear();
-        for (const std::uint32_t j : near)
-            if (bi.near(boxes2[j], alarm)) candidates.push_back(j);
-        return candidates;
+        to.clear();
+        for (const std::uint32_t j : from)
+            if (q.near(boxes2[j], alarm)) to.push_back(j);
+    };
+    // Calls `test(i, j)` for the candidates of every element of the block, in ascending i then j.
+    const auto each_candidate = [&](const auto& test) {
+        for (std::size_t g = 0; g < groups; ++g) {
+            narrow(near, group_box[g], near_group);
+            if (near_group.empty()) continue;
+            for (std::size_t i = begin + g * group; i < std::min(end, begin + (g + 1) * group); ++i) {
+                narrow(near_group, boxes1[i], candidates);
+                for (const std::uint32_t j : candidates) test(i, j);
+            }
+        }
     };
     const ElementKind k1 = p.first->element_kind(), k2 = p.second->element_kind();
     if (k1 == ElementKind::triangle && k2 == ElementKind::triangle) {
         const std::span<const std::uint8_t> f1 = p.first->triangle_flags(), f2 = p.second->triangle_flags();
-        for (std::size_t i = begin; i < end; ++i)
-            for (const std::uint32_t j : candidates_of(boxes1[i]))
-                triangle_triangle(e1[i], f1[i], static_cast<std::uint32_t>(i), e1.size(), x1, e2[j], f2[j], j, x2,
-                                  alarm, out);
+        each_candidate([&](std::size_t i, std::uint32_t j) {
+            triangle_triangle(e1[i], f1[i], static_cast<std::uint32_t>(i), e1.size(), x1, e2[j], f2[j], j, x2, alarm,
+                              out);
+        });
         return;
     }
-    for (std::size_t i = begin; i < end; ++i)
-        for (const std::uint32_t j : candidates_of(boxes1[i]))
-            if (proximity(k1, e1[i], x1, k2, e2[j], x2, alarm, out)) {
-                out.back().element1 = static_cast<std::uint32_t>(i);
-                out.back().element2 = j;
-                out.back().id = p.id_from_first ? out.back().element1 : out.back().element2;
-            }
+    each_candidate([&](std::size_t i, std::uint32_t j) {
+        if (proximity(k1, e1[i], x1, k2, e2[j], x2, alarm, out)) {
+            out.back().element1 = static_cast<std::uint32_t>(i);
+            out.back().element2 = j;
+            out.back().id = p.id_from_first ? out.back().element1 : out.back().element2;
+        }
+    });
 }
 
 /// The pair's response contacts from its blocks' (ModelPair::responses): one per id, the closest.

@@ -67,7 +67,9 @@ void narrow_block(const ModelPair& p, double alarm, std::size_t begin, std::size
     // is a superset of the next one's: a list of at most `short_list` is filtered in its
     // (ascending) order, a longer one is replaced by a tree query, and an empty one skips all
     // the elements below it (most blocks and groups of a pair whose models only interlock).
-    constexpr std::size_t group = 8, short_list = 32;
+    // The sizes are the fastest of those tried on SOFA's torus chain (groups of 2, 4 and 8,
+    // lists of 16, 32 and 64, leaves of 2, 4 and 8), by instructions of the narrow phase.
+    constexpr std::size_t group = 4, short_list = 32;
     const std::size_t groups = (end - begin + group - 1) / group;
     std::vector<Aabb> group_box(groups);
     Aabb mine;

@@ -42,10 +42,10 @@ public:
     void build(std::span<const Aabb> boxes);
     /// The node boxes from `boxes`, which must be as many as at build().
     void refit(std::span<const Aabb> boxes);
-    /// Appends to `out` (after clearing it) every j with boxes[j].near(q, margin), ascending,
-    /// where `boxes` are those of the last refit() or build().
+    /// Sets `out` to every j with boxes[j].near(q, margin), ascending, where `boxes` are those
+    /// of the last refit() or build().
     void query(const Aabb& q, double margin, std::span<const Aabb> boxes, std::vector<std::uint32_t>& out) const;
-    /// Whether any box is near q: the query's prune on the root, for whole blocks.
+    /// False when no box can be near q (the root's box is not); true promises nothing more.
     [[nodiscard]] bool may_meet(const Aabb& q, double margin) const {
         return !nodes_.empty() && nodes_.front().box.near(q, margin);
     }

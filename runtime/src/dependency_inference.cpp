@@ -99,6 +99,60 @@ std::int32_t DependencyInference::new_inner() {
 }
 
 namespace {
+
+/// Cuts overlapped segment `s` at [begin, end) into pieces for `push(piece, inside)`: its part
+/// before `begin` (outside), the untouched gap from `pos` up to it (inside), its part within
+/// (inside) and its part after `end` (outside); `pos` moves to the end of the part within.
+/// Shared by the one-leaf and the general path, so both cut (and then apply) identically.
+template <class Seg, class Push>
+void cut_piece(Seg s, std::uint64_t begin, std::uint64_t end, std::uint64_t& pos, Push& push) {
+    if (s.begin < begin) {
+        Seg left = s;
+        left.end = begin;
+        push(left, false);
+        s.begin = begin;
+    }
+    if (s.begin > pos) {
+        Seg gap;
+        gap.begin = pos;
+        gap.end = s.begin;
+        push(gap, true);
+    }
+    if (s.end > end) {
+        Seg right = s;
+        right.begin = end;
+        s.end = end;
+        push(s, true);
+        push(right, false);
+    } else {
+        push(s, true);
+    }
+    pos = s.end;
+}
+
+/// The gap after the last overlapped segment, up to `end` (there is no right remainder then).
+template <class Seg, class Push>
+void close_pieces(std::uint64_t pos, std::uint64_t end, Push& push) {
+    if (pos < end) {
+        Seg gap;
+        gap.begin = pos;
+        gap.end = end;
+        push(gap, true);
+    }
+}
+
+/// Merges adjacent pieces of identical state in place; returns how many remain (m > 0).
+template <class Seg>
+std::size_t merge_pieces(Seg* piece, std::size_t m) {
+    std::size_t out = 0;
+    for (std::size_t p = 1; p < m; ++p) {
+        if (piece[out].end == piece[p].begin && piece[out].same_state(piece[p]))
+            piece[out].end = piece[p].end;
+        else
+            piece[++out] = piece[p];
+    }
+    return out + 1;
+}
 template <class Node>
 std::int32_t child_index(const Node& in, std::int32_t child) {
     std::int32_t c = 0;
@@ -485,49 +539,13 @@ bool DependencyInference::access_in_leaf(Tree& t, std::uint64_t begin, std::uint
     };
     if (lo < i0) push(seg[lo], false);
     pos = begin;
-    for (std::int32_t k = i0; k < i1; ++k) {
-        Segment s = seg[k];
-        if (s.begin < begin) {
-            Segment left = s;
-            left.end = begin;
-            push(left, false);
-            s.begin = begin;
-        }
-        if (s.begin > pos) {
-            Segment gap;
-            gap.begin = pos;
-            gap.end = s.begin;
-            push(gap, true);
-        }
-        if (s.end > end) {
-            Segment right = s;
-            right.begin = end;
-            s.end = end;
-            push(s, true);
-            push(right, false);
-        } else {
-            push(s, true);
-        }
-        pos = s.end;
-    }
-    if (pos < end) {
-        Segment gap;
-        gap.begin = pos;
-        gap.end = end;
-        push(gap, true);
-    }
+    for (std::int32_t k = i0; k < i1; ++k) cut_piece(seg[k], begin, end, pos, push);
+    close_pieces<Segment>(pos, end, push);
     if (i1 < hi) push(seg[i1], false);
 
     for (std::int32_t p = 0; p < m; ++p)
         if (inside[p]) apply(piece[p], kind, readers_memo, frontier_memo);
-    std::int32_t out = 0;
-    for (std::int32_t p = 1; p < m; ++p) {
-        if (piece[out].end == piece[p].begin && piece[out].same_state(piece[p]))
-            piece[out].end = piece[p].end;
-        else
-            piece[++out] = piece[p];
-    }
-    ++out;
+    const auto out = static_cast<std::int32_t>(merge_pieces(piece, static_cast<std::size_t>(m)));
     // The tail after the run moves once, then the merged pieces are copied in.
     const std::int32_t shift = out - (hi - lo);
     if (shift > 0)
@@ -612,38 +630,10 @@ void DependencyInference::access(std::uint32_t buffer, std::uint64_t begin, std:
     std::uint64_t pos = begin;
     Cursor k = first;
     for (; !at_end(k) && seg(k).begin < end; k = next(k)) {
-        Segment s = seg(k);
         ++old_len;
-        if (s.begin < begin) {
-            Segment left = s;
-            left.end = begin;
-            push(left, false);
-            s.begin = begin;
-        }
-        if (s.begin > pos) {
-            Segment gap;
-            gap.begin = pos;
-            gap.end = s.begin;
-            push(gap, true);
-        }
-        if (s.end > end) {
-            Segment right = s;
-            right.begin = end;
-            s.end = end;
-            push(s, true);
-            push(right, false);
-        } else {
-            push(s, true);
-        }
-        pos = s.end;
+        cut_piece(seg(k), begin, end, pos, push);
     }
-    if (pos < end) {
-        // The gap after the last overlapped segment (there is no right remainder then).
-        Segment gap;
-        gap.begin = pos;
-        gap.end = end;
-        push(gap, true);
-    }
+    close_pieces<Segment>(pos, end, push);
     if (!at_end(k)) {
         push(seg(k), false);
         ++old_len;
@@ -653,15 +643,7 @@ void DependencyInference::access(std::uint32_t buffer, std::uint64_t begin, std:
     for (std::size_t p = 0; p < work_.size(); ++p)
         if (inside_[p]) apply(work_[p], kind, readers_memo, frontier_memo);
 
-    // Merge adjacent pieces with identical state.
-    std::size_t out = 0;
-    for (std::size_t p = 1; p < work_.size(); ++p) {
-        if (work_[out].end == work_[p].begin && work_[out].same_state(work_[p]))
-            work_[out].end = work_[p].end;
-        else
-            work_[++out] = work_[p];
-    }
-    work_.resize(out + 1);
+    work_.resize(merge_pieces(work_.data(), work_.size()));
 
     // Write back: the old run from `start` is overwritten, then the surplus inserted or erased.
     Cursor w = start;

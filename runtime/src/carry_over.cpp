@@ -29,7 +29,8 @@
 //   - the worker of its last recorded run (ran_on: the affinity strategy's history);
 //   - for every worker count the previous graph built a static partition for (or had inherited
 //     lists for and not built yet), the list it was on (StaticPins). The next static plan for
-//     that count keeps those tasks there and chooses only for the others (plans.cpp). This is
+//     that count keeps those tasks there and chooses only for the others, unless that loads a
+//     list more than 10% beyond a fresh plan's heaviest (plans.cpp). This is
 //     valid for any edges: a static plan is correct with any task-to-list map, because each
 //     list runs in the order of one topological traversal and cross-list edges are counted.
 // A later set_cost or costs_from_trace drops the pins with the plans: new costs ask for a new

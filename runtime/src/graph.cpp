@@ -446,6 +446,10 @@ void Graph::check_later(TaskBuilder t, const detail::CompiledData* body) {
     if (body != nullptr) d_->checked_bodies.push_back({t.id().value, body});
 }
 
+void Graph::note_reference(TaskBuilder t, const CompiledGraph& body) {
+    d_->referenced_bodies.push_back({t.id().value, body_data(body)});
+}
+
 CompiledGraph Graph::compile(const CompileOptions& options) { return compile_impl(options, nullptr); }
 
 CompiledGraph Graph::compile(CompiledGraph&& previous, const CompileOptions& options) {
@@ -453,6 +457,13 @@ CompiledGraph Graph::compile(CompiledGraph&& previous, const CompileOptions& opt
     if (before != nullptr && before->running.load())
         throw std::logic_error("Graph::compile: the previous graph '" + before->name + "' of graph '" + d_->name +
                                "' is running");
+    for (const detail::CheckedBody& r : d_->referenced_bodies)
+        if (before != nullptr && r.body == before)
+            throw std::invalid_argument("Graph::compile: the previous graph '" + before->name + "' of graph '" +
+                                        d_->name + "' is run by reference by task '" +
+                                        std::string(tasks_.name(r.task)) +
+                                        "'; compiling would destroy it (pass another previous graph, or hand "
+                                        "the body over with std::move)");
     CompiledGraph out = compile_impl(options, before);
     previous.d_.reset();  // only once the new graph exists: a throwing compile leaves it usable
     return out;

@@ -89,6 +89,8 @@ struct GraphData {
     bool accesses_sorted = true;  ///< appended in non-decreasing task order so far
     std::vector<std::pair<std::uint32_t, std::uint32_t>> explicit_edges;
     std::vector<CheckedBody> checked_bodies;
+    /// Bodies run by reference (emit/emit_loop with a CompiledGraph&), with their task.
+    std::vector<CheckedBody> referenced_bodies;
     /// The previous compile's inference, kept for its memory (DependencyInference::reset).
     std::unique_ptr<DependencyInference> inference;
 };

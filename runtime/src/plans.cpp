@@ -63,8 +63,12 @@
 // Inherited lists. A graph compiled with Graph::compile(previous) may carry, per worker count,
 // the list of each task that was unchanged since `previous` (StaticPins, carry_over.cpp). The
 // list schedule then puts those tasks on their lists whatever their start time there, and
-// chooses for the others as above; the level split is not tried, since it would move them.
-// Each list still keeps the assignment order, so the deadlock argument is unchanged.
+// chooses for the others as above. That plan is kept while its simulated makespan is within 10%
+// of a fresh plan's (computed as if nothing were inherited); beyond that the fresh plan is
+// taken and the pins are dropped with the old plan. Without this bound one recompile that
+// removes the tasks of one list (an object gone, a contact force field dropped) would leave the
+// survivors on the other list for every later recompile. Each list still keeps the assignment
+// order, so the deadlock argument is unchanged.
 #include <algorithm>
 #include <numeric>
 #include <queue>
@@ -436,66 +440,72 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         bottom[t] = best + cost_of(t);
     }
 
-    // List scheduling.
+    // List scheduling, with the tasks of `pinned` (kNone: free) on their lists whatever their
+    // start time there.
     std::vector<std::uint32_t> topo_pos(n);
     for (std::uint32_t i = 0; i < n; ++i) topo_pos[topo[i]] = i;
     auto lower_priority = [&](std::uint32_t a, std::uint32_t b) {
         if (bottom[a] != bottom[b]) return bottom[a] < bottom[b];
         return topo_pos[a] > topo_pos[b];
     };
-    std::priority_queue<std::uint32_t, std::vector<std::uint32_t>, decltype(lower_priority)> ready(lower_priority);
-    // Per task, from its predecessors assigned so far: the latest finish (m1) and its worker
-    // (o1), and the latest finish on other workers (m2): it may start on o1 at max(m1, m2 +
-    // comm), elsewhere at m1 + comm (approximate when o1 changes; a heuristic only).
-    constexpr double kNever = -1;
-    std::vector<double> m1(n, kNever), m2(n, kNever), free_at(workers, 0.0);
-    std::vector<std::uint32_t> o1(n, kNone), owner(n, 0);
-    std::vector<std::vector<std::uint32_t>> lists(workers);
-    std::vector<std::uint32_t> etf_order;
-    etf_order.reserve(n);
     const double comm = n == 0 ? 0 : 2.0 * stats.work / n;
-    for (std::uint32_t t = 0; t < n; ++t)
-        if (indeg[t] == 0) ready.push(t);
-    while (!ready.empty()) {
-        const std::uint32_t t = ready.top();
-        ready.pop();
-        auto start_on = [&](unsigned w) {
-            double at = 0;
-            if (o1[t] != kNone) at = w == o1[t] ? std::max(m1[t], m2[t] < 0 ? 0 : m2[t] + comm) : m1[t] + comm;
-            return std::max(free_at[w], at);
-        };
-        const std::uint32_t pin = pins != nullptr ? (*pins)[t] : kNone;
-        unsigned best = pin != kNone ? pin : o1[t] != kNone ? o1[t] : 0;
-        double best_start = start_on(best);
-        for (unsigned w = 0; w < workers && pin == kNone; ++w) {
-            const double start = start_on(w);
-            if (start < best_start) {
-                best = w;
-                best_start = start;
+    auto list_schedule = [&](const std::vector<std::uint32_t>* pinned, std::vector<std::vector<std::uint32_t>>& lists,
+                             std::vector<std::uint32_t>& owner, std::vector<std::uint32_t>& etf_order) {
+        std::vector<std::uint32_t> left = indeg;
+        std::priority_queue<std::uint32_t, std::vector<std::uint32_t>, decltype(lower_priority)> ready(lower_priority);
+        // Per task, from its predecessors assigned so far: the latest finish (m1) and its worker
+        // (o1), and the latest finish on other workers (m2): it may start on o1 at max(m1, m2 +
+        // comm), elsewhere at m1 + comm (approximate when o1 changes; a heuristic only).
+        constexpr double kNever = -1;
+        std::vector<double> m1(n, kNever), m2(n, kNever), free_at(workers, 0.0);
+        std::vector<std::uint32_t> o1(n, kNone);
+        owner.assign(n, 0);
+        lists.assign(workers, {});
+        etf_order.clear();
+        etf_order.reserve(n);
+        for (std::uint32_t t = 0; t < n; ++t)
+            if (left[t] == 0) ready.push(t);
+        while (!ready.empty()) {
+            const std::uint32_t t = ready.top();
+            ready.pop();
+            auto start_on = [&](unsigned w) {
+                double at = 0;
+                if (o1[t] != kNone) at = w == o1[t] ? std::max(m1[t], m2[t] < 0 ? 0 : m2[t] + comm) : m1[t] + comm;
+                return std::max(free_at[w], at);
+            };
+            const std::uint32_t pin = pinned != nullptr ? (*pinned)[t] : kNone;
+            unsigned best = pin != kNone ? pin : o1[t] != kNone ? o1[t] : 0;
+            double best_start = start_on(best);
+            for (unsigned w = 0; w < workers && pin == kNone; ++w) {
+                const double start = start_on(w);
+                if (start < best_start) {
+                    best = w;
+                    best_start = start;
+                }
+            }
+            const double finish = best_start + cost_of(t);
+            free_at[best] = finish;
+            owner[t] = best;
+            lists[best].push_back(t);
+            etf_order.push_back(t);
+            for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) {
+                const std::uint32_t s = out[k];
+                if (o1[s] == kNone) {
+                    m1[s] = finish;
+                    o1[s] = best;
+                } else if (o1[s] == best) {
+                    m1[s] = std::max(m1[s], finish);
+                } else if (finish > m1[s]) {
+                    m2[s] = std::max(m2[s], m1[s]);
+                    m1[s] = finish;
+                    o1[s] = best;
+                } else {
+                    m2[s] = std::max(m2[s], finish);
+                }
+                if (--left[s] == 0) ready.push(s);
             }
         }
-        const double finish = best_start + cost_of(t);
-        free_at[best] = finish;
-        owner[t] = best;
-        lists[best].push_back(t);
-        etf_order.push_back(t);
-        for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) {
-            const std::uint32_t s = out[k];
-            if (o1[s] == kNone) {
-                m1[s] = finish;
-                o1[s] = best;
-            } else if (o1[s] == best) {
-                m1[s] = std::max(m1[s], finish);
-            } else if (finish > m1[s]) {
-                m2[s] = std::max(m2[s], m1[s]);
-                m1[s] = finish;
-                o1[s] = best;
-            } else {
-                m2[s] = std::max(m2[s], finish);
-            }
-            if (--indeg[s] == 0) ready.push(s);
-        }
-    }
+    };
 
     // The level split: levels over the ordering edges; each level ordered by the mean position
     // of its tasks' predecessors in their own levels (the barycentre heuristic of layered graph
@@ -570,13 +580,17 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         }
         return span;
     };
+    std::vector<std::vector<std::uint32_t>> lists;
+    std::vector<std::uint32_t> owner, etf_order;
     if (workers == 1) {
         // Every topological order takes the same time on one worker: take the level order.
         std::vector<std::uint32_t> lv_order;
         level_split(lv_order, owner);
-        lists[0] = std::move(lv_order);
-    } else if (pins == nullptr) {
-        // With inherited lists the list schedule stands: the level split would move them.
+        lists.assign(1, std::move(lv_order));
+    } else {
+        // A fresh plan: the list schedule, or the level split when it counts fewer cross edges
+        // (or as many, at least one) and is within 10% of the list schedule's makespan.
+        list_schedule(nullptr, lists, owner, etf_order);
         std::vector<std::uint32_t> lv_order, lv_owner;
         level_split(lv_order, lv_owner);
         std::vector<std::vector<std::uint32_t>> lv_lists(workers);
@@ -587,6 +601,27 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
             simulate(lv_order, lv_owner) <= 1.1 * simulate(etf_order, owner)) {
             lists = std::move(lv_lists);
             owner = std::move(lv_owner);
+        }
+        // Inherited lists keep their tasks where they ran, unless that loads the heaviest list
+        // more than 10% beyond the fresh plan's heaviest: a recompile that removed one list's
+        // tasks (an object gone) would otherwise leave the survivors on the other list for
+        // good. Loads, not simulated makespans: an unchanged stream inherits the very partition
+        // a fresh plan would choose (equal loads), but the pinned list schedule orders it
+        // differently from the level split, which alone moves the simulated makespan by up to
+        // about 10%.
+        if (pins != nullptr) {
+            std::vector<std::vector<std::uint32_t>> pin_lists;
+            std::vector<std::uint32_t> pin_owner, pin_order;
+            list_schedule(pins, pin_lists, pin_owner, pin_order);
+            auto heaviest = [&](const std::vector<std::uint32_t>& own) {
+                std::vector<double> load(workers, 0.0);
+                for (std::uint32_t t = 0; t < n; ++t) load[own[t]] += cost_of(t);
+                return *std::max_element(load.begin(), load.end());
+            };
+            if (heaviest(pin_owner) <= 1.1 * heaviest(owner)) {
+                lists = std::move(pin_lists);
+                owner = std::move(pin_owner);
+            }
         }
     }
 

@@ -33,7 +33,8 @@ void emit_step_stream(Graph& g, StreamChange change = {}) {
     for (int o = 0; o < 4; ++o) {
         const std::string s = std::to_string(o);
         const DataHandle x = g.buffer("x" + s, 64), f = g.buffer("f" + s, 64), v = g.buffer("v" + s, 64);
-        if (change.contact && o == 1) g.emit("contact", [] {}).read(x).accumulate(f).cost(40);
+        // A small new task: the inherited lists stay within 10% of a fresh plan's loads and are kept.
+        if (change.contact && o == 1) g.emit("contact", [] {}).read(x).accumulate(f).cost(4);
         for (std::uint64_t b = 0; b < 4; ++b) {
             DataHandle in = x.block(b, 4);
             if (change.grown && o == 2 && b == 0) in = x.sub(0, 17);
@@ -402,4 +403,49 @@ TEST_CASE("a recompile carries learnt costs, not estimates given at emit", "[rec
     emit(g, 9);
     CompiledGraph next = g.compile(std::move(after));
     CHECK(next.task_cost(TaskId{0}) == learnt);
+}
+
+TEST_CASE("inherited lists give way to a fresh plan when they would unbalance it", "[recompile]") {
+    // Eight independent tasks of equal cost: a 2-worker plan puts four on each list. The
+    // recompile keeps only the four of one list, all pinned there: kept as they are, one
+    // worker would run everything while the other idles.
+    auto emit = [](Graph& g, const std::vector<int>& which) {
+        for (const int i : which) g.emit("t" + std::to_string(i), [] {}).write(g.buffer("b" + std::to_string(i), 1));
+    };
+    Graph g("objects");
+    emit(g, {0, 1, 2, 3, 4, 5, 6, 7});
+    CompiledGraph before = g.compile();
+    const auto m = before.static_mapping(2);
+    std::vector<int> kept;
+    for (int i = 0; i < 8; ++i)
+        if (m[i] == m[0]) kept.push_back(i);
+    REQUIRE(kept.size() == 4);
+
+    emit(g, kept);
+    CompiledGraph after = g.compile(std::move(before));
+    Graph fresh_g("objects");
+    emit(fresh_g, kept);
+    CompiledGraph fresh = fresh_g.compile();
+    const auto a = after.static_mapping(2), f = fresh.static_mapping(2);
+    CHECK(std::vector<std::uint32_t>(a.begin(), a.end()) == std::vector<std::uint32_t>(f.begin(), f.end()));
+    std::vector<int> per_worker(2, 0);
+    for (const std::uint32_t w : a) ++per_worker.at(w);
+    CHECK(per_worker[0] == 2);
+    CHECK(per_worker[1] == 2);
+}
+
+TEST_CASE("a recompile refuses a previous graph that the new graph runs by reference", "[recompile]") {
+    Graph g("outer");
+    Graph body_g = g.subgraph("body");
+    body_g.emit("inner", [] {});
+    CompiledGraph body = body_g.compile();
+    int trips = 0;
+    SECTION("as a loop body") { g.emit_loop("loop", body, [&] { return trips++ < 2; }); }
+    SECTION("as a composite part") { g.emit("part", body); }
+    CHECK_THROWS_AS(g.compile(std::move(body)), std::invalid_argument);
+    // Nothing was compiled or destroyed: the body still runs, and so does the graph.
+    auto serial = ExecutorConfig{settee::scheduler::ExecutorKind::serial, 1}.make();
+    CHECK_NOTHROW(body.run(*serial));
+    CompiledGraph outer = g.compile();
+    CHECK_NOTHROW(outer.run(*serial));
 }

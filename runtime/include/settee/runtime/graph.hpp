@@ -158,6 +158,7 @@ public:
         const detail::CompiledData* body = checked_body(sub, name);
         TaskBuilder t = emit(name, [g = &sub](TaskContext& ctx) { ctx.run(*g); }).category("graph");
         check_later(t, body);
+        note_reference(t, sub);
         return t;
     }
     /// As above, taking ownership of `sub`.
@@ -192,6 +193,7 @@ public:
                             while (evaluate(c, ctx)) ctx.run(*g);
                         }).category("loop");
         check_later(t, data);
+        note_reference(t, body);
         return t;
     }
     /// As above, taking ownership of `body`.
@@ -234,13 +236,16 @@ public:
     /// was set (CompiledGraph::set_cost) or measured (costs_from_trace) there, replacing the
     /// estimate given at emit; the worker of its last recorded run (affinity); and its list in
     /// every static partition `previous` had built or inherited (the new plan places only the
-    /// other tasks there). Tasks with equal descriptions match in emission order (the k-th
+    /// other tasks there, unless that loads a list more than 10% beyond a fresh plan's heaviest;
+    /// then it is a fresh plan). Tasks with equal descriptions match in emission order (the k-th
     /// with the k-th). A task that changed starts fresh, as in compile(). Only plans and
     /// history carry over, never closures, bindings or results: a run computes the same as
     /// after compile(). Leaves `previous` moved-from when the compile succeeds and untouched
     /// when it throws (CycleError, std::invalid_argument as compile()); throws
-    /// std::logic_error, compiling nothing, while `previous` is running. Same thread rules as
-    /// compile(). See runtime/src/carry_over.cpp.
+    /// std::logic_error, compiling nothing, while `previous` is running, and
+    /// std::invalid_argument, compiling nothing, when a task of this graph runs `previous` by
+    /// reference (emit or emit_loop with a CompiledGraph&: the new graph would run a destroyed
+    /// graph). Same thread rules as compile(). See runtime/src/carry_over.cpp.
     ///
     ///   step = g.compile(std::move(step));  // after re-emitting a changed step into g
     [[nodiscard]] CompiledGraph compile(CompiledGraph&& previous, const CompileOptions& options = {});
@@ -267,6 +272,9 @@ private:
     const detail::CompiledData* checked_body(const CompiledGraph& body, std::string_view task) const;
     /// Records that task t's accesses must cover `body`'s (no-op for null).
     void check_later(TaskBuilder t, const detail::CompiledData* body);
+    /// Records that task t runs `body` by reference, so compile(previous) can refuse to
+    /// destroy a `previous` that the new graph would run.
+    void note_reference(TaskBuilder t, const CompiledGraph& body);
     static const detail::CompiledData* body_data(const CompiledGraph& g) noexcept { return g.d_.get(); }
 
     template <class C>

@@ -1,6 +1,11 @@
 // bench/bench_common.cpp — Reporter (JSON lines / table) and BenchContext (common options).
 #include "bench_common.hpp"
 
+#if defined(__unix__)
+#include <time.h>
+#endif
+
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -9,6 +14,7 @@
 #include <set>
 #include <sstream>
 #include <stdexcept>
+#include <thread>
 #include <tuple>
 
 #ifdef _WIN32
@@ -240,6 +246,24 @@ std::string label(const Record& r) {
     return r.bench + " " + r.runtime + " " + r.strategy + " T=" + std::to_string(r.threads);
 }
 }  // namespace
+
+void settle_process() {
+#if defined(__unix__)
+    const auto process_cpu_ns = [] {
+        timespec ts{};
+        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+        return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
+    };
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(500);
+    for (;;) {
+        const std::int64_t before = process_cpu_ns();
+        std::this_thread::sleep_for(std::chrono::milliseconds(2));
+        if (process_cpu_ns() - before < 100000 || std::chrono::steady_clock::now() > give_up) return;
+    }
+#else
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));  // no process CPU clock: outlast the spin
+#endif
+}
 
 void run_contenders(BenchContext& ctx, std::vector<Contender>& contenders) {
     std::vector<unsigned> reps(contenders.size());

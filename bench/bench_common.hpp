@@ -149,6 +149,14 @@ struct Contender {
 
 class BenchContext;
 
+/// Returns once the process's threads other than the caller have been idle for one 2 ms window
+/// (the whole process used under 0.1 ms of CPU in it), or after 500 ms (a peer that never
+/// rests, or a machine so loaded that the window never comes out clean). Untimed: call it
+/// between repetitions (Contender::after) where a peer's threads keep spinning after their
+/// run, as libgomp's do for GOMP_SPINCOUNT (about 15 ms of CPU here) after a parallel region;
+/// on two vCPUs that spinning thread takes a CPU from whichever contender runs next.
+void settle_process();
+
 /// Warms every contender up once (in order), then runs their timed repetitions round-robin,
 /// rotating the starting contender each round, so a burst of load from outside hits all of
 /// them alike instead of one configuration's whole series (--sequential: each contender's

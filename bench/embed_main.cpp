@@ -33,7 +33,7 @@
 //
 // Between repetitions (untimed) the bench waits until the other threads of the process sleep,
 // so a runtime's idle threads still spinning (libgomp's, for tens of ms) do not slow the next
-// contender of the round-robin down (settle_threads).
+// contender of the round-robin down (settle_process, bench_common.hpp).
 //
 // Result check: each item adds a value that depends on its range, index and frame into its own
 // slot (plain +=, so a lost or a doubled item changes the sum); slots are zeroed before every
@@ -47,8 +47,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <filesystem>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <sstream>
@@ -70,40 +68,9 @@
 #ifdef SETTEE_BENCH_HAS_OMP
 #include <omp.h>
 #endif
-#ifdef __linux__
-#include <sys/syscall.h>
-#include <unistd.h>
-#endif
 
 namespace settee::bench {
 namespace {
-
-/// Waits, outside the timed region, until every other thread of the process sleeps (at most
-/// 200 ms), so that one runtime's idle threads, still spinning after its repetition, do not take
-/// a core from the next contender's repetition. libgomp's threads spin for tens of ms after a
-/// parallel region by default: the contender after OpenMP in the round-robin measured 60% slower
-/// at 2 threads before this. Linux only (/proc/self/task); elsewhere it returns at once.
-void settle_threads() {
-#ifdef __linux__
-    namespace fs = std::filesystem;
-    const std::string self = std::to_string(static_cast<long>(::syscall(SYS_gettid)));
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(200);
-    for (;;) {
-        bool running = false;
-        std::error_code ec;
-        for (const fs::directory_entry& t : fs::directory_iterator("/proc/self/task", ec)) {
-            if (t.path().filename() == self) continue;
-            std::ifstream stat(t.path() / "stat");
-            std::string line;
-            std::getline(stat, line);
-            const std::size_t close = line.rfind(')');  // the state follows the "(comm)" field
-            if (close != std::string::npos && close + 2 < line.size() && line[close + 2] == 'R') running = true;
-        }
-        if (!running || ec || std::chrono::steady_clock::now() > deadline) return;
-        ::usleep(1000);
-    }
-#endif
-}
 
 struct EmbedOptions {
     unsigned ranges = 20;
@@ -306,7 +273,7 @@ private:
         c.record.extra["shape"] = shape;
         c.expected = expected;
         c.prepare = [w] { w->reset(); };
-        c.after = [] { settle_threads(); };
+        c.after = [] { settle_process(); };
         c.finish = [w] { return w->sum(); };
         c.annotate = [this, w, shape, runtime, strategy, threads](Record& r) {
             const double median_ns = median_of(r.timing.rep_ns);

@@ -26,6 +26,9 @@
 //   serial  plain/loop              the body as a plain C++ loop, 1 thread: the floor
 //   settee  <exec>/<graph>/nested   one outer task, Graph::emit_loop over the body graph
 //           <exec>/<graph>/direct   the calling thread runs body.run() per iteration itself
+//   omp     parallel+for            the plain loop's body in one OpenMP parallel region, an
+//                                   `omp for schedule(static)` per phase: what a barrier per
+//                                   join costs on this machine, with no graph at all
 // `tasks` = iterations, so ns_per_task is ns per iteration. Each settee row carries
 // `overhead_ns_per_iteration` = (its median - the plain loop's median) / iterations and
 // `vs_plain` = its median / the plain loop's median (both from the same invocation); the
@@ -45,6 +48,10 @@
 #include <vector>
 
 #include "settee/runtime/runtime.hpp"
+
+#ifdef SETTEE_BENCH_HAS_OMP
+#include <omp.h>
+#endif
 
 #if defined(_MSC_VER)
 #define SETTEE_BENCH_NOINLINE __declspec(noinline)
@@ -137,6 +144,41 @@ void plain_loop(Cg& cg, unsigned iterations, std::vector<double>& part) {
     }
 }
 
+#ifdef SETTEE_BENCH_HAS_OMP
+/// The OpenMP peer: the plain loop's body in one parallel region for all iterations, each phase
+/// an `omp for schedule(static)` over the blocks (its implicit barrier is the phase's join).
+/// Every thread folds the partials itself after the barrier, in the same tree, so the bits are
+/// the plain loop's and no `single` (a fourth barrier) is needed; the two reductions have their
+/// own partials so that no thread overwrites a partial another one is still folding, and r.r is
+/// a per-thread copy, written back once by the master.
+void omp_loop(Cg& cg, unsigned iterations, int threads, std::vector<double>& pq_part, std::vector<double>& rr_part) {
+    double* const pq = pq_part.data();
+    double* const rr = rr_part.data();
+    const int nb = static_cast<int>(cg.blocks);
+    const double rr0 = cg.rr;
+    double rr_end = rr0;
+#pragma omp parallel num_threads(threads)
+    {
+        double rr_now = rr0;
+        for (unsigned it = 0; it < iterations; ++it) {
+#pragma omp for schedule(static)
+            for (int k = 0; k < nb; ++k) pq[k] = cg.matvec_dot(static_cast<unsigned>(k));
+            const double alpha = rr_now / tree(pq, 0, cg.blocks);
+#pragma omp for schedule(static)
+            for (int k = 0; k < nb; ++k) rr[k] = cg.update_dot(static_cast<unsigned>(k), alpha);
+            const double rr_new = tree(rr, 0, cg.blocks);
+            const double beta = rr_new / rr_now;
+#pragma omp for schedule(static)
+            for (int k = 0; k < nb; ++k) cg.direction(static_cast<unsigned>(k), beta);
+            rr_now = rr_new;
+        }
+#pragma omp master
+        rr_end = rr_now;
+    }
+    cg.rr = rr_end;
+}
+#endif
+
 /// The body graph of one iteration and the outer graph looping over it.
 struct CgGraphs {
     runtime::CompiledGraph body;
@@ -222,6 +264,26 @@ public:
             };
             cs.push_back(std::move(c));
         }
+#ifdef SETTEE_BENCH_HAS_OMP
+        if (ctx_.wants("omp")) {
+            omp_set_dynamic(0);
+            for (const unsigned threads : ctx_.options().threads) {
+                auto pq = std::make_shared<std::vector<double>>(o_.blocks);
+                auto rr = std::make_shared<std::vector<double>>(o_.blocks);
+                Contender c = contender(cg, shape, "omp", "parallel+for", threads, expected, plain_median, false);
+                c.run = [cg, pq, rr, its = o_.iterations, t = static_cast<int>(threads)] {
+                    omp_loop(*cg, its, t, *pq, *rr);
+                    return std::uint64_t{0};
+                };
+                c.annotate = [inner = c.annotate](Record& r) {
+                    inner(r);
+                    r.extra["omp_impl"] = kOmpImpl;
+                };
+                c.after = [] { settle_process(); };  // libgomp's threads spin after the region
+                cs.push_back(std::move(c));
+            }
+        }
+#endif
         if (ctx_.wants("settee")) {
             for (const unsigned threads : ctx_.options().threads)
                 for (const auto& cfg : ctx_.settee_configs()) {

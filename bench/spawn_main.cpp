@@ -42,10 +42,6 @@
 #include <thread>
 #include <vector>
 
-#if defined(__unix__)
-#include <time.h>
-#endif
-
 #include "bench_common.hpp"
 
 #ifdef SETTEE_BENCH_HAS_TBB
@@ -64,29 +60,6 @@ namespace {
 using scheduler::Executor;
 using scheduler::Task;
 using scheduler::TaskGroup;
-
-// ---- between runs --------------------------------------------------------------------------
-
-/// Returns once the process's threads other than the caller have been idle for one 2 ms window
-/// (the whole process used under 0.1 ms of CPU in it), or after 500 ms (a peer that never
-/// rests, or a machine so loaded that the window never comes out clean). Untimed.
-void settle_process() {
-#if defined(__unix__)
-    const auto process_cpu_ns = [] {
-        timespec ts{};
-        clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
-        return static_cast<std::int64_t>(ts.tv_sec) * 1000000000 + ts.tv_nsec;
-    };
-    const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(500);
-    for (;;) {
-        const std::int64_t before = process_cpu_ns();
-        std::this_thread::sleep_for(std::chrono::milliseconds(2));
-        if (process_cpu_ns() - before < 100000 || std::chrono::steady_clock::now() > give_up) return;
-    }
-#else
-    std::this_thread::sleep_for(std::chrono::milliseconds(30));  // no process CPU clock: outlast the spin
-#endif
-}
 
 constexpr unsigned kSkynetWidth = 10;
 

@@ -83,6 +83,12 @@ struct RunState {
 /// arrays, so releasing a successor touches 8 bytes, not a node's cache line.
 struct DagNode : scheduler::Job {
     DagPlan* plan = nullptr;
+    /// Released siblings this node's job hands on before it runs the node: the nodes in
+    /// DagPlan::fan slots [fan_lo, fan_hi) (empty: none). Written by the job that released the
+    /// node (or split it off), before the submit that publishes the node; cleared by the job
+    /// that runs it (replay.cpp, "Fan-outs").
+    std::uint32_t fan_lo = 0;
+    std::uint32_t fan_hi = 0;
 };
 
 /// A job over the roots root_seq[begin, end) that, when it starts, also spawns the chunks
@@ -114,6 +120,15 @@ struct DagPlan {
     std::vector<std::uint32_t> root_seq;    ///< roots in submission order (affinity: by worker)
     std::vector<std::uint32_t> bucket;      ///< affinity: per-worker counts (concurrency + 1)
     std::vector<RootChunk> chunks;          ///< capacity: one per root
+    /// Fan-outs: node i with at least kFanMin successors writes the successors it releases
+    /// (all but the one it keeps) into fan[fan_base[i] ...] (kNone: a smaller node). Built on
+    /// the first run (ensure_fans), so a compile that never runs pays nothing.
+    std::vector<std::uint32_t> fan_base;
+    std::unique_ptr<std::uint32_t[]> fan;
+    bool fans_built = false;
+    static constexpr std::uint32_t kFanMin = 3;
+    /// Builds fan_base and fan once; single-threaded (before a run's first submit).
+    void ensure_fans();
     std::uint32_t sinks = 0;
     /// Fine/affinity with relaxed accumulates: exclusion class per task (kNone: none).
     const std::uint32_t* exclusion = nullptr;

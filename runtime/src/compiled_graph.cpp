@@ -173,6 +173,7 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
     scheduler::WaitCounter done(exec, 1);
     run.done = &done;
     if (dag != nullptr) {
+        dag->ensure_fans();
         // relaxed: published to the jobs by the submits in start_dag.
         run.units_left.store(dag->sinks, std::memory_order_relaxed);
         detail::start_dag(*dag, run, workers);

@@ -216,6 +216,24 @@ void CompiledData::build_fine_plan() {
     }
 }
 
+void DagPlan::ensure_fans() {
+    if (fans_built) return;
+    fans_built = true;
+    fan_base.assign(size, kNone);
+    std::uint32_t slots = 0;
+    for (std::uint32_t i = 0; i < size; ++i) {
+        const std::uint32_t degree = succ_off[i + 1] - succ_off[i];
+        if (degree < kFanMin) continue;
+        fan_base[i] = slots;
+        slots += degree;  // under affinity a node may keep none of them
+    }
+    if (slots == 0) {
+        fan_base.clear();
+        return;
+    }
+    fan = std::make_unique_for_overwrite<std::uint32_t[]>(slots);
+}
+
 void CompiledData::ordering_successors(std::vector<std::uint32_t>& off, std::vector<std::uint32_t>& out) const {
     const std::uint32_t n = size();
     if (exclusion_chain.empty()) {

@@ -31,6 +31,20 @@
 // jobs preallocated per root), so the roots spread over the workers by stealing, and a thread
 // outside the pool submits one job, not thousands.
 //
+// Fan-outs. A node with at least DagPlan::kFanMin successors that releases more than two of
+// them keeps one and does not submit the others one by one: it writes them into its own fan
+// slots (DagPlan::fan, built on the first run; each node is released once per run, so its
+// slots and its fan fields have one writer) and submits only the first, the head, carrying the
+// range of the rest (DagNode::fan_lo/fan_hi). The job that runs a node with a range first hands
+// it on by halving, as a root chunk does: the node in the middle of the range takes the upper
+// half and is submitted, then the middle of the lower half, and so on; then it runs its own
+// node. A thief takes the oldest submission, the largest half, so a fan-out of k tasks costs
+// about log k steals instead of one per task. Under affinity the released nodes are grouped
+// by the worker of their last run (sorted by worker, then node: no allocation) and each group
+// goes to its worker with one submit_to, not one per task. Lifetime: a job with a range holds
+// unrun nodes, so the run cannot complete while it splits. The slots are written before the
+// submit that publishes the head, and each split-off node's fields before its own submit.
+//
 // Relaxed accumulates (fine and affinity only) take their class's ExclusionToken before they
 // run; a node that finds it held parks on it and is submitted by the holder's release.
 //
@@ -258,6 +272,57 @@ void submit_node(DagPlan& p, RunState& run, std::uint32_t s) noexcept {
     submit_released(*run.exec, node);
 }
 
+/// Hands on the `count` released nodes in fan slots [lo, lo + count): see "Fan-outs".
+void submit_fan(DagPlan& p, RunState& run, std::uint32_t lo, std::uint32_t count) noexcept {
+    std::uint32_t* const fan = p.fan.get();
+    auto submit_group = [&](std::uint32_t b, std::uint32_t e, int worker) {
+        DagNode& head = p.nodes[fan[b]];
+        head.fan_lo = b + 1;
+        head.fan_hi = e;
+        if (worker >= 0)
+            submit_released_to(*run.exec, head, static_cast<unsigned>(worker));
+        else
+            submit_released(*run.exec, head);
+    };
+    if (!run.affinity) {
+        submit_group(lo, lo + count, -1);
+        return;
+    }
+    // Affinity: one group per worker of the nodes' last runs (unknown or out of range: any).
+    const std::int16_t* const ran_on = run.graph->ran_on.data();
+    const int workers = static_cast<int>(run.workers);
+    auto target = [&](std::uint32_t node) {
+        const int w = ran_on[node];
+        return w >= 0 && w < workers ? w : -1;
+    };
+    std::sort(fan + lo, fan + lo + count, [&](std::uint32_t a, std::uint32_t b) {
+        const int ta = target(a), tb = target(b);
+        return ta != tb ? ta < tb : a < b;
+    });
+    for (std::uint32_t b = lo, e = lo; b < lo + count; b = e) {
+        const int w = target(fan[b]);
+        for (e = b + 1; e < lo + count && target(fan[e]) == w; ++e) {
+        }
+        submit_group(b, e, w);
+    }
+}
+
+/// Before node `n` runs: hands on its fan range by halving (the largest half first, so a thief
+/// takes the most work with one steal), each split-off node carrying the range above it.
+void split_fan(DagPlan& p, RunState& run, DagNode& n) noexcept {
+    std::uint32_t lo = n.fan_lo, hi = n.fan_hi;
+    n.fan_lo = n.fan_hi = 0;
+    const std::uint32_t* const fan = p.fan.get();
+    while (hi > lo) {
+        const std::uint32_t mid = lo + (hi - lo) / 2;
+        DagNode& m = p.nodes[fan[mid]];
+        m.fan_lo = mid + 1;
+        m.fan_hi = hi;
+        submit_released(*run.exec, m);
+        hi = mid;
+    }
+}
+
 /// Runs node i (already released), then keeps running one released successor at a time.
 /// Adds the sinks it ran to `sinks`.
 template <bool kIdentity>
@@ -296,6 +361,9 @@ void run_from(DagPlan& p, std::uint32_t i, bool holding, std::uint32_t& sinks) n
             return;
         }
         std::uint32_t next = kNone;
+        // Released successors not kept go to this node's fan slots, when it has them.
+        const std::uint32_t base = p.fan_base.empty() ? kNone : p.fan_base[i];
+        std::uint32_t others = 0;
         for (; s != s_end; ++s) {
             // acq_rel: see the design note (release our writes; acquire the other predecessors').
             if (init[*s] != 1 && std::atomic_ref<std::int32_t>(pending[*s]).fetch_sub(1, std::memory_order_acq_rel) != 1)
@@ -310,9 +378,15 @@ void run_from(DagPlan& p, std::uint32_t i, bool holding, std::uint32_t& sinks) n
             }
             if (keep)
                 next = *s;
+            else if (base != kNone)
+                p.fan[base + others++] = *s;
             else
                 submit_node(p, run, *s);
         }
+        if (others == 1)
+            submit_node(p, run, p.fan[base]);
+        else if (others > 1)
+            submit_fan(p, run, base, others);
         if (next == kNone) return;
         i = next;
     }
@@ -340,6 +414,7 @@ void dag_node_job(Job& job) noexcept {
     DagPlan& p = *n.plan;
     RunState& run = *p.run;
     const auto i = static_cast<std::uint32_t>(&n - p.nodes.get());
+    if (n.fan_hi != n.fan_lo) split_fan(p, run, n);
     std::uint32_t sinks = 0;
     if (p.identity)
         run_from<true>(p, i, false, sinks);

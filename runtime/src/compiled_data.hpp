@@ -242,6 +242,7 @@ struct CompiledData {
         std::string category = "parallel_for";
         bool nested = false;    ///< a sub-graph's task (block: its task, blocks: the sub-graph's size)
         std::uint32_t run = 0;  ///< sub-graph events: which of the task's runs of it (0, 1, ...)
+        bool container = false;  ///< a sub-graph's task that itself ran sub-graphs or blocks (listed too)
     };
     std::vector<BlockEvent> block_trace;
     std::mutex trace_mutex;

@@ -410,6 +410,11 @@ void TaskContext::run(CompiledGraph& graph, RunParams params) const {
         const std::uint32_t index = sub_runs_++;
         // Several tasks of this run may run sub-graphs at once: the lock parallel_for's tracing uses.
         const std::lock_guard<std::mutex> lock(g.trace_mutex);
+        std::vector<bool> container;
+        if (!sub.block_trace.empty()) {
+            container.assign(sub.size(), false);
+            for (const CompiledData::BlockEvent& e : sub.block_trace) container[e.task] = true;
+        }
         for (std::uint32_t t = 0; t < sub.size(); ++t) {
             const detail::TraceSlot& slot = sub.trace[t];
             if (slot.start_ns < 0) continue;
@@ -417,7 +422,7 @@ void TaskContext::run(CompiledGraph& graph, RunParams params) const {
             g.block_trace.push_back({slot, task_.value, t, sub.size(),
                                      std::string(std::string_view(sub.tasks.names).substr(r.offset, r.length)),
                                      sub.tasks.categories[sub.tasks.category.empty() ? 0 : sub.tasks.category[t]],
-                                     true, index});
+                                     true, index, !container.empty() && container[t]});
         }
         // What the sub-graph's own tasks ran inside them (nested loops, parallel_for blocks).
         for (const CompiledData::BlockEvent& e : sub.block_trace) {

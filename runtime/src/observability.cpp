@@ -8,6 +8,8 @@
 // "parallel_for", with the task and the block index in their args; so are the tasks of the
 // sub-graphs a task ran (loop bodies, composites: TaskContext::run), under their own names and
 // categories, with the task, the sub-graph's task and the run's index (the iteration) in args.
+// category_times() sums the same events by category, leaving out every task or sub-graph task
+// that has events of its own (it waited for them: its time is theirs), so no time counts twice.
 #include <algorithm>
 #include <cstdio>
 #include <ostream>
@@ -131,6 +133,30 @@ void CompiledGraph::write_chrome_trace(std::ostream& out) const {
         }
     }
     out << "],\"displayTimeUnit\":\"ns\"}\n";
+}
+
+std::vector<CategoryTime> CompiledGraph::category_times() const {
+    const detail::CompiledData& d = *d_;
+    std::vector<CategoryTime> out;
+    if (!d.trace_complete || d.trace.size() != d.size()) return out;
+    auto add = [&out](std::string_view category, const detail::TraceSlot& s) {
+        auto it = std::find_if(out.begin(), out.end(), [&](const CategoryTime& c) { return c.category == category; });
+        if (it == out.end()) it = out.insert(out.end(), CategoryTime{std::string(category), 0, 0});
+        ++it->tasks;
+        it->busy_ns += static_cast<std::uint64_t>(std::max<std::int64_t>(0, s.end_ns - s.start_ns));
+    };
+    // A task with events of its own (sub-graph tasks, blocks) is a container: what it ran is
+    // counted instead of it. Sub-graph tasks that were containers in turn are marked as such.
+    std::vector<bool> container(d.size(), false);
+    for (const auto& e : d.block_trace) container[e.task] = true;
+    for (std::uint32_t t = 0; t < d.size(); ++t) {
+        const detail::TraceSlot& s = d.trace[t];
+        if (s.start_ns < 0 || container[t]) continue;
+        add(d.tasks.categories[d.tasks.category.empty() ? 0 : d.tasks.category[t]], s);
+    }
+    for (const auto& e : d.block_trace)
+        if (!e.container && e.slot.start_ns >= 0) add(e.category, e.slot);
+    return out;
 }
 
 std::string CompiledGraph::chrome_trace() const {

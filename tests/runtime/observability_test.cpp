@@ -2,8 +2,10 @@
 // with its accesses, graph and run statistics are right.
 #include <catch2/catch.hpp>
 
+#include <chrono>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "settee/runtime/graph.hpp"
@@ -143,6 +145,60 @@ TEST_CASE("the trace is empty until a traced run completes", "[trace]") {
     c.run(*exec, o);
     CHECK(c.chrome_trace().find("\"name\":\"only\"") != std::string::npos);
     CHECK(c.costs_from_trace());
+}
+
+TEST_CASE("category times count the work of every task once, containers by what they ran", "[concurrency][trace]") {
+    // Three "a" tasks; a loop of 4 iterations over a body of a "b" and a "c" task, the "c" one
+    // running a composite of one "e" task; a "d" task running 5 parallel_for blocks. Each timed
+    // task sleeps, so its duration has a lower bound: the counts are exact, the times bounded
+    // below. The containers (the loop, the composite's task, the "d" task) must not appear:
+    // their time is the time of what they ran.
+    using namespace std::chrono_literals;
+    Graph g("categories");
+    const DataHandle x = g.buffer("x", 8);
+    for (std::uint64_t k = 0; k < 3; ++k)
+        g.emit("a" + std::to_string(k), [] { std::this_thread::sleep_for(1ms); }).write(x.block(k, 8)).category("a");
+    Graph body = g.subgraph("body");
+    body.emit("b", [] { std::this_thread::sleep_for(200us); }).read_write(x.block(3, 8)).category("b");
+    Graph part = body.subgraph("part");
+    part.emit("e", [] { std::this_thread::sleep_for(100us); }).read_write(x.block(4, 8)).category("e");
+    body.emit("c", std::move(part)).category("c");
+    int iterations = 0;
+    g.emit_loop("loop", std::move(body), [&iterations] { return iterations++ < 4; });
+    g.emit("d", [](TaskContext& ctx) {
+         ctx.parallel_for("blocks", 5, [](std::size_t, std::size_t) { std::this_thread::sleep_for(300us); },
+                          ParallelForOptions{1, 5});
+     }).write(x.block(5, 8)).category("d");
+    CompiledGraph c = g.compile();
+    CHECK(c.category_times().empty());  // nothing traced yet
+    for (const ExecutorConfig& cfg : few_executor_configs()) {
+        auto exec = cfg.make();
+        for (const Strategy s : all_strategies) {
+            INFO(cfg.describe() << " " << to_string(s));
+            RunOptions o;
+            o.strategy = s;
+            o.trace = true;
+            iterations = 0;
+            c.run(*exec, o);
+            std::map<std::string, CategoryTime> by;
+            for (const CategoryTime& t : c.category_times()) {
+                CHECK(by.count(t.category) == 0);
+                by[t.category] = t;
+            }
+            CHECK(by.size() == 4);
+            CHECK(by["a"].tasks == 3);
+            CHECK(by["b"].tasks == 4);
+            CHECK(by["e"].tasks == 4);
+            CHECK(by["parallel_for"].tasks == 5);
+            CHECK(by["a"].busy_ns >= 3'000'000);
+            CHECK(by["b"].busy_ns >= 4 * 200'000);
+            CHECK(by["e"].busy_ns >= 4 * 100'000);
+            CHECK(by["parallel_for"].busy_ns >= 5 * 300'000);
+            CHECK(by.count("loop") == 0);
+            CHECK(by.count("c") == 0);
+            CHECK(by.count("d") == 0);
+        }
+    }
 }
 
 TEST_CASE("DOT lists every task with its reads and writes and every edge", "[dot]") {

@@ -104,6 +104,13 @@ struct RunStats {
     std::vector<WorkerRunStats> per_worker;  ///< empty when the executor gives no statistics
 };
 
+/// The task time of one category in the last traced run (CompiledGraph::category_times).
+struct CategoryTime {
+    std::string category;
+    std::uint64_t tasks = 0;    ///< tasks (and sub-graph tasks, parallel_for blocks) timed
+    std::uint64_t busy_ns = 0;  ///< the sum of their durations
+};
+
 /// How well a static partition keeps work apart (CompiledGraph::static_partition_stats).
 struct StaticPartitionStats {
     unsigned lists = 0;              ///< non-empty worker lists
@@ -233,6 +240,14 @@ public:
     /// workers), with thread-name metadata. Opens in Perfetto and chrome://tracing.
     void write_chrome_trace(std::ostream& out) const;
     [[nodiscard]] std::string chrome_trace() const;
+    /// Task time per category in the last traced run, categories in order of first appearance
+    /// (this graph's tasks, then the sub-graph tasks and blocks they ran). Only work is counted,
+    /// never a wait: a task that ran a sub-graph (a loop, a composite) or parallel_for blocks is
+    /// left out and what it ran is counted instead, under its own category, so no time counts
+    /// twice and a loop's iterations count as the force, vector and other tasks of its body.
+    /// Busy time, not wall time: on several workers the sums can exceed the run's wall time.
+    /// Empty until a traced run completes.
+    [[nodiscard]] std::vector<CategoryTime> category_times() const;
     /// Graphviz DOT: a node per task labelled with its name and its reads and writes, an edge
     /// per dependency.
     void write_dot(std::ostream& out) const;

@@ -2,13 +2,14 @@
 //
 //   settee run SCENE [--steps N] [--dt H] [--threads T] [--executor E] [--strategy S] [--state-mapped 0]
 //                    [--state DIR] [--state-every N] [--vtk DIR] [--vtk-every N]
-//                    [--trace out.json] [--stats out.json]
+//                    [--trace out.json] [--stats out.json] [--phase-every 10]
 //   settee graph SCENE --dot step.dot
 //
 // Exit status 0 on success; 1 with a message naming file, line and element on a scene error,
 // a divergence or an I/O error (everything already written stays written).
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <fstream>
@@ -67,9 +68,66 @@ struct VtkOutput {
     std::uint64_t every = 1;
 };
 
-int run(const Common& c, std::uint64_t steps, double dt, unsigned threads, const std::string& executor,
-        const std::string& strategy, const std::string& contacts, const std::string& state_dir, std::uint64_t state_every, bool state_mapped,
-        const VtkOutput& vtk_out, const std::string& trace, const std::string& stats) {
+/// Task time per category, summed over the traced steps (runtime::CompiledGraph::category_times).
+struct PhaseTimes {
+    std::vector<runtime::CategoryTime> by_category;
+    std::uint64_t steps = 0;
+
+    void add(const std::vector<runtime::CategoryTime>& step) {
+        ++steps;
+        for (const runtime::CategoryTime& t : step) {
+            auto it = std::find_if(by_category.begin(), by_category.end(),
+                                   [&](const runtime::CategoryTime& c) { return c.category == t.category; });
+            if (it == by_category.end()) it = by_category.insert(by_category.end(), {t.category, 0, 0});
+            it->tasks += t.tasks;
+            it->busy_ns += t.busy_ns;
+        }
+    }
+    /// "  task time per step by phase ...": busy time per step and share, largest first, and the
+    /// collision share on its own (the collision issue's target: at most a third).
+    void print(std::ostream& out, std::uint64_t every) const {
+        if (steps == 0) return;
+        std::vector<runtime::CategoryTime> sorted = by_category;
+        std::sort(sorted.begin(), sorted.end(), [](const auto& a, const auto& b) { return a.busy_ns > b.busy_ns; });
+        double total = 0, collision = 0;
+        for (const auto& t : sorted) {
+            total += static_cast<double>(t.busy_ns);
+            if (t.category == "collision") collision += static_cast<double>(t.busy_ns);
+        }
+        if (total <= 0) return;
+        out << "  task time per step by phase (" << steps << " traced steps, one in " << every << "): ";
+        const char* sep = "";
+        for (const auto& t : sorted) {
+            char buf[96];
+            std::snprintf(buf, sizeof buf, "%s %.3f ms (%.0f%%)", t.category.c_str(),
+                          static_cast<double>(t.busy_ns) / 1e6 / static_cast<double>(steps),
+                          100.0 * static_cast<double>(t.busy_ns) / total);
+            out << sep << buf;
+            sep = ", ";
+        }
+        char buf[96];
+        std::snprintf(buf, sizeof buf, "; collision %.0f%% of the task time", 100.0 * collision / total);
+        out << buf << '\n';
+    }
+};
+
+struct RunArgs {
+    std::uint64_t steps = 100, state_every = 1, phase_every = 10;
+    double dt = 0;
+    unsigned threads = 0;
+    std::string executor = "ws", strategy = "fine", contacts = "explicit", state_dir, trace, stats;
+    bool state_mapped = true;
+    VtkOutput vtk_out;
+};
+
+int run(const Common& c, const RunArgs& a) {
+    const std::uint64_t steps = a.steps, state_every = a.state_every;
+    const double dt = a.dt;
+    const unsigned threads = a.threads;
+    const std::string &executor = a.executor, &strategy = a.strategy, &contacts = a.contacts,
+                      &state_dir = a.state_dir, &trace = a.trace, &stats = a.stats;
+    const bool state_mapped = a.state_mapped;
+    const VtkOutput& vtk_out = a.vtk_out;
     const auto t0 = Clock::now();
     sim::Scene scene = load(c, roots_of(c));
     if (dt > 0) scene.dt = dt;
@@ -95,25 +153,40 @@ int run(const Common& c, std::uint64_t steps, double dt, unsigned threads, const
     }
     const bool tty = isatty(STDERR_FILENO) != 0;
     const auto start = Clock::now();
-    double stepping_s = 0;
+    // Steps per second count the untraced steps only (a traced step times every task and
+    // copies its loops' events), unless every step is traced.
+    double stepping_s = 0, untraced_s = 0;
+    std::uint64_t traced_steps = 0;
+    PhaseTimes phases;
     for (std::uint64_t i = 0; i < steps; ++i) {
         if (recorder && i % state_every == 0) recorder->record(simulation.time());
         const bool last = i + 1 == steps;
-        ro.trace = last && !trace.empty();
+        const bool sample = a.phase_every != 0 && i % a.phase_every == a.phase_every / 2;
+        ro.trace = (last && !trace.empty()) || sample;
         ro.stats = last && !stats.empty();
         const auto s0 = Clock::now();
         simulation.step(*exec, ro);
-        stepping_s += std::chrono::duration<double>(Clock::now() - s0).count();
+        const double s = std::chrono::duration<double>(Clock::now() - s0).count();
+        stepping_s += s;
+        if (ro.trace)
+            ++traced_steps;
+        else
+            untraced_s += s;
+        if (sample) phases.add(simulation.step_graph().category_times());
         if (vtk && ((i + 1) % vtk_out.every == 0 || last)) vtk->record(simulation.time());
         if (tty && (i % 16 == 0 || last))
             progress(i + 1, steps, std::chrono::duration<double>(Clock::now() - start).count());
     }
+    // Steps per second of the untraced steps (all of them when every step was traced).
+    const std::uint64_t timed_steps = traced_steps == steps ? steps : steps - traced_steps;
+    const double timed_s = traced_steps == steps ? stepping_s : untraced_s;
     const double build_s = std::chrono::duration<double>(t1 - t0).count();
     const runtime::CompiledGraph& g = simulation.step_graph();
     std::cout << "settee: " << c.scene << ": " << steps << " steps of " << scene.dt << " s on " << exec->concurrency()
               << " threads (" << executor << ", " << strategy << (contacts == "groups" ? ", integration groups" : "")
               << ")\n"
-              << "  " << (stepping_s > 0 ? static_cast<double>(steps) / stepping_s : 0.0) << " steps/s, "
+              << "  " << (timed_s > 0 ? static_cast<double>(timed_steps) / timed_s : 0.0) << " steps/s"
+              << (timed_steps != steps ? " (untraced steps)" : "") << ", "
               << g.task_count() << " tasks and " << g.edge_count() << " edges per step, " << simulation.recompiles()
               << " recompiles";
     if (simulation.recompiles() > 0)
@@ -123,6 +196,7 @@ int run(const Common& c, std::uint64_t steps, double dt, unsigned threads, const
               << "  time: load + build " << build_s * 1e3 << " ms, stepping " << stepping_s * 1e3 << " ms\n"
               << "  simulated time " << simulation.time() << " s, state hash " << std::hex << simulation.state_hash()
               << std::dec << '\n';
+    phases.print(std::cout, a.phase_every);
     if (recorder)
         std::cout << "  states: " << recorder->files().size() << " files in " << state_dir << '\n';
     if (vtk) {
@@ -141,7 +215,7 @@ int run(const Common& c, std::uint64_t steps, double dt, unsigned threads, const
         std::ofstream out(stats);
         out << "{\"scene\":\"" << c.scene << "\",\"steps\":" << steps << ",\"threads\":" << exec->concurrency()
             << ",\"tasks_per_step\":" << g.task_count() << ",\"edges_per_step\":" << g.edge_count()
-            << ",\"steps_per_s\":" << (stepping_s > 0 ? static_cast<double>(steps) / stepping_s : 0.0)
+            << ",\"steps_per_s\":" << (timed_s > 0 ? static_cast<double>(timed_steps) / timed_s : 0.0)
             << ",\"last_step_wall_ns\":" << rs.wall_ns << ",\"recompiles\":" << simulation.recompiles()
             << ",\"recompile_s\":" << simulation.recompile_seconds() << "}\n";
         if (!out) throw std::runtime_error("cannot write " + stats);
@@ -174,43 +248,40 @@ int main(int argc, char** argv) {
     };
     CLI::App* run_cmd = app.add_subcommand("run", "Simulate a scene");
     add_common(run_cmd);
-    std::uint64_t steps = 100, state_every = 1;
-    double dt = 0;
-    unsigned threads = 0;
-    std::string executor = "ws", strategy = "fine", contacts = "explicit", state_dir, trace, stats;
-    run_cmd->add_option("--steps", steps, "Steps to run")->capture_default_str();
-    run_cmd->add_option("--dt", dt, "Time step (default: the scene's)");
-    run_cmd->add_option("--threads", threads, "Threads, the calling one included (0: one per core)");
-    run_cmd->add_option("--executor", executor, "ws, ws-locality, central, serial")->capture_default_str();
-    run_cmd->add_option("--strategy", strategy, "Graph strategy: fine, coarse, static, affinity")->capture_default_str();
-    run_cmd->add_option("--contacts", contacts,
+    RunArgs ra;
+    run_cmd->add_option("--steps", ra.steps, "Steps to run")->capture_default_str();
+    run_cmd->add_option("--dt", ra.dt, "Time step (default: the scene's)");
+    run_cmd->add_option("--threads", ra.threads, "Threads, the calling one included (0: one per core)");
+    run_cmd->add_option("--executor", ra.executor, "ws, ws-locality, central, serial")->capture_default_str();
+    run_cmd->add_option("--strategy", ra.strategy, "Graph strategy: fine, coarse, static, affinity")->capture_default_str();
+    run_cmd->add_option("--phase-every", ra.phase_every,
+                        "Trace one step in N for the task time per phase (0: none); steps/s leaves them out")
+        ->capture_default_str();
+    run_cmd->add_option("--contacts", ra.contacts,
                         "Contacts between objects of different solvers: explicit (SOFA's forces) or groups "
                         "(integration groups, one implicit solve)")
         ->check(CLI::IsMember({"explicit", "groups"}))
         ->capture_default_str();
-    run_cmd->add_option("--state", state_dir, "Write SOFA-format state files into this folder");
-    run_cmd->add_option("--state-every", state_every, "Write states every N steps")->check(CLI::PositiveNumber);
-    bool state_mapped = true;
-    run_cmd->add_option("--state-mapped", state_mapped,
+    run_cmd->add_option("--state", ra.state_dir, "Write SOFA-format state files into this folder");
+    run_cmd->add_option("--state-every", ra.state_every, "Write states every N steps")->check(CLI::PositiveNumber);
+    run_cmd->add_option("--state-mapped", ra.state_mapped,
                         "0: write only the states no mapping outputs, numbered among themselves")
         ->capture_default_str();
-    VtkOutput vtk_out;
-    run_cmd->add_option("--vtk", vtk_out.dir,
+    run_cmd->add_option("--vtk", ra.vtk_out.dir,
                         "Write every state, visual and collision surface as VTK files (.vtp/.vtu, one .pvd "
                         "per object) into this folder");
-    run_cmd->add_option("--vtk-every", vtk_out.every, "Write VTK frames every N steps (and after the last)")
+    run_cmd->add_option("--vtk-every", ra.vtk_out.every, "Write VTK frames every N steps (and after the last)")
         ->check(CLI::PositiveNumber)
         ->capture_default_str();
-    run_cmd->add_option("--trace", trace, "Chrome trace of the last step");
-    run_cmd->add_option("--stats", stats, "JSON statistics of the run");
+    run_cmd->add_option("--trace", ra.trace, "Chrome trace of the last step");
+    run_cmd->add_option("--stats", ra.stats, "JSON statistics of the run");
     CLI::App* graph_cmd = app.add_subcommand("graph", "Write the step graph of a scene");
     add_common(graph_cmd);
     std::string dot;
     graph_cmd->add_option("--dot", dot, "Graphviz file to write")->required();
     CLI11_PARSE(app, argc, argv);
     try {
-        if (*run_cmd) return run(common, steps, dt, threads, executor, strategy, contacts, state_dir, state_every, state_mapped, vtk_out,
-                                  trace, stats);
+        if (*run_cmd) return run(common, ra);
         return graph(common, dot);
     } catch (const std::exception& e) {
         std::cerr << "settee: error: " << e.what() << '\n';

@@ -27,7 +27,7 @@ runtime::ScalarReduction<double> emit_dot(StepBuilder& sb, const SolveScope& sco
                     for (std::size_t i = 0; i < as.size(); ++i) sum += dot(as[i], bs[i]);
                     return sum;
                 });
-                t.read(ah);
+                t.read(ah).category("vector");
                 if (a != b) t.read(bh);
             },
             pc.state);
@@ -53,7 +53,8 @@ std::size_t emit_cg(StepBuilder& sb, const SolveScope& scope, const CGLinearSolv
             state->rho = state->normb2 = bb.value();
         })
         .read(bb.result())
-        .write(cg);
+        .write(cg)
+        .category("solver");
 
     // One iteration as a sub-graph on the caller's buffers.
     runtime::Graph body = sb.graph().subgraph(base + ".cg.iteration");
@@ -88,7 +89,8 @@ std::size_t emit_cg(StepBuilder& sb, const SolveScope& scope, const CGLinearSolv
             }
         })
         .read(pq.result())
-        .read_write(cg);
+        .read_write(cg)
+        .category("solver");
     for (const StateBlock& pc : state_blocks(bs, scope))
         std::visit(
             [&](auto* s) {
@@ -126,7 +128,8 @@ std::size_t emit_cg(StepBuilder& sb, const SolveScope& scope, const CGLinearSolv
             state->beta = state->rho_old != 0 ? state->rho / state->rho_old : 0;
         })
         .read(rr.result())
-        .read_write(cg);
+        .read_write(cg)
+        .category("solver");
     const std::size_t body_tasks = body.task_count();
     sb.graph().emit_loop(base + ".cg", std::move(body), [state, max_iterations, tolerance] {
         const CgState& c = *state;

@@ -501,14 +501,6 @@ TEST_CASE("collision input errors name the file and line", "[sim][collision][err
         CHECK(e.where().line == 2);
         CHECK(e.message().find("root") != std::string::npos);
     }
-    SECTION("self-collision") {
-        const io::SceneError e = error_of([&] {
-            (void)build("<Node>" + pipeline(1, 0.5) +
-                        "<Node name=\"b\">\n<MechanicalObject position=\"0 0 0\"/><SphereCollisionModel selfCollision=\"1\"/></Node></Node>");
-        });
-        CHECK(e.where().line == 2);
-        CHECK(e.message().find("self-collision") != std::string::npos);
-    }
     SECTION("a triangle model without a topology") {
         const io::SceneError e = error_of([&] {
             (void)build("<Node>" + pipeline(1, 0.5) +

@@ -92,9 +92,27 @@ void CollisionModel::init(Scene&) {
     if (kind_ == Kind::sphere && !(*radius > 0)) throw error("field 'radius' must be positive");
     if (!(*contact_stiffness >= 0)) throw error("field 'contactStiffness' must not be negative");
     if (!(*contact_distance >= 0)) throw error("field 'contactDistance' must not be negative");
-    if (*self_collision) throw error("selfCollision=\"1\": self-collision is not supported yet");
     elements_.clear();
     const std::size_t n = state_->size();
+    const Topology* topo = node()->find_in_context<Topology>();
+    neighbour_begin_.clear();
+    neighbours_.clear();
+    if (*self_collision && topo) {
+        // Vertex neighbours by the edges a line model would take (SOFA's VerticesAroundVertex).
+        std::vector<std::vector<std::uint32_t>> around(n);
+        for (const Edge& ed : edges_of(*topo)) {
+            if (ed[0] >= n || ed[1] >= n || ed[0] == ed[1]) continue;  // a bad index fails below for meshes
+            around[ed[0]].push_back(ed[1]);
+            around[ed[1]].push_back(ed[0]);
+        }
+        neighbour_begin_.assign(n + 1, 0);
+        for (std::size_t i = 0; i < n; ++i) {
+            std::sort(around[i].begin(), around[i].end());
+            around[i].erase(std::unique(around[i].begin(), around[i].end()), around[i].end());
+            neighbour_begin_[i + 1] = neighbour_begin_[i] + static_cast<std::uint32_t>(around[i].size());
+            neighbours_.insert(neighbours_.end(), around[i].begin(), around[i].end());
+        }
+    }
     if (kind_ == Kind::sphere || kind_ == Kind::point) {
         for (std::uint32_t i = 0; i < n; ++i) {
             CollisionElement e;
@@ -104,7 +122,6 @@ void CollisionModel::init(Scene&) {
         }
         return;
     }
-    const Topology* topo = node()->find_in_context<Topology>();
     if (!topo) throw error(std::string("a ") + kind_name() + " collision model needs a topology (MeshTopology) in its context");
     const auto check = [&](std::uint32_t i) {
         if (i >= n)
@@ -163,8 +180,12 @@ Aabb CollisionModel::bounding_box(std::span<const Vec3> x) const {
 }
 
 bool CollisionModel::can_collide_with(const CollisionModel& other) const {
-    if (&other == this || other.node() == node()) return false;
+    // SOFA's broad phase pairs a model with itself when it is simulated and its flag is set.
+    if (&other == this) return *self_collision && *simulated;
     if (!*simulated && !*other.simulated) return false;
+    // One node: SOFA's canCollideWith answers with the asking model's flag, and the broad phase
+    // asks both ways; groups are not looked at.
+    if (other.node() == node()) return *self_collision && *other.self_collision;
     const std::vector<std::string> mine = tokens(*group), theirs = tokens(*other.group);
     for (const std::string& g : mine)
         if (std::find(theirs.begin(), theirs.end(), g) != theirs.end()) return false;

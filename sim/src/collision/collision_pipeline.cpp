@@ -51,6 +51,44 @@ void refit(const CollisionModel& m, std::span<const Vec3> x, std::span<Aabb> box
 /// A model's tree over its element boxes (`boxes`, refit's [1..]), refit in its box task.
 void refit_tree(std::span<const Aabb> boxes, BoxTree& tree) { tree.refit(boxes.subspan(1)); }
 
+bool contains(std::span<const std::uint32_t> sorted, std::uint32_t v) {
+    return std::binary_search(sorted.begin(), sorted.end(), v);
+}
+
+bool meet(std::span<const std::uint32_t> a, std::span<const std::uint32_t> b) {
+    for (std::size_t i = 0, j = 0; i < a.size() && j < b.size();) {
+        if (a[i] == b[j]) return true;
+        a[i] < b[j] ? ++i : ++j;
+    }
+    return false;
+}
+
+/// Whether element `i` of the pair's first model and `j` of its second, two models of one node
+/// (one state), are left out of the narrow phase: SOFA's canCollideWithElement, but for a
+/// model against itself each pair once (j < i) and elements sharing a vertex always.
+bool skipped_on_one_state(const ModelPair& p, std::uint32_t i, std::uint32_t j) {
+    if (p.first == p.second && j >= i) return true;
+    const CollisionElement& a = p.first->elements()[i];
+    const CollisionElement& b = p.second->elements()[j];
+    for (std::uint8_t x = 0; x < a.count; ++x)
+        for (std::uint8_t y = 0; y < b.count; ++y)
+            if (a.v[x] == b.v[y]) return true;
+    // The neighbourhoods SOFA's models skip besides (both models see one topology).
+    using K = ElementKind;
+    const CollisionModel& m = *p.first;
+    const K k1 = p.first->element_kind(), k2 = p.second->element_kind();
+    if (k1 == K::point && k2 == K::point)  // neighbours, or a neighbour in common
+        return contains(m.neighbours(a.v[0]), b.v[0]) || meet(m.neighbours(a.v[0]), m.neighbours(b.v[0]));
+    if (k1 == K::line && k2 == K::line)  // an edge joins an end of one to an end of the other
+        for (std::uint8_t x = 0; x < 2; ++x)
+            for (std::uint8_t y = 0; y < 2; ++y)
+                if (contains(m.neighbours(a.v[x]), b.v[y])) return true;
+    if (k1 == K::line && k2 == K::point)  // the point is on an edge at one of the line's ends
+        for (std::uint8_t x = 0; x < 2; ++x)
+            if (contains(m.neighbours(a.v[x]), b.v[0])) return true;
+    return false;
+}
+
 /// The narrow phase of elements [begin, end) of the pair's first model against all of the second;
 /// `boxes1` and `boxes2` are the models' element boxes (refit's [1..]), `tree2` the second
 /// model's tree over `boxes2`.
@@ -107,15 +145,21 @@ void narrow_block(const ModelPair& p, double alarm, std::size_t begin, std::size
         }
     };
     const ElementKind k1 = p.first->element_kind(), k2 = p.second->element_kind();
+    const bool one_state = p.first->node() == p.second->node();
+    const auto skipped = [&](std::size_t i, std::uint32_t j) {
+        return one_state && skipped_on_one_state(p, static_cast<std::uint32_t>(i), j);
+    };
     if (k1 == ElementKind::triangle && k2 == ElementKind::triangle) {
         const std::span<const std::uint8_t> f1 = p.first->triangle_flags(), f2 = p.second->triangle_flags();
         each_candidate([&](std::size_t i, std::uint32_t j) {
+            if (skipped(i, j)) return;
             triangle_triangle(e1[i], f1[i], static_cast<std::uint32_t>(i), e1.size(), x1, e2[j], f2[j], j, x2, alarm,
                               out);
         });
         return;
     }
     each_candidate([&](std::size_t i, std::uint32_t j) {
+        if (skipped(i, j)) return;
         if (proximity(k1, e1[i], x1, k2, e2[j], x2, alarm, out)) {
             out.back().element1 = static_cast<std::uint32_t>(i);
             out.back().element2 = j;
@@ -210,9 +254,10 @@ void CollisionPipeline::prepare() {
     pairs_.clear();
     const ProximityOptions o = intersection_->options();
     for (std::size_t i = 0; i < models_.size(); ++i)
-        for (std::size_t j = i + 1; j < models_.size(); ++j) {
+        for (std::size_t j = i; j < models_.size(); ++j) {
             CollisionModel* a = models_[i];
             CollisionModel* b = models_[j];
+            // j == i: the model against itself (selfCollision), first in its model's pairs.
             if (!a->can_collide_with(*b)) continue;
             // SOFA's broad phase pairs each model with the earlier ones, the later first, then
             // swaps them into the test's order: for two models of one kind the later is first
@@ -292,18 +337,22 @@ void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::D
     };
     for (const auto& pp : pairs_) {
         ModelPair* p = pp.get();
-        const std::string name = "collision " + name_of(p->first) + " " + name_of(p->second);
+        // A model against itself, or two models of one node, read one box, tree or state through
+        // both handles: each is declared once.
+        const bool self = p->first == p->second, one_state = &p->first->state() == &p->second->state();
+        const std::string name = self ? "collision " + name_of(p->first) + " self"
+                                      : "collision " + name_of(p->first) + " " + name_of(p->second);
         const double alarm = alarm0 + *p->first->contact_distance + *p->second->contact_distance;
         const runtime::DataHandle b1 = box[index(p->first)], b2 = box[index(p->second)];
         const runtime::DataHandle ov = sb.storage(name + ".near", p->overlap);
-        sb.graph()
-            .emit(name + ".broad", [b1 = b1.sub(0, 1), b2 = b2.sub(0, 1), ov, alarm](runtime::TaskContext& ctx) {
-                ctx.data<PairOverlap>(ov)[0].near = ctx.data<const Aabb>(b1)[0].near(ctx.data<const Aabb>(b2)[0], alarm);
-            })
-            .read(b1.sub(0, 1))
-            .read(b2.sub(0, 1))
-            .write(ov)
-            .category("collision");
+        runtime::TaskBuilder broad =
+            sb.graph()
+                .emit(name + ".broad", [b1 = b1.sub(0, 1), b2 = b2.sub(0, 1), ov, alarm](runtime::TaskContext& ctx) {
+                    ctx.data<PairOverlap>(ov)[0].near = ctx.data<const Aabb>(b1)[0].near(ctx.data<const Aabb>(b2)[0], alarm);
+                })
+                .read(b1.sub(0, 1));
+        if (!self) broad.read(b2.sub(0, 1));
+        broad.write(ov).category("collision");
         const std::size_t n = p->first->elements().size();
         const std::uint64_t nb = sb.blocks(n);
         if (p->blocks.size() != nb) p->blocks.assign(nb, ContactBlock{});  // contacts start empty
@@ -320,23 +369,22 @@ void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::D
             const auto range = block_range(n, b, nb);
             const auto begin = range.first, end = range.second;
             const runtime::DataHandle ob = out.sub(b, b + 1);
-            sb.graph()
-                .emit(name + ".narrow", [p, alarm, begin, end, ov, x1, x2, e1, e2, t2, ob](runtime::TaskContext& ctx) {
-                    std::vector<Contact>& found = ctx.data<ContactBlock>(ob)[0].contacts;
-                    found.clear();
-                    if (!ctx.data<const PairOverlap>(ov)[0].near) return;
-                    narrow_block(*p, alarm, begin, end, ctx.data<const Vec3>(x1), ctx.data<const Vec3>(x2),
-                                 ctx.data<const Aabb>(e1), ctx.data<const Aabb>(e2), ctx.data<const BoxTree>(t2)[0],
-                                 found);
-                })
-                .read(ov)
-                .read(x1)
-                .read(x2)
-                .read(e1)
-                .read(e2)
-                .read(t2)
-                .write(ob)
-                .category("collision");
+            runtime::TaskBuilder t =
+                sb.graph()
+                    .emit(name + ".narrow", [p, alarm, begin, end, ov, x1, x2, e1, e2, t2, ob](runtime::TaskContext& ctx) {
+                        std::vector<Contact>& found = ctx.data<ContactBlock>(ob)[0].contacts;
+                        found.clear();
+                        if (!ctx.data<const PairOverlap>(ov)[0].near) return;
+                        narrow_block(*p, alarm, begin, end, ctx.data<const Vec3>(x1), ctx.data<const Vec3>(x2),
+                                     ctx.data<const Aabb>(e1), ctx.data<const Aabb>(e2),
+                                     ctx.data<const BoxTree>(t2)[0], found);
+                    })
+                    .read(ov)
+                    .read(x1)
+                    .read(e1);
+            if (!one_state) t.read(x2);
+            if (!self) t.read(e2);
+            t.read(t2).write(ob).category("collision");
         }
         const runtime::DataHandle kept = sb.storage("collision.responses", responses_).sub(p->index, p->index + 1);
         sb.graph()
@@ -381,6 +429,7 @@ void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::D
     };
     auto info = std::make_shared<std::vector<PairInfo>>();
     auto table = std::make_shared<std::vector<std::int32_t>>(nu * nu, -1);
+    auto self_pairs = std::make_shared<std::vector<std::uint32_t>>();  // models against themselves
     double margin = 0;
     std::uint64_t widest = 1;
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
@@ -391,7 +440,10 @@ void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::D
                     !p->first->elements().empty() && !p->second->elements().empty()};
         margin = std::max(margin, pi.alarm);
         if (pi.testable) widest = std::max(widest, pi.nb);
-        (*table)[pi.u1 * nu + pi.u2] = (*table)[pi.u2 * nu + pi.u1] = static_cast<std::int32_t>(k);
+        if (p->first == p->second)
+            self_pairs->push_back(static_cast<std::uint32_t>(k));  // the sweep meets distinct boxes only
+        else
+            (*table)[pi.u1 * nu + pi.u2] = (*table)[pi.u2 * nu + pi.u1] = static_cast<std::int32_t>(k);
         info->push_back(pi);
     }
     // Narrow tasks: enough for two or more per worker on a pile, and for the blocks of the
@@ -414,7 +466,7 @@ void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::D
         if (state_position.emplace(&m->state(), positions[u]).second) distinct_positions.push_back(positions[u]);
     }
 
-    runtime::TaskBuilder sweep = sb.graph().emit("collision.sweep", [info, table, nu, margin, model_box,
+    runtime::TaskBuilder sweep = sb.graph().emit("collision.sweep", [info, table, self_pairs, nu, margin, model_box,
                                                                      list](runtime::TaskContext& ctx) {
         SweepList& l = ctx.data<SweepList>(list)[0];
         l.boxes.resize(nu);
@@ -428,6 +480,12 @@ void CollisionPipeline::emit_sweep(StepBuilder& sb, const std::vector<runtime::D
             const PairInfo& pi = (*info)[static_cast<std::size_t>(k)];
             if (pi.testable && l.boxes[pi.u1].near(l.boxes[pi.u2], pi.alarm))
                 l.near.push_back(static_cast<std::uint32_t>(k));
+        }
+        // A model against itself: brute force's box test of its box with itself (false only for
+        // an empty box).
+        for (const std::uint32_t k : *self_pairs) {
+            const PairInfo& pi = (*info)[k];
+            if (pi.testable && l.boxes[pi.u1].near(l.boxes[pi.u1], pi.alarm)) l.near.push_back(k);
         }
         std::sort(l.near.begin(), l.near.end());
         l.items.clear();

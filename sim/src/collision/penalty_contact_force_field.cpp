@@ -47,15 +47,18 @@ void PenaltyContactForceField::emit_add_force(StepBuilder& sb) {
     const runtime::DataHandle x1 = sb.coord(p.first->state(), vec::position), x2 = sb.coord(p.second->state(), vec::position);
     const runtime::DataHandle f1 = s1 ? sb.deriv(p.first->state(), vec::force) : runtime::DataHandle{};
     const runtime::DataHandle f2 = s2 ? sb.deriv(p.second->state(), vec::force) : runtime::DataHandle{};
+    // A pair on one state (self-collision): one buffer behind both ends, declared once.
+    const bool one_state = &p.first->state() == &p.second->state();
     const ModelPair* pp = pair_;
     runtime::TaskBuilder t = sb.graph().emit(StepBuilder::qualified(*this) + ".addForce", [pp, blocks, x1, x2, f1, f2](
                                                                                               runtime::TaskContext& ctx) {
         add_forces(*pp, ctx.data<const ContactBlock>(blocks), ctx.data<const Vec3>(x1), ctx.data<const Vec3>(x2),
                    f1.valid() ? ctx.data<Vec3>(f1) : std::span<Vec3>{}, f2.valid() ? ctx.data<Vec3>(f2) : std::span<Vec3>{});
     });
-    t.read(blocks).read(x1).read(x2).category("force");
+    t.read(blocks).read(x1).category("force");
+    if (!one_state) t.read(x2);
     if (f1.valid()) t.accumulate(f1);
-    if (f2.valid()) t.accumulate(f2);
+    if (f2.valid() && !(one_state && f1.valid())) t.accumulate(f2);
 }
 
 void PenaltyContactForceField::emit_add_dforce(StepBuilder& sb, int dx, int df, StepFactor k_factor) {
@@ -72,6 +75,7 @@ void PenaltyContactForceField::emit_add_dforce(StepBuilder& sb, int dx, int df, 
         d2 = sb.deriv(p.second->state(), dx);
         o2 = sb.deriv(p.second->state(), df);
     }
+    const bool one_state = &p.first->state() == &p.second->state();
     const ModelPair* pp = pair_;
     runtime::TaskBuilder t = sb.graph().emit(
         StepBuilder::qualified(*this) + ".addDForce", [pp, blocks, x1, x2, d1, d2, o1, o2, k_factor](runtime::TaskContext& ctx) {
@@ -94,9 +98,10 @@ void PenaltyContactForceField::emit_add_dforce(StepBuilder& sb, int dx, int df, 
                     if (!df2.empty()) spread(c.end2, -dforce, df2);
                 }
         });
-    t.read(blocks).read(x1).read(x2).category("force");
+    t.read(blocks).read(x1).category("force");
+    if (!one_state) t.read(x2);
     if (d1.valid()) t.read(d1).accumulate(o1);
-    if (d2.valid()) t.read(d2).accumulate(o2);
+    if (d2.valid() && !(one_state && d1.valid())) t.read(d2).accumulate(o2);
 }
 
 }  // namespace settee::sim

@@ -14,8 +14,17 @@
 // Fields (SOFA's): `moving` (a model with moving="0" keeps the bounding box of its initial
 // positions), `simulated` (forces on a model with simulated="0" are not applied; two such
 // models never collide), `contactStiffness` (10), `contactDistance` (0, old name `proximity`),
-// `selfCollision` (false: models of one node never collide with each other; true is an error,
-// self-collision is not implemented), `group` (models sharing a group number do not collide).
+// `selfCollision` (false; SOFA's meaning below), `group` (models sharing a group number do not
+// collide).
+//
+// Which pairs are tested (SOFA's CollisionModel::canCollideWith and its broad phase): a model
+// with itself when it has selfCollision="1" and is simulated; two models of one node (so of one
+// state) when both have selfCollision="1" (SOFA asks each model of the pair, and a model of the
+// node answers with its own flag), whatever their groups; models of different nodes unless both
+// are non-simulated or they share a group. Inside such a pair (one state), the narrow phase
+// skips the element pairs that touch through the mesh (collision_pipeline.hpp, "Narrow phase"),
+// from the vertex neighbours kept here: the edges of the node's topology as a line model takes
+// them (none without a topology).
 //
 // Without a collision pipeline in the scene (collision_pipeline.hpp) the models compute nothing.
 #pragma once
@@ -74,15 +83,21 @@ public:
     [[nodiscard]] std::span<const std::uint8_t> triangle_flags() const noexcept { return flags_; }
     /// The box of its elements at positions `x` (spheres with their radius).
     [[nodiscard]] Aabb bounding_box(std::span<const Vec3> x) const;
-    /// Whether a pair with `other` is ever tested: not in one node, no shared group, not both
-    /// non-simulated.
+    /// Whether a pair with `other` (or with itself) is ever tested: see the file's note.
     [[nodiscard]] bool can_collide_with(const CollisionModel& other) const;
+    /// The vertices joined to vertex `i` by an edge of the node's topology, ascending (kept only
+    /// with selfCollision="1"; empty otherwise and without a topology).
+    [[nodiscard]] std::span<const std::uint32_t> neighbours(std::uint32_t i) const noexcept {
+        if (i + 1 >= neighbour_begin_.size()) return {};
+        return std::span<const std::uint32_t>(neighbours_).subspan(neighbour_begin_[i], neighbour_begin_[i + 1] - neighbour_begin_[i]);
+    }
 
 private:
     Kind kind_;
     MechanicalObject<Vec3Types>* state_ = nullptr;
     std::vector<CollisionElement> elements_;
     std::vector<std::uint8_t> flags_;
+    std::vector<std::uint32_t> neighbour_begin_, neighbours_;  // per vertex (CSR), for self pairs
 };
 
 }  // namespace settee::sim

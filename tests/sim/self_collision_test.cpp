@@ -380,3 +380,109 @@ TEST_CASE("self-collision gives the same bits on every executor, worker count, s
         }
     CHECK(land(sap, *serial, runtime::Strategy::fine, steps).hash == ref.hash);
 }
+
+namespace {
+
+/// A strip of 5 x 21 points, its first half flat at y = 0 and held, bent around a half circle
+/// of radius 0.15 so that its second half starts 0.3 above the first: a cloth folded over,
+/// whose free half falls onto its held half. Triangle and point models, springs on every edge.
+std::string folding_strip(const std::string& flag) {
+    constexpr int nu = 5, nv = 21;
+    const double r = 0.15, flat = 0.8, length = 2 * flat + std::numbers::pi * r;
+    std::vector<Vec3> x;
+    std::ostringstream fixed, tris;
+    for (int j = 0; j < nv; ++j) {
+        const double t = length * j / (nv - 1);
+        Vec3 c;
+        if (t <= flat)
+            c = Vec3(0, 0, t);
+        else if (t <= flat + std::numbers::pi * r) {
+            const double a = (t - flat) / r;
+            c = Vec3(0, r - r * std::cos(a), flat + r * std::sin(a));
+        } else {
+            c = Vec3(0, 2 * r, flat - (t - flat - std::numbers::pi * r));
+        }
+        for (int i = 0; i < nu; ++i) {
+            if (t <= flat) fixed << j * nu + i << ' ';
+            x.push_back(c + Vec3(i * 0.1, 0, 0));
+        }
+    }
+    for (int j = 0; j + 1 < nv; ++j)
+        for (int i = 0; i + 1 < nu; ++i) {
+            const int a = j * nu + i, b = a + 1, c = a + nu + 1, d = a + nu;
+            tris << a << ' ' << b << ' ' << c << ' ' << a << ' ' << c << ' ' << d << ' ';
+        }
+    return "<Node name=\"root\" dt=\"0.01\" gravity=\"0 -10 0\">" +
+           pipeline("<BruteForceBroadPhase/>", "MinProximityIntersection", 0.1, 0.04) +
+           "<Node name=\"strip\"><EulerImplicitSolver rayleighStiffness=\"0.1\" rayleighMass=\"0.1\"/>"
+           "<CGLinearSolver iterations=\"60\" tolerance=\"1e-10\" threshold=\"1e-12\"/>"
+           "<MechanicalObject position=\"" + points_text(x) + "\"/><MeshTopology triangles=\"" + tris.str() +
+           "\"/><UniformMass totalMass=\"0.2\"/><FixedConstraint indices=\"" + fixed.str() +
+           "\"/><MeshSpringForceField stiffness=\"100\" damping=\"0.5\"/>"
+           "<TriangleCollisionModel contactStiffness=\"100\" " + flag + "/><PointCollisionModel contactStiffness=\"100\" " +
+           flag + "/></Node></Node>";
+}
+
+}  // namespace
+
+TEST_CASE("a folded cloth falls onto its own held half and stays on it only with selfCollision", "[sim][collision][self]") {
+    const auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
+    const auto lowest_free = [&](const std::string& flag, std::size_t& contacts) {
+        Scene scene = build(folding_strip(flag));
+        Simulation sim(scene);
+        const auto& s = *scene.root().child("strip")->find<MechanicalObject<Vec3Types>>();
+        double lowest = 1e9;
+        for (int i = 0; i < 150; ++i) {
+            sim.step(*exec);
+            // The free half's flat part (the last 7 rows; the bend is free too but hangs above).
+            for (std::size_t k = 14 * 5; k < s.size(); ++k) lowest = std::min(lowest, s.position->at(k).y());
+        }
+        contacts = sim.collision()->contact_count();
+        return lowest;
+    };
+    std::size_t contacts_on = 0, contacts_off = 0;
+    const double on = lowest_free("selfCollision=\"1\"", contacts_on);
+    const double off = lowest_free("", contacts_off);
+    // On: the free half rests on the held one at about the contact distance (0.04); it may
+    // sink into that layer, never through the held half (y = 0).
+    CHECK(on > 0.005);
+    CHECK(on < 0.05);
+    CHECK(contacts_on > 10);
+    // Off: it swings down through the held half, hanging from the bend.
+    CHECK(off < -0.2);
+    CHECK(contacts_off == 0);
+}
+
+TEST_CASE("a mesh at rest whose neighbours are closer than the contact distance stays at rest", "[sim][collision][self]") {
+    // A flat 6 x 6 grid of triangles 0.05 apart, springs at rest, no gravity, point and triangle
+    // models with selfCollision and a contact distance of 0.08: every pair of points closer than
+    // that is within two edges of each other, which the mesh rule skips, and no point is strictly
+    // inside a triangle of its flat mesh, so nothing moves, to the bit. Without the rule the
+    // points would push their neighbours apart.
+    std::vector<Vec3> x;
+    std::ostringstream tris;
+    for (int j = 0; j <= 6; ++j)
+        for (int i = 0; i <= 6; ++i) x.emplace_back(0.05 * i, 0, 0.05 * j);
+    for (int j = 0; j < 6; ++j)
+        for (int i = 0; i < 6; ++i) {
+            const int a = j * 7 + i, b = a + 1, c = a + 8, d = a + 7;
+            tris << a << ' ' << b << ' ' << c << ' ' << a << ' ' << c << ' ' << d << ' ';
+        }
+    Scene scene = build("<Node name=\"root\" dt=\"0.01\" gravity=\"0 0 0\">" +
+                        pipeline("<BruteForceBroadPhase/>", "MinProximityIntersection", 0.15, 0.08) +
+                        "<Node name=\"grid\"><EulerImplicitSolver/><CGLinearSolver iterations=\"25\" tolerance=\"1e-12\" "
+                        "threshold=\"1e-20\"/><MechanicalObject position=\"" + points_text(x) +
+                        "\"/><MeshTopology triangles=\"" + tris.str() +
+                        "\"/><UniformMass totalMass=\"1\"/><MeshSpringForceField stiffness=\"100\"/>"
+                        "<TriangleCollisionModel selfCollision=\"1\"/><PointCollisionModel selfCollision=\"1\"/></Node></Node>");
+    Simulation sim(scene);
+    auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
+    for (int i = 0; i < 20; ++i) sim.step(*exec);
+    const auto& s = *scene.root().child("grid")->find<MechanicalObject<Vec3Types>>();
+    double moved = 0;
+    for (std::size_t k = 0; k < x.size(); ++k) moved = std::max(moved, (s.position->at(k) - x[k]).norm());
+    CHECK(moved == 0);
+    // Points three edges apart (0.112 and more) are within the alarm distance (0.15), so the self
+    // pair has contacts, all farther than the contact distance.
+    CHECK(sim.collision()->contact_count() > 0);
+}

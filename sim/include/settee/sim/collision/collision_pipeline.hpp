@@ -50,6 +50,9 @@
 // pipeline's subtree (scene order) with every earlier one it can_collide_with() and that a test
 // joins, the later model first unless the test wants the other order (ordered_kinds). For two
 // models of one kind the later is therefore first; that decides whose elements contact ids are.
+// A model with selfCollision="1" also forms a pair with itself (first == second), before its
+// pairs with the later models; DirectSAP's sweep meets distinct boxes only, so its sweep task
+// adds the self pairs through brute force's box test (a box is near itself unless empty).
 // After the narrow phase a task per pair keeps one contact per id, the closest (ModelPair::responses).
 //
 // Where a pair's force field lives (SOFA's rule): with the other model non-simulated, in the
@@ -66,6 +69,10 @@
 // every element box, in ascending element order, so the tree changes the cost, never the
 // contacts. Determinism: each block writes its own entry, in element order of both models, so
 // the contacts and their order never depend on workers or strategy.
+// A pair on one state (a model against itself, or two models of one node) skips the element
+// pairs that touch through the mesh and, for a model against itself, tests element i against
+// j < i only (skipped_on_one_state; the rules and where they depart from SOFA are in
+// sim/README.md, "Collision"). Tasks of such a pair declare a shared buffer once.
 #pragma once
 
 #include <cstdint>

@@ -51,11 +51,11 @@ void refit(const CollisionModel& m, std::span<const Vec3> x, std::span<Aabb> box
 /// A model's tree over its element boxes (`boxes`, refit's [1..]), refit in its box task.
 void refit_tree(std::span<const Aabb> boxes, BoxTree& tree) { tree.refit(boxes.subspan(1)); }
 
-bool contains(std::span<const std::uint32_t> sorted, std::uint32_t v) {
+bool in_sorted(std::span<const std::uint32_t> sorted, std::uint32_t v) {
     return std::binary_search(sorted.begin(), sorted.end(), v);
 }
 
-bool meet(std::span<const std::uint32_t> a, std::span<const std::uint32_t> b) {
+bool sorted_lists_meet(std::span<const std::uint32_t> a, std::span<const std::uint32_t> b) {
     for (std::size_t i = 0, j = 0; i < a.size() && j < b.size();) {
         if (a[i] == b[j]) return true;
         a[i] < b[j] ? ++i : ++j;
@@ -78,14 +78,14 @@ bool skipped_on_one_state(const ModelPair& p, std::uint32_t i, std::uint32_t j) 
     const CollisionModel& m = *p.first;
     const K k1 = p.first->element_kind(), k2 = p.second->element_kind();
     if (k1 == K::point && k2 == K::point)  // neighbours, or a neighbour in common
-        return contains(m.neighbours(a.v[0]), b.v[0]) || meet(m.neighbours(a.v[0]), m.neighbours(b.v[0]));
+        return in_sorted(m.neighbours(a.v[0]), b.v[0]) || sorted_lists_meet(m.neighbours(a.v[0]), m.neighbours(b.v[0]));
     if (k1 == K::line && k2 == K::line)  // an edge joins an end of one to an end of the other
         for (std::uint8_t x = 0; x < 2; ++x)
             for (std::uint8_t y = 0; y < 2; ++y)
-                if (contains(m.neighbours(a.v[x]), b.v[y])) return true;
+                if (in_sorted(m.neighbours(a.v[x]), b.v[y])) return true;
     if (k1 == K::line && k2 == K::point)  // the point is on an edge at one of the line's ends
         for (std::uint8_t x = 0; x < 2; ++x)
-            if (contains(m.neighbours(a.v[x]), b.v[0])) return true;
+            if (in_sorted(m.neighbours(a.v[x]), b.v[0])) return true;
     return false;
 }
 

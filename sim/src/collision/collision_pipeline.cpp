@@ -380,9 +380,9 @@ void CollisionPipeline::emit_pairs(StepBuilder& sb, const std::vector<runtime::D
                                      ctx.data<const BoxTree>(t2)[0], found);
                     })
                     .read(ov)
-                    .read(x1)
-                    .read(e1);
+                    .read(x1);
             if (!one_state) t.read(x2);
+            t.read(e1);
             if (!self) t.read(e2);
             t.read(t2).write(ob).category("collision");
         }

@@ -302,9 +302,11 @@ struct Landing {
     std::size_t contacts = 0;
 };
 
-Landing land(const std::string& text, scheduler::Executor& exec, runtime::Strategy s, int steps) {
+Landing land(const std::string& text, scheduler::Executor& exec, runtime::Strategy s, int steps,
+             ContactSolve contacts = ContactSolve::explicit_forces) {
     Scene scene = build(text);
     Simulation sim(scene);
+    sim.set_contact_solve(contacts);
     Landing out;
     const auto& chain = *scene.root().child("chain")->find<MechanicalObject<Vec3Types>>();
     const auto& flap = *scene.root().child("flap")->find<MechanicalObject<Vec3Types>>();
@@ -379,6 +381,10 @@ TEST_CASE("self-collision gives the same bits on every executor, worker count, s
                 }
         }
     CHECK(land(sap, *serial, runtime::Strategy::fine, steps).hash == ref.hash);
+    // A self pair is under one solver: integration groups leave it in that solve, the same bits.
+    const Landing groups = land(brute, *serial, runtime::Strategy::fine, steps, ContactSolve::integration_groups);
+    CHECK(groups.hash == ref.hash);
+    CHECK(groups.contacts == ref.contacts);
 }
 
 namespace {

@@ -52,6 +52,14 @@ if(TARGET settee)
         LABELS sim TIMEOUT 120 PASS_REGULAR_EXPRESSION "2 steps of 0.01 s")
 endif()
 if(TARGET settee)
+    # A cloth folded over on itself landing on its own held half (self-collision, one node):
+    # 2 s of motion, its self pairs touching from about 0.3 s on.
+    add_test(NAME sim.command.folded_cloth
+             COMMAND settee run "${PROJECT_SOURCE_DIR}/scenes/folded_cloth.scn" --steps 200 --threads 2)
+    set_tests_properties(sim.command.folded_cloth PROPERTIES
+        LABELS sim TIMEOUT 120 PASS_REGULAR_EXPRESSION "200 steps of 0.01 s")
+endif()
+if(TARGET settee)
     # The four kinds of objects side by side (rigid, springs, FFD grid, FEM), 0.5 s of motion
     # (200 steps took 52 s under AddressSanitizer).
     add_test(NAME sim.command.four_kinds

@@ -180,6 +180,14 @@ TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on the pile", "[sim]
     same_as_brute_force(read_text(std::filesystem::path(test::scenes_dir()) / "pile.scn"), test::kSanitizedBuild ? 45 : 80);
 }
 
+TEST_CASE("DirectSAP gives the bits of BruteForceBroadPhase on a cloth folding onto itself",
+          "[sim][collision][sap][determinism][self]") {
+    // scenes/folded_cloth.scn: a model against itself (points) and two models of one node
+    // (triangles and points), both touching once the free half lands, at about 0.3 s.
+    same_as_brute_force(read_text(std::filesystem::path(test::scenes_dir()) / "folded_cloth.scn"),
+                        test::kSanitizedBuild ? 45 : 80);
+}
+
 TEST_CASE("scenes/pile.scn falls into its box and stays there, finite", "[sim][collision][sap][scenes]") {
     Scene scene = build(read_text(std::filesystem::path(test::scenes_dir()) / "pile.scn"));
     Simulation sim(scene);

@@ -20,8 +20,8 @@
 // Which pairs are tested (SOFA's CollisionModel::canCollideWith and its broad phase): a model
 // with itself when it has selfCollision="1" and is simulated; two models of one node (so of one
 // state) when both have selfCollision="1" (SOFA asks each model of the pair, and a model of the
-// node answers with its own flag), whatever their groups; models of different nodes unless both
-// are non-simulated or they share a group. Inside such a pair (one state), the narrow phase
+// node answers with its own flag), whatever their groups; models of different nodes unless they
+// share a group; never two non-simulated models. Inside such a pair (one state), the narrow phase
 // skips the element pairs that touch through the mesh (collision_pipeline.hpp, "Narrow phase"),
 // from the vertex neighbours kept here: the edges of the node's topology as a line model takes
 // them (none without a topology).

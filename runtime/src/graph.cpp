@@ -78,16 +78,25 @@ std::string buffer_label(const detail::BufferTable* table, std::uint32_t b) {
 
 TaskBuilder& TaskBuilder::access(const DataHandle& h, Access a, AccumulateOrder order) {
     detail::GraphData& g = *graph_->d_;
-    // One compare for the tag (graph and generation), one for the id (an invalid handle's is
-    // out of range); the table is looked at only for a buffer this graph has not used yet.
-    if (h.table_tag() != g.tag || h.buffer().value >= g.uses.size()) [[unlikely]] {
+    detail::BufferUse* use;
+    if (g.owns_table) [[likely]] {
+        // One compare for the tag (graph and generation), one for the id (an invalid handle's
+        // is out of range); the table is looked at only for a buffer this graph has not used yet.
+        if (h.table_tag() != g.tag || h.buffer().value >= g.uses.size()) [[unlikely]] {
+            const detail::BufferTable& table = *g.table;
+            if (h.table_tag() != g.tag || h.buffer().value >= table.buffers.size())
+                throw_bad_handle(g, h, "TaskBuilder::access");
+            // A buffer declared by a sub-graph of the table.
+            for (std::size_t b = g.uses.size(); b < table.buffers.size(); ++b) g.uses.push_back({table.buffers[b].size});
+        }
+        use = &g.uses[h.buffer().value];
+    } else {
         const detail::BufferTable& table = *g.table;
-        if (h.table_tag() != g.tag || h.buffer().value >= table.buffers.size())
+        if (h.table_tag() != g.tag || h.buffer().value >= table.buffers.size()) [[unlikely]]
             throw_bad_handle(g, h, "TaskBuilder::access");
-        // A buffer declared by another graph of the table (a sub-graph, the root).
-        for (std::size_t b = g.uses.size(); b < table.buffers.size(); ++b) g.uses.push_back({table.buffers[b].size});
+        use = &g.sparse_use(h.buffer().value, table.buffers[h.buffer().value].size);
     }
-    detail::BufferUse& u = g.uses[h.buffer().value];
+    detail::BufferUse& u = *use;
     if (h.end() > u.size) [[unlikely]]
         throw std::out_of_range("TaskBuilder::access: range beyond the end of buffer '" +
                                 g.table->buffers[h.buffer().value].name + "' of graph '" + g.name + "'");
@@ -176,7 +185,10 @@ DataHandle Graph::buffer(std::string_view name, std::uint64_t size) {
         throw std::length_error("Graph::buffer: too many buffers");
     const BufferId id{static_cast<std::uint32_t>(table.buffers.size())};
     table.buffers.push_back({std::string(name), size});
-    if (d_->uses.size() == id.value) d_->uses.push_back({size});
+    if (!d_->owns_table)
+        d_->sparse_use(id.value, size);
+    else if (d_->uses.size() == id.value)
+        d_->uses.push_back({size});
     return DataHandle(id, table.tag(), 0, size);
 }
 
@@ -485,17 +497,19 @@ CompiledGraph Graph::compile_impl(const CompileOptions& options, const detail::C
     std::vector<std::uint32_t> exclusion_rep;
     if (!g.accesses.empty()) {
         const std::vector<detail::BufferInfo>& buffers = g.table->buffers;
+        // The inference knows buffers by their index into g.uses: the buffer id in a root graph,
+        // a dense index of the buffers it uses in a sub-graph.
+        const auto use_count = static_cast<std::uint32_t>(g.uses.size());
         if (g.inference == nullptr)
-            g.inference = std::make_unique<detail::DependencyInference>(n, static_cast<std::uint32_t>(buffers.size()),
-                                                                        g.accesses.size());
+            g.inference = std::make_unique<detail::DependencyInference>(n, use_count, g.accesses.size());
         else
-            g.inference->reset(n, static_cast<std::uint32_t>(buffers.size()), g.accesses.size());
+            g.inference->reset(n, use_count, g.accesses.size());
         detail::DependencyInference& inference = *g.inference;
         std::size_t used = 0;
-        for (std::uint32_t b = 0; b < g.uses.size(); ++b)
-            if (g.uses[b].accesses != 0) {
+        for (std::uint32_t k = 0; k < use_count; ++k)
+            if (g.uses[k].accesses != 0) {
                 ++used;
-                inference.plan_buffer(b, buffers[b].size, g.uses[b].accesses, g.uses[b].elements_only);
+                inference.plan_buffer(k, buffers[g.buffer_of_use(k)].size, g.uses[k].accesses, g.uses[k].elements_only);
             }
         inference.reserve_trees(used);
         // One pass over the accesses (tens of bytes each, so a pass is a stream through memory):
@@ -508,7 +522,7 @@ CompiledGraph Graph::compile_impl(const CompileOptions& options, const detail::C
                 current = a.task;
                 inference.begin_task(current);
             }
-            inference.access(a.buffer, a.begin, a.end, a.access, a.order);
+            inference.access(g.use_of(a.buffer), a.begin, a.end, a.access, a.order);
             ++c.access_off[a.task + 1];
             c.accesses.push_back({DataHandle(BufferId{a.buffer}, tag, a.begin, a.end), a.access, a.order});
         }
@@ -673,13 +687,22 @@ CompiledGraph Graph::compile_impl(const CompileOptions& options, const detail::C
     // Move the tables over.
     c.name = g.name;
     c.table = g.table;
+    // Typed buffers need a binding: a root's are every typed buffer of its table, a
+    // sub-graph's those it uses (looking at the whole table per loop body was another n^2).
     const std::vector<detail::BufferInfo>& table_buffers = g.table->buffers;
-    for (std::uint32_t b = 0; b < table_buffers.size(); ++b)
-        if (table_buffers[b].type != nullptr) {
-            if (c.bindings.empty()) c.bindings.resize(table_buffers.size());
-            c.bindings[b].type = table_buffers[b].type;
-            c.typed_buffers.push_back(b);
-        }
+    auto bind_slot = [&](std::uint32_t b) {
+        if (table_buffers[b].type == nullptr) return;
+        if (c.bindings.empty()) c.bindings.resize(table_buffers.size());
+        c.bindings[b].type = table_buffers[b].type;
+        c.typed_buffers.push_back(b);
+    };
+    if (g.owns_table) {
+        for (std::uint32_t b = 0; b < table_buffers.size(); ++b) bind_slot(b);
+    } else {
+        const std::size_t first = c.typed_buffers.size();
+        for (const std::uint32_t b : g.use_ids) bind_slot(b);
+        std::sort(c.typed_buffers.begin() + static_cast<std::ptrdiff_t>(first), c.typed_buffers.end());
+    }
     const bool had_costs = !tasks_.cost.empty();  // emitted ones (inherit_from may add a column)
     c.cost = std::move(tasks_.cost);  // empty: every cost is 1
     c.tasks = std::move(tasks_);

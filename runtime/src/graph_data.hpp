@@ -82,9 +82,36 @@ struct GraphData {
     std::shared_ptr<BufferTable> table;
     std::uint32_t tag = 0;   ///< table->tag(), cached for TaskBuilder::access
     bool owns_table = true;  ///< a root graph (compile starts a new table); false: a sub-graph
-    /// Per buffer id of the table: this graph's own buffers from buffer(), the others' (a
-    /// sub-graph's, the root's) added on first use.
+    /// A root graph: per buffer id of the table, its own buffers from buffer(), the others'
+    /// (its sub-graphs') added on first use. A sub-graph: only the buffers it uses, uses[k] for
+    /// buffer use_ids[k], found through use_slots (open addressing; sparse_use). A sub-graph
+    /// touches a few buffers of its root's table; a table-sized column per sub-graph compile
+    /// (and a table-sized inference behind it) made a step of n objects, each with its own
+    /// loop body, cost n^2 at every rebuild.
     std::vector<BufferUse> uses;
+    std::vector<std::uint32_t> use_ids;
+    std::vector<std::uint32_t> use_slots;
+
+    /// The use of buffer `id` in a sub-graph, added (with the buffer's `size`) on first use.
+    BufferUse& sparse_use(std::uint32_t id, std::uint64_t size) {
+        if (2 * (uses.size() + 1) > use_slots.size()) {
+            std::vector<std::uint32_t> slots(use_slots.empty() ? 16 : 2 * use_slots.size(), kNoUse);
+            for (std::uint32_t k = 0; k < use_ids.size(); ++k) slots[probe(slots, use_ids[k])] = k;
+            use_slots = std::move(slots);
+        }
+        const std::size_t s = probe(use_slots, id);
+        if (use_slots[s] != kNoUse) return uses[use_slots[s]];
+        use_slots[s] = static_cast<std::uint32_t>(uses.size());
+        use_ids.push_back(id);
+        uses.push_back({size});
+        return uses.back();
+    }
+    /// The index into `uses` of buffer `id` (the id itself in a root graph); `id` must be used.
+    [[nodiscard]] std::uint32_t use_of(std::uint32_t id) const noexcept {
+        return owns_table ? id : use_slots[probe(use_slots, id)];
+    }
+    /// The buffer id of uses[k].
+    [[nodiscard]] std::uint32_t buffer_of_use(std::uint32_t k) const noexcept { return owns_table ? k : use_ids[k]; }
     std::vector<BuildAccess> accesses;
     bool accesses_sorted = true;  ///< appended in non-decreasing task order so far
     std::vector<std::pair<std::uint32_t, std::uint32_t>> explicit_edges;
@@ -93,6 +120,16 @@ struct GraphData {
     std::vector<CheckedBody> referenced_bodies;
     /// The previous compile's inference, kept for its memory (DependencyInference::reset).
     std::unique_ptr<DependencyInference> inference;
+
+private:
+    static constexpr std::uint32_t kNoUse = 0xffffffffu;
+    /// The slot of `id` in `slots` (its own, or the empty one where it would go).
+    [[nodiscard]] std::size_t probe(const std::vector<std::uint32_t>& slots, std::uint32_t id) const noexcept {
+        const std::size_t mask = slots.size() - 1;
+        std::size_t s = (static_cast<std::size_t>(id) * 0x9e3779b1u) & mask;
+        while (slots[s] != kNoUse && use_ids[slots[s]] != id) s = (s + 1) & mask;
+        return s;
+    }
 };
 
 /// A seed for a new graph's table (see the file comment).

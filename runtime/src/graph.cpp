@@ -516,16 +516,22 @@ CompiledGraph Graph::compile_impl(const CompileOptions& options, const detail::C
         // inference, and the compiled access table with its per-task offsets.
         c.access_off.assign(n + 1, 0);
         c.accesses.reserve(g.accesses.size());
-        std::uint32_t current = kNone;
-        for (const detail::BuildAccess& a : g.accesses) {
-            if (a.task != current) {
-                current = a.task;
-                inference.begin_task(current);
+        auto pass = [&](auto use_of) {
+            std::uint32_t current = kNone;
+            for (const detail::BuildAccess& a : g.accesses) {
+                if (a.task != current) {
+                    current = a.task;
+                    inference.begin_task(current);
+                }
+                inference.access(use_of(a.buffer), a.begin, a.end, a.access, a.order);
+                ++c.access_off[a.task + 1];
+                c.accesses.push_back({DataHandle(BufferId{a.buffer}, tag, a.begin, a.end), a.access, a.order});
             }
-            inference.access(g.use_of(a.buffer), a.begin, a.end, a.access, a.order);
-            ++c.access_off[a.task + 1];
-            c.accesses.push_back({DataHandle(BufferId{a.buffer}, tag, a.begin, a.end), a.access, a.order});
-        }
+        };
+        if (g.owns_table)
+            pass([](std::uint32_t b) { return b; });
+        else
+            pass([&g](std::uint32_t b) { return g.use_of(b); });
         prefix_sum(c.access_off);
         inferred = std::move(inference.edges());
         if (inference.has_exclusion()) {

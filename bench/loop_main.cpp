@@ -32,8 +32,10 @@
 // `tasks` = iterations, so ns_per_task is ns per iteration. Each settee row carries
 // `overhead_ns_per_iteration` = (its median - the plain loop's median) / iterations and
 // `vs_plain` = its median / the plain loop's median (both from the same invocation); the
-// targets of issue 8 are <= 2000 ns and <= 1.10 on one thread. Static rows add the body plan's
-// `body_lists` (non-empty worker lists) and `body_cross_edges` (edges a run synchronises on).
+// targets of issue 8 are <= 2000 ns and <= 1.10 on one thread. Settee rows add
+// `jobs_per_iteration` and `steals_per_iteration` (the executor's counters, per iteration);
+// static rows the body plan's `body_lists` (non-empty worker lists) and `body_cross_edges`
+// (edges a run synchronises on).
 #include "bench_common.hpp"
 
 #ifdef SETTEE_BENCH_HAS_RUNTIME
@@ -315,6 +317,34 @@ public:
                                     return std::uint64_t{0};
                                 };
                             }
+                            // Jobs and steals per iteration, over the timed repetitions and
+                            // the warm-up (worker_stats() counters, read around each run).
+                            struct Counts {
+                                std::uint64_t jobs = 0, steals = 0, runs = 0;
+                            };
+                            auto total = std::make_shared<Counts>(), mark = std::make_shared<Counts>();
+                            const auto read = [exec] {
+                                Counts k;
+                                for (const scheduler::WorkerStats& w : exec->worker_stats()) {
+                                    k.jobs += w.jobs;
+                                    k.steals += w.steals;
+                                }
+                                return k;
+                            };
+                            c.before = [read, mark] { *mark = read(); };
+                            c.after = [read, mark, total] {
+                                const Counts now = read();
+                                total->jobs += now.jobs - mark->jobs;
+                                total->steals += now.steals - mark->steals;
+                                ++total->runs;
+                            };
+                            c.annotate = [inner = c.annotate, total, its](Record& r) {
+                                inner(r);
+                                if (total->runs == 0) return;
+                                const double per = static_cast<double>(total->runs) * its;
+                                r.extra["jobs_per_iteration"] = std::round(total->jobs / per * 10) / 10;
+                                r.extra["steals_per_iteration"] = std::round(total->steals / per * 10) / 10;
+                            };
                             if (gs == runtime::Strategy::static_partition) {
                                 // The body's plan: how many lists, how many edges a run waits on.
                                 const runtime::StaticPartitionStats st =

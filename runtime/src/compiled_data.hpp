@@ -10,8 +10,10 @@
 //   ListPlan  static partition: one task list per worker, one runner Job per list, and the
 //             edges that cross lists.
 //
-// Plans are built at compile time (fine) or on first use (the others) and then only reset in
-// place, so a run allocates nothing. See replay.cpp for the protocol that runs them.
+// Plans are built at compile time (fine, except its fan slots) or on first use (the others,
+// and the fan slots of fine and coarse: DagPlan::ensure_fans; prepare() builds them all) and
+// then only reset in place, so a run after the first (or after prepare()) allocates nothing.
+// See replay.cpp for the protocol that runs them.
 #pragma once
 
 #include <atomic>
@@ -86,7 +88,8 @@ struct DagNode : scheduler::Job {
     /// Released siblings this node's job hands on before it runs the node: the nodes in
     /// DagPlan::fan slots [fan_lo, fan_hi) (empty: none). Written by the job that released the
     /// node (or split it off), before the submit that publishes the node; cleared by the job
-    /// that runs it (replay.cpp, "Fan-outs").
+    /// that runs a non-empty range (an empty one, fan_lo == fan_hi != 0, is left as it is and
+    /// means none too; replay.cpp, "Fan-outs").
     std::uint32_t fan_lo = 0;
     std::uint32_t fan_hi = 0;
 };
@@ -120,9 +123,10 @@ struct DagPlan {
     std::vector<std::uint32_t> root_seq;    ///< roots in submission order (affinity: by worker)
     std::vector<std::uint32_t> bucket;      ///< affinity: per-worker counts (concurrency + 1)
     std::vector<RootChunk> chunks;          ///< capacity: one per root
-    /// Fan-outs: node i with at least kFanMin successors writes the successors it releases
-    /// (all but the one it keeps) into fan[fan_base[i] ...] (kNone: a smaller node). Built on
-    /// the first run (ensure_fans), so a compile that never runs pays nothing.
+    /// Fan-outs: node i with at least kFanMin successors writes the successors it releases and
+    /// does not keep (all of them, under affinity, when none ran on this worker last) into
+    /// fan[fan_base[i] ...], one slot per successor (kNone: a smaller node). Built on the first
+    /// run or prepare() (ensure_fans), so a compile that never runs pays nothing.
     std::vector<std::uint32_t> fan_base;
     std::unique_ptr<std::uint32_t[]> fan;
     bool fans_built = false;

@@ -67,12 +67,13 @@ void CompiledGraph::run(scheduler::Executor& exec, Strategy strategy, RunParams 
 void CompiledGraph::prepare(Strategy strategy, unsigned workers) {
     CompiledData& d = *d_;
     switch (strategy) {
-        case Strategy::fine: break;
+        case Strategy::fine: d.fine->ensure_fans(); break;
         case Strategy::affinity:
+            d.fine->ensure_fans();
             if (d.fine->bucket.size() < workers + 1) d.fine->bucket.assign(workers + 1, 0);
             if (d.ran_on.size() != d.size()) d.ran_on.assign(d.size(), -1);
             break;
-        case Strategy::coarse: d.coarse_plan(); break;
+        case Strategy::coarse: d.coarse_plan().ensure_fans(); break;
         case Strategy::static_partition: d.static_plan(workers); break;
     }
 }

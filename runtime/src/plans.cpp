@@ -63,9 +63,9 @@
 // Inherited lists. A graph compiled with Graph::compile(previous) may carry, per worker count,
 // the list of each task that was unchanged since `previous` (StaticPins, carry_over.cpp). The
 // list schedule then puts those tasks on their lists whatever their start time there, and
-// chooses for the others as above. That plan is kept while its simulated makespan is within 10%
-// of a fresh plan's (computed as if nothing were inherited); beyond that the fresh plan is
-// taken and the pins are dropped with the old plan. Without this bound one recompile that
+// chooses for the others as above. That plan is kept while its heaviest list's load (summed
+// costs) is within 10% of the heaviest of a fresh plan (computed as if nothing were inherited);
+// beyond that the fresh plan is taken and the pins are dropped with the old plan. Without this bound one recompile that
 // removes the tasks of one list (an object gone, a contact force field dropped) would leave the
 // survivors on the other list for every later recompile. Each list still keeps the assignment
 // order, so the deadlock argument is unchanged.
@@ -218,20 +218,21 @@ void CompiledData::build_fine_plan() {
 
 void DagPlan::ensure_fans() {
     if (fans_built) return;
-    fans_built = true;
-    fan_base.assign(size, kNone);
+    // Built aside and moved in once complete: an allocation that throws leaves the plan as it
+    // was (no fans: every release is submitted one by one), and the next run tries again.
+    std::vector<std::uint32_t> base(size, kNone);
     std::uint32_t slots = 0;
     for (std::uint32_t i = 0; i < size; ++i) {
         const std::uint32_t degree = succ_off[i + 1] - succ_off[i];
         if (degree < kFanMin) continue;
-        fan_base[i] = slots;
+        base[i] = slots;
         slots += degree;  // under affinity a node may keep none of them
     }
-    if (slots == 0) {
-        fan_base.clear();
-        return;
+    if (slots != 0) {
+        fan = std::make_unique_for_overwrite<std::uint32_t[]>(slots);
+        fan_base = std::move(base);
     }
-    fan = std::make_unique_for_overwrite<std::uint32_t[]>(slots);
+    fans_built = true;
 }
 
 void CompiledData::ordering_successors(std::vector<std::uint32_t>& off, std::vector<std::uint32_t>& out) const {

@@ -107,3 +107,36 @@ TEST_CASE("a data-dependent loop replays without allocating", "[concurrency][all
         }
     }
 }
+
+TEST_CASE("the first run after prepare() allocates nothing, fan-out slots included", "[concurrency][allocation]") {
+    // A root releasing 64 tasks, each releasing 4: both levels go out as fan ranges, whose
+    // slots are built on the first run unless prepare() built them.
+    auto emit = [](Graph& g) {
+        const TaskId root = g.emit("root", [] {});
+        for (int i = 0; i < 64; ++i) {
+            const TaskId mid = g.emit("mid", [] {});
+            g.precede(root, mid);
+            for (int k = 0; k < 4; ++k) g.precede(mid, g.emit("leaf", [] {}));
+        }
+    };
+    for (const ExecutorConfig& cfg : few_executor_configs()) {
+        auto exec = cfg.make();
+        {
+            // The executor's own first-use work (workers starting, fibers) before counting.
+            Graph warm;
+            emit(warm);
+            CompiledGraph w = warm.compile();
+            w.run(*exec);
+        }
+        for (const Strategy s : {Strategy::fine, Strategy::affinity, Strategy::coarse}) {
+            Graph g;
+            emit(g);
+            CompiledGraph c = g.compile();
+            c.prepare(s, exec->concurrency());
+            INFO(cfg.describe() << " " << to_string(s));
+            start_counting_allocations();
+            c.run(*exec, s);
+            CHECK(stop_counting_allocations() == 0);
+        }
+    }
+}

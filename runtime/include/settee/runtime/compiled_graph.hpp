@@ -5,8 +5,9 @@
 // parallelism. run() replays it on an Executor with one of the graph strategies (strategy.hpp)
 // without touching the heap: every job is embedded in a node allocated at compile time (or when
 // a strategy is first prepared for a worker count), every counter is reset in place. What is
-// allocated on first use, once: the coarse plan, a static plan per worker count, the affinity
-// buckets and per-task worker records (prepare() does all of these), trace slots
+// allocated on first use, once: the coarse plan, a static plan per worker count, the fan-out
+// slots of the fine and coarse plans, the affinity buckets and per-task worker records
+// (prepare() does all of these), trace slots
 // (set_tracing(true)).
 //
 //   CompiledGraph step = graph.compile();
@@ -240,13 +241,15 @@ public:
     /// workers), with thread-name metadata. Opens in Perfetto and chrome://tracing.
     void write_chrome_trace(std::ostream& out) const;
     [[nodiscard]] std::string chrome_trace() const;
-    /// Task time per category in the last traced run, categories in order of first appearance
-    /// (this graph's tasks, then the sub-graph tasks and blocks they ran). Only work is counted,
-    /// never a wait: a task that ran a sub-graph (a loop, a composite) or parallel_for blocks is
-    /// left out and what it ran is counted instead, under its own category, so no time counts
-    /// twice and a loop's iterations count as the force, vector and other tasks of its body.
-    /// Busy time, not wall time: on several workers the sums can exceed the run's wall time.
-    /// Empty until a traced run completes.
+    /// Task time per category in the last run, when it was traced (else empty), categories in
+    /// order of first appearance (this graph's tasks, then the sub-graph tasks and blocks they
+    /// ran). A task that ran a sub-graph (a loop, a composite) or parallel_for blocks is left
+    /// out and what it ran is counted instead, each sub-graph task under its own category and
+    /// the blocks under "parallel_for", so no time counts twice and a loop's iterations count as
+    /// the force, vector and other tasks of its body; the container's own time outside them
+    /// (a loop's condition, the work before a parallel_for) is not counted. A task that blocks
+    /// counts its wait. Busy time, not wall time: on several workers the sums can exceed the
+    /// run's wall time.
     [[nodiscard]] std::vector<CategoryTime> category_times() const;
     /// Graphviz DOT: a node per task labelled with its name and its reads and writes, an edge
     /// per dependency.

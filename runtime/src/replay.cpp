@@ -31,8 +31,9 @@
 // jobs preallocated per root), so the roots spread over the workers by stealing, and a thread
 // outside the pool submits one job, not thousands.
 //
-// Fan-outs. A node with at least DagPlan::kFanMin successors that releases more than two of
-// them keeps one and does not submit the others one by one: it writes them into its own fan
+// Fan-outs. A node with at least DagPlan::kFanMin successors that releases two or more it
+// does not keep (it keeps one; under affinity only one that ran on this worker, so possibly
+// none) does not submit them one by one: it writes them into its own fan
 // slots (DagPlan::fan, built on the first run; each node is released once per run, so its
 // slots and its fan fields have one writer) and submits only the first, the head, carrying the
 // range of the rest (DagNode::fan_lo/fan_hi). The job that runs a node with a range first hands

@@ -266,6 +266,70 @@ TEST_CASE("a graph that runs itself is refused", "[replay]") {
     self = nullptr;
 }
 
+TEST_CASE("wide fan-outs hand every released task on once, with exclusion classes and affinity groups",
+          "[concurrency][replay]") {
+    // root -> 1000 tasks -> join, and each of the first 50 of them -> 5 more (nested fan-outs).
+    // Every 7th of the 1000 accumulates relaxed into one buffer (an exclusion class among the
+    // fanned-out tasks: each must take the class's token). Runs repeat, so affinity finds last
+    // workers and groups the released tasks by them.
+    Graph g("fans");
+    const DataHandle acc = g.buffer("acc", 1);
+    std::vector<std::atomic<int>> runs(1 + 1000 + 250 + 1);
+    std::atomic<int> inside{0};
+    std::atomic<bool> overlap{false};
+    std::atomic<std::uint64_t> clock{0};
+    std::vector<std::uint64_t> start(runs.size()), end(runs.size());
+    auto body = [&](std::uint32_t t, bool exclusive) {
+        return [&, t, exclusive] {
+            start[t] = clock.fetch_add(1);
+            if (exclusive && inside.fetch_add(1) != 0) overlap = true;
+            runs[t].fetch_add(1, std::memory_order_relaxed);  // relaxed: read after run() returns
+            if (exclusive) inside.fetch_sub(1);
+            end[t] = clock.fetch_add(1);
+        };
+    };
+    const TaskId root = g.emit("root", body(0, false));
+    std::vector<std::pair<std::uint32_t, std::uint32_t>> edges;
+    std::vector<TaskId> wide;
+    for (std::uint32_t i = 0; i < 1000; ++i) {
+        const std::uint32_t t = 1 + i;
+        TaskBuilder b = g.emit("wide", body(t, i % 7 == 0));
+        if (i % 7 == 0) b.accumulate(acc, AccumulateOrder::relaxed);
+        g.precede(root, b.id());
+        edges.emplace_back(0, t);
+        wide.push_back(b.id());
+    }
+    const std::uint32_t join = static_cast<std::uint32_t>(runs.size() - 1);
+    const TaskId last = g.emit("join", body(join, false));
+    for (std::uint32_t i = 0; i < 1000; ++i) {
+        g.precede(wide[i], last);
+        edges.emplace_back(1 + i, join);
+    }
+    for (std::uint32_t i = 0; i < 50; ++i)
+        for (std::uint32_t k = 0; k < 5; ++k) {
+            const std::uint32_t t = 1001 + 5 * i + k;
+            const TaskId leaf = g.emit("leaf", body(t, false));
+            g.precede(wide[i], leaf);
+            g.precede(leaf, last);
+            edges.emplace_back(1 + i, t);
+            edges.emplace_back(t, join);
+        }
+    CompiledGraph c = g.compile();
+    for (const ExecutorConfig& cfg : all_executor_configs()) {
+        auto exec = cfg.make();
+        for (const Strategy s : {Strategy::fine, Strategy::affinity, Strategy::coarse})
+            for (int rep = 0; rep < 3; ++rep) {
+                for (auto& r : runs) r.store(0, std::memory_order_relaxed);  // relaxed: published by run()
+                overlap = false;
+                c.run(*exec, s);
+                INFO(cfg.describe() << " " << to_string(s) << " rep " << rep);
+                for (std::size_t t = 0; t < runs.size(); ++t) REQUIRE(runs[t].load() == 1);
+                for (const auto& [a, b] : edges) REQUIRE(end[a] < start[b]);
+                CHECK_FALSE(overlap.load());
+            }
+    }
+}
+
 TEST_CASE("exactly-once under stress", "[.stress][concurrency]") {
     // Sized by SETTEE_STRESS_ROUNDS (default 24: every shape three times, with three seeds and
     // sizes; 50 rounds took 50 s of scripts/test's release phase).

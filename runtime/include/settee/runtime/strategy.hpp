@@ -21,8 +21,9 @@ enum class Strategy : std::uint8_t {
     /// Critical-path list scheduling onto concurrency() workers, computed once per worker count;
     /// each worker's task list is one job, replayed in the same order every run.
     static_partition,
-    /// As fine, but each task is first offered (Executor::submit_to) to the worker that ran it
-    /// in the previous run.
+    /// As fine, but released tasks go to the worker that ran them in the previous run: grouped
+    /// by that worker, each group offered (Executor::submit_to) as one job that hands the rest
+    /// of its group on from there.
     affinity,
 };
 

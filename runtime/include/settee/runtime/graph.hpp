@@ -244,8 +244,9 @@ public:
     /// when it throws (CycleError, std::invalid_argument as compile()); throws
     /// std::logic_error, compiling nothing, while `previous` is running, and
     /// std::invalid_argument, compiling nothing, when a task of this graph runs `previous` by
-    /// reference (emit or emit_loop with a CompiledGraph&: the new graph would run a destroyed
-    /// graph). Same thread rules as compile(). See runtime/src/carry_over.cpp.
+    /// reference (emit or emit_loop with a CompiledGraph&: that task would find a moved-from
+    /// graph and fail at the first run). Only direct references are checked: a body that runs
+    /// `previous` by reference in turn is not seen. Same thread rules as compile(). See runtime/src/carry_over.cpp.
     ///
     ///   step = g.compile(std::move(step));  // after re-emitting a changed step into g
     [[nodiscard]] CompiledGraph compile(CompiledGraph&& previous, const CompileOptions& options = {});

@@ -74,6 +74,7 @@ struct PhaseTimes {
     std::uint64_t steps = 0;
 
     void add(const std::vector<runtime::CategoryTime>& step) {
+        if (step.empty()) return;  // not traced
         ++steps;
         for (const runtime::CategoryTime& t : step) {
             auto it = std::find_if(by_category.begin(), by_category.end(),
@@ -164,6 +165,7 @@ int run(const Common& c, const RunArgs& a) {
         const bool sample = a.phase_every != 0 && i % a.phase_every == a.phase_every / 2;
         ro.trace = (last && !trace.empty()) || sample;
         ro.stats = last && !stats.empty();
+        simulation.set_keep_trace(last && !trace.empty());
         const auto s0 = Clock::now();
         simulation.step(*exec, ro);
         const double s = std::chrono::duration<double>(Clock::now() - s0).count();
@@ -172,7 +174,7 @@ int run(const Common& c, const RunArgs& a) {
             ++traced_steps;
         else
             untraced_s += s;
-        if (sample) phases.add(simulation.step_graph().category_times());
+        if (sample) phases.add(simulation.last_category_times());
         if (vtk && ((i + 1) % vtk_out.every == 0 || last)) vtk->record(simulation.time());
         if (tty && (i % 16 == 0 || last))
             progress(i + 1, steps, std::chrono::duration<double>(Clock::now() - start).count());
@@ -206,12 +208,12 @@ int run(const Common& c, const RunArgs& a) {
     }
     if (!trace.empty()) {
         std::ofstream out(trace);
-        simulation.step_graph().write_chrome_trace(out);
+        out << simulation.last_trace();
         if (!out) throw std::runtime_error("cannot write " + trace);
         std::cout << "  trace of the last step: " << trace << '\n';
     }
     if (!stats.empty()) {
-        const runtime::RunStats& rs = simulation.step_graph().last_run_stats();
+        const runtime::RunStats& rs = simulation.last_run_stats();
         std::ofstream out(stats);
         out << "{\"scene\":\"" << c.scene << "\",\"steps\":" << steps << ",\"threads\":" << exec->concurrency()
             << ",\"tasks_per_step\":" << g.task_count() << ",\"edges_per_step\":" << g.edge_count()

@@ -244,6 +244,14 @@ void Simulation::step(scheduler::Executor& exec, const runtime::RunOptions& opti
     o.params = params_;
     if (pipeline_ && (!detected_ || state_hash() != detected_hash_)) detect(exec, o);
     graph_.run(exec, o);
+    // Before a rebuild replaces the graph (the step's record would go with it).
+    last_categories_.clear();
+    last_trace_.clear();
+    if (o.trace) {
+        last_categories_ = graph_.category_times();
+        if (keep_trace_) last_trace_ = graph_.chrome_trace();
+    }
+    if (o.stats) last_stats_ = graph_.last_run_stats();
     time_ += params_.dt;
     ++steps_;
     check_finite();

@@ -34,6 +34,7 @@
 
 #include <cstdint>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "settee/runtime/compiled_graph.hpp"
@@ -92,6 +93,21 @@ public:
     /// A hash of every state's positions and velocities (their bits), to compare runs.
     [[nodiscard]] std::uint64_t state_hash() const;
 
+    /// What the last step's run of the step graph recorded, kept by step() because a step
+    /// whose contacts changed the structure ends with a rebuild, and the new step_graph() has
+    /// not run: the task time by category when it was traced (else empty), its Chrome trace
+    /// (RunOptions::trace and set_keep_trace(true); "" otherwise) and its statistics
+    /// (RunOptions::stats).
+    [[nodiscard]] const std::vector<runtime::CategoryTime>& last_category_times() const noexcept {
+        return last_categories_;
+    }
+    [[nodiscard]] const std::string& last_trace() const noexcept { return last_trace_; }
+    /// Whether step() keeps the Chrome trace of a traced run (off: writing it out costs about
+    /// as much as a traced step of a large scene, and sampling steps for category times does
+    /// not need it).
+    void set_keep_trace(bool on) noexcept { keep_trace_ = on; }
+    [[nodiscard]] const runtime::RunStats& last_run_stats() const noexcept { return last_stats_; }
+
 private:
     /// Throws for the first state whose flag the step's check tasks cleared.
     void check_finite() const;
@@ -120,6 +136,10 @@ private:
     double recompile_s_ = 0;
     ContactSolve contacts_ = ContactSolve::explicit_forces;
     std::size_t groups_ = 0;
+    std::vector<runtime::CategoryTime> last_categories_;
+    std::string last_trace_;
+    bool keep_trace_ = false;
+    runtime::RunStats last_stats_;
 };
 
 }  // namespace settee::sim

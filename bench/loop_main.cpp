@@ -33,7 +33,8 @@
 // `overhead_ns_per_iteration` = (its median - the plain loop's median) / iterations and
 // `vs_plain` = its median / the plain loop's median (both from the same invocation); the
 // targets of issue 8 are <= 2000 ns and <= 1.10 on one thread. Settee rows add
-// `jobs_per_iteration` and `steals_per_iteration` (the executor's counters, per iteration);
+// `jobs_per_iteration` and `steals_per_iteration` (the executor's counters, per iteration;
+// absent on the serial executor, which keeps none, and always 0 steals on the central queue);
 // static rows the body plan's `body_lists` (non-empty worker lists) and `body_cross_edges`
 // (edges a run synchronises on).
 #include "bench_common.hpp"
@@ -174,7 +175,7 @@ void omp_loop(Cg& cg, unsigned iterations, int threads, std::vector<double>& pq_
             for (int k = 0; k < nb; ++k) cg.direction(static_cast<unsigned>(k), beta);
             rr_now = rr_new;
         }
-#pragma omp master
+#pragma omp masked
         rr_end = rr_now;
     }
     cg.rr = rr_end;
@@ -340,7 +341,7 @@ public:
                             };
                             c.annotate = [inner = c.annotate, total, its](Record& r) {
                                 inner(r);
-                                if (total->runs == 0) return;
+                                if (total->runs == 0 || total->jobs == 0) return;  // no counters (serial)
                                 const double per = static_cast<double>(total->runs) * its;
                                 r.extra["jobs_per_iteration"] = std::round(total->jobs / per * 10) / 10;
                                 r.extra["steals_per_iteration"] = std::round(total->steals / per * 10) / 10;

@@ -17,8 +17,10 @@
 // step, each CG iteration's body counted), `graph_strategy`, `executor`; `vs_plain` (median /
 // the plain loop's), `speedup_vs_serial` (the serial executor's median with the same graph
 // strategy / this median), `recompiles_per_s` (the step graph's recompiles per second of the
-// median repetition) and `contacts`. `tasks` = steps x tasks_per_step, so `median_ns_per_task` is the
-// time per task run.
+// median repetition) and `contacts`; `phase_ms_per_step` (the task time per step by category:
+// force, collision, vector, mapping, solver, ...) and `collision_share` (collision's part of
+// it), both from the untimed reference run (serial executor, fine, traced; the same for every
+// row). `tasks` = steps x tasks_per_step, so `median_ns_per_task` is the time per task run.
 #include "bench_common.hpp"
 
 #ifdef SETTEE_BENCH_HAS_SIM
@@ -123,9 +125,15 @@ public:
             simulation.set_contact_solve(contact_solve(o_.contacts));
             const std::uint64_t compiles_before = simulation.recompiles();
             auto exec = ctx_.make_executor(scheduler::ExecutorKind::serial, 1);
+            // Traced (this run is not timed): the task time by category, for every row's phases.
+            runtime::RunOptions traced;
+            traced.strategy = runtime::Strategy::fine;
+            traced.trace = true;
             for (unsigned i = 0; i < o_.steps; ++i) {
-                simulation.step(*exec, runtime::Strategy::fine);
+                simulation.step(*exec, traced);
                 tasks += tasks_of_last_step(simulation);
+                for (const runtime::CategoryTime& t : simulation.step_graph().category_times())
+                    phase_ns_[t.category] += static_cast<double>(t.busy_ns);
             }
             expected = ref.hash();
             recompiles_ = simulation.recompiles() - compiles_before;
@@ -217,6 +225,14 @@ private:
         const unsigned steps = o_.steps;
         // Every repetition restores the same start, so it recompiles as the reference run did.
         const std::uint64_t recompiles = recompiles_;
+        double busy = 0;
+        for (const auto& [category, ns] : phase_ns_) busy += ns;
+        Json phases = Json::object();
+        for (const auto& [category, ns] : phase_ns_) phases[category] = std::round(ns / steps / 1e3) / 1e3;
+        c.record.extra["phase_ms_per_step"] = phases;
+        if (busy > 0)
+            c.record.extra["collision_share"] =
+                std::round((phase_ns_.count("collision") ? phase_ns_.at("collision") : 0.0) / busy * 1000) / 1000;
         c.annotate = [medians, key, versus, steps, recompiles](Record& r) {
             const double median = median_of(r.timing.rep_ns);
             r.extra["steps_per_s"] = median > 0 ? std::round(steps / (median * 1e-9) * 10) / 10 : 0.0;
@@ -233,6 +249,8 @@ private:
     BenchContext& ctx_;
     SceneOptions o_;
     std::uint64_t recompiles_ = 0;  // in the reference run's steps
+    /// Task time by category over the reference run's steps (serial executor, traced).
+    std::map<std::string, double> phase_ns_;
 };
 
 }  // namespace

@@ -31,7 +31,10 @@ public:
 
     /// Enqueues `job`; returns without running it (except the serial executor, which runs it
     /// inline). Callable from any thread, including from inside a running job. Never blocks and
-    /// never allocates on a worker thread.
+    /// never allocates on a worker thread. Everything the submitting thread wrote before
+    /// submit() happens-before `job` starts, whichever thread runs it (the queues publish the job
+    /// with release and take it with acquire, or through a lock): fields of a job set before it
+    /// is submitted need no synchronisation of their own. The same holds for submit_to().
     virtual void submit(Job& job) noexcept = 0;
 
     /// Like submit(), but hints that `worker` (in [0, concurrency())) should run it: the worker

@@ -5,7 +5,6 @@
 #include <chrono>
 #include <map>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "settee/runtime/graph.hpp"
@@ -150,23 +149,29 @@ TEST_CASE("the trace is empty until a traced run completes", "[trace]") {
 TEST_CASE("category times count the work of every task once, containers by what they ran", "[concurrency][trace]") {
     // Three "a" tasks; a loop of 4 iterations over a body of a "b" and a "c" task, the "c" one
     // running a composite of one "e" task; a "d" task running 5 parallel_for blocks. Each timed
-    // task sleeps, so its duration has a lower bound: the counts are exact, the times bounded
-    // below. The containers (the loop, the composite's task, the "d" task) must not appear:
-    // their time is the time of what they ran.
+    // task waits on the steady clock (the trace's clock) for a given time, so its duration has
+    // a lower bound: the counts are exact, the times bounded below. (A sleep would not do: under
+    // wine one shorter than a millisecond returns at once.) The containers (the loop, the
+    // composite's task, the "d" task) must not appear: their time is the time of what they ran.
     using namespace std::chrono_literals;
+    const auto busy_for = [](std::chrono::microseconds d) {
+        const auto end = std::chrono::steady_clock::now() + d;
+        while (std::chrono::steady_clock::now() < end) {
+        }
+    };
     Graph g("categories");
     const DataHandle x = g.buffer("x", 8);
     for (std::uint64_t k = 0; k < 3; ++k)
-        g.emit("a" + std::to_string(k), [] { std::this_thread::sleep_for(1ms); }).write(x.block(k, 8)).category("a");
+        g.emit("a" + std::to_string(k), [busy_for] { busy_for(1000us); }).write(x.block(k, 8)).category("a");
     Graph body = g.subgraph("body");
-    body.emit("b", [] { std::this_thread::sleep_for(200us); }).read_write(x.block(3, 8)).category("b");
+    body.emit("b", [busy_for] { busy_for(200us); }).read_write(x.block(3, 8)).category("b");
     Graph part = body.subgraph("part");
-    part.emit("e", [] { std::this_thread::sleep_for(100us); }).read_write(x.block(4, 8)).category("e");
+    part.emit("e", [busy_for] { busy_for(100us); }).read_write(x.block(4, 8)).category("e");
     body.emit("c", std::move(part)).category("c");
     int iterations = 0;
     g.emit_loop("loop", std::move(body), [&iterations] { return iterations++ < 4; });
-    g.emit("d", [](TaskContext& ctx) {
-         ctx.parallel_for("blocks", 5, [](std::size_t, std::size_t) { std::this_thread::sleep_for(300us); },
+    g.emit("d", [busy_for](TaskContext& ctx) {
+         ctx.parallel_for("blocks", 5, [busy_for](std::size_t, std::size_t) { busy_for(300us); },
                           ParallelForOptions{1, 5});
      }).write(x.block(5, 8)).category("d");
     CompiledGraph c = g.compile();

@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstring>
 #include <filesystem>
 #include <random>
 #include <string>
@@ -217,5 +218,61 @@ TEST_CASE("FEM: the static partition splits the element blocks evenly between wo
         REQUIRE(total == 40);  // 10080 elements in blocks of at most 256
         const auto [lo, hi] = std::minmax_element(blocks.begin(), blocks.end());
         CHECK(*hi - *lo <= 1);
+    }
+}
+
+TEST_CASE("FEM tasks: addForce and addDForce have the bits of the serial loops", "[sim][forcefield][fem][determinism]") {
+    // The emitted tasks keep their Frames two elements side by side and compute addDForce two
+    // at a time (tetrahedron_fem_force_field.hpp); the serial add_forces / add_dforces, one
+    // element at a time on Frames, are the reference. An odd element count leaves a pair half
+    // used; block sizes of one task, of several blocks and of odd blocks.
+    test::TetMesh m = test::tet_bar(3, 2, 1, 0.5);
+    if (m.tets.size() % 2 == 0) m.tets.pop_back();
+    REQUIRE(m.tets.size() % 2 == 1);
+    const auto same_bits = [](const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+        return a.size() == b.size() && std::memcmp(a.data(), b.data(), a.size() * sizeof(Vec3)) == 0;
+    };
+    std::mt19937 rng(21);
+    std::uniform_real_distribution<double> u(-0.1, 0.1);
+    const Mat3 r = random_rotation(rng);
+    for (const auto& [method, update] : {std::pair{Fem::Method::small, false}, std::pair{Fem::Method::large, false},
+                                         std::pair{Fem::Method::polar, false}, std::pair{Fem::Method::polar, true}}) {
+        const std::string name = method == Fem::Method::small ? "small" : method == Fem::Method::large ? "large" : "polar";
+        for (const std::size_t block : {std::size_t{4096}, std::size_t{8}, std::size_t{5}}) {
+            INFO(name << (update ? " updating" : "") << ", blocks of " << block);
+            Scene scene = io::build_scene(
+                io::read_scene_string("<Node><MeshTopology tetrahedra=\"" + m.tets_text() +
+                                          "\"/><MechanicalObject position=\"" + m.positions_text() +
+                                          "\"/><TetrahedronFEMForceField youngModulus=\"3000\" poissonRatio=\"0.3\" "
+                                          "method=\"" + name + "\" updateStiffnessMatrix=\"" +
+                                          (update ? "true" : "false") + "\"/></Node>",
+                                      "t.scn"),
+                default_factory());
+            auto* state = scene.root().find<MechanicalObject<Vec3Types>>();
+            auto* fem = scene.root().find<Fem>();
+            Built ref = build(m, method, 3000, 0.3);
+            for (Vec3& p : state->position.value()) p = r * (p + Vec3(u(rng), u(rng), u(rng))) + Vec3(1, -2, 0.5);
+            std::vector<Vec3>& dx = state->deriv(vec::dx);
+            for (Vec3& d : dx) d = Vec3(u(rng), u(rng), u(rng));
+            const std::vector<Vec3> x = *state->position;
+            const double k = -0.37;
+
+            for (Vec3& f : state->force.value()) f.setZero();
+            test::run_alone([&](StepBuilder& sb) { fem->emit_add_force(sb); }, block);
+            std::vector<Vec3> f(x.size(), Vec3::Zero());
+            Fem::add_forces(ref.elements, method, update, x, ref.frames, f);
+            CHECK(same_bits(*state->force, f));
+
+            std::vector<Vec3>& df = state->deriv(vec::df);
+            for (Vec3& d : df) d.setZero();
+            test::run_alone([&](StepBuilder& sb) { fem->emit_add_dforce(sb, vec::dx, vec::df, StepFactor{k, 0, 0}); },
+                            block);
+            std::vector<Vec3> expected(x.size(), Vec3::Zero());
+            Fem::add_dforces(ref.elements, ref.frames, dx, k, expected);
+            CHECK(same_bits(state->deriv(vec::df), expected));
+            double largest = 0;
+            for (const Vec3& d : expected) largest = std::max(largest, d.norm());
+            CHECK(largest > 1);  // the product is not trivially zero
+        }
     }
 }

@@ -23,9 +23,10 @@ namespace {
 // fem_large on one thread (`settee run scenes/fem_large.scn --steps 5 --threads 1 --strategy
 // static --trace t.json`, means over the blocks): addDForce 16.2 us per block of 252 elements,
 // addForce 29.1 us (it also computes the rotations), a gather 14-19 us per block of about 4480
-// element-node entries. Ratios matter, not the unit's exact value.
+// element-node entries. Ratios matter, not the unit's exact value. The pair kernel of addDForce
+// (the top of the header) halved its blocks: about 8 us per block in the same trace.
 constexpr double kElementForceCost = 0.39;   // per element: 116 ns
-constexpr double kElementDForceCost = 0.21;  // per element: 64 ns
+constexpr double kElementDForceCost = 0.1;   // per element: about 31 ns
 constexpr double kGatherEntryCost = 0.012;   // per element-node entry: about 3.5 ns
 
 using Method = TetrahedronFEMForceField::Method;
@@ -82,6 +83,29 @@ void stiffness_times(const Element& e, const std::array<Vec3, 4>& g, const std::
     for (int i = 0; i < 4; ++i)
         out[i] = Vec3(g[i].x() * t0 + g[i].y() * t3 + g[i].z() * t5, g[i].y() * t1 + g[i].x() * t3 + g[i].z() * t4,
                       g[i].z() * t2 + g[i].y() * t4 + g[i].x() * t5);
+}
+
+using Lanes = TetrahedronFEMForceField::Lanes;
+
+Frame frame_of(const Lanes& p, int l) {
+    Frame f;
+    for (int j = 0; j < 9; ++j) f.rotation.data()[j] = p.rotation[j][l];
+    for (int i = 0; i < 4; ++i) f.grad[i] = Vec3(p.grad[3 * i][l], p.grad[3 * i + 1][l], p.grad[3 * i + 2][l]);
+    return f;
+}
+
+void store_frame(const Frame& f, Lanes& p, int l) {
+    for (int j = 0; j < 9; ++j) p.rotation[j][l] = f.rotation.data()[j];
+    for (int i = 0; i < 4; ++i)
+        for (int c = 0; c < 3; ++c) p.grad[3 * i + c][l] = f.grad[i][c];
+}
+
+/// element_force of element `e`, whose Frame is lane `l` of `p` (read, then written back).
+void lane_force(const Element& e, Method m, bool update, std::span<const Vec3> x, Lanes& p, int l,
+                std::array<Vec3, 4>& out) {
+    Frame f = frame_of(p, l);
+    TetrahedronFEMForceField::element_force(e, m, update, x, f, out);
+    store_frame(f, p, l);
 }
 
 Method parse_method(const std::string& m) {
@@ -160,6 +184,69 @@ void TetrahedronFEMForceField::element_dforce(const Element& e, const Frame& fra
     for (int i = 0; i < 4; ++i) out[i] = -k * (frame.rotation.transpose() * local[i]);
 }
 
+void TetrahedronFEMForceField::pair_dforce(const Lanes& p, const Vec3* dx, double k, std::array<Vec3, 4>* out,
+                                           int count) {
+    // element_dforce's steps on two lanes. Eigen's R * v (Mat3 times Vec3, SSE2) sums rows 0 and 1
+    // as (a0 + a1) + a2 and row 2 as a0 + (a1 + a2); -k * (R^T l) scales R's entries first, then
+    // sums each row of the transpose as (a0 + a1) + a2.
+    constexpr int W = 2;
+    double ux[4][W], uy[4][W], uz[4][W];
+    for (int i = 0; i < 4; ++i) {
+        double v0[W], v1[W], v2[W];
+        for (int l = 0; l < W; ++l) {
+            const Vec3& v = dx[p.nodes[i][l]];
+            v0[l] = v.x();
+            v1[l] = v.y();
+            v2[l] = v.z();
+        }
+        for (int l = 0; l < W; ++l) {
+            ux[i][l] = (p.rotation[0][l] * v0[l] + p.rotation[3][l] * v1[l]) + p.rotation[6][l] * v2[l];
+            uy[i][l] = (p.rotation[1][l] * v0[l] + p.rotation[4][l] * v1[l]) + p.rotation[7][l] * v2[l];
+            uz[i][l] = p.rotation[2][l] * v0[l] + (p.rotation[5][l] * v1[l] + p.rotation[8][l] * v2[l]);
+        }
+    }
+    // stiffness_times, lane by lane.
+    double s0[W]{}, s1[W]{}, s2[W]{}, s3[W]{}, s4[W]{}, s5[W]{};
+    for (int i = 0; i < 4; ++i)
+        for (int l = 0; l < W; ++l) {
+            const double gx = p.grad[3 * i][l], gy = p.grad[3 * i + 1][l], gz = p.grad[3 * i + 2][l];
+            s0[l] += gx * ux[i][l];
+            s1[l] += gy * uy[i][l];
+            s2[l] += gz * uz[i][l];
+            s3[l] += gy * ux[i][l] + gx * uy[i][l];
+            s4[l] += gz * uy[i][l] + gy * uz[i][l];
+            s5[l] += gz * ux[i][l] + gx * uz[i][l];
+        }
+    double t0[W], t1[W], t2[W], t3[W], t4[W], t5[W];
+    for (int l = 0; l < W; ++l) {
+        const double d0 = p.d[0][l], d1 = p.d[1][l], d2 = p.d[2][l];
+        t0[l] = d0 * s0[l] + d1 * (s1[l] + s2[l]);
+        t1[l] = d0 * s1[l] + d1 * (s0[l] + s2[l]);
+        t2[l] = d0 * s2[l] + d1 * (s0[l] + s1[l]);
+        t3[l] = d2 * s3[l];
+        t4[l] = d2 * s4[l];
+        t5[l] = d2 * s5[l];
+    }
+    const double n = -k;
+    double m[9][W];
+    for (int j = 0; j < 9; ++j)
+        for (int l = 0; l < W; ++l) m[j][l] = n * p.rotation[j][l];
+    for (int i = 0; i < 4; ++i) {
+        double o0[W], o1[W], o2[W];
+        for (int l = 0; l < W; ++l) {
+            const double gx = p.grad[3 * i][l], gy = p.grad[3 * i + 1][l], gz = p.grad[3 * i + 2][l];
+            const double l0 = gx * t0[l] + gy * t3[l] + gz * t5[l];
+            const double l1 = gy * t1[l] + gx * t3[l] + gz * t4[l];
+            const double l2 = gz * t2[l] + gy * t4[l] + gx * t5[l];
+            // column c of R is row c of R^T: entries m[3 c .. 3 c + 2]
+            o0[l] = (m[0][l] * l0 + m[1][l] * l1) + m[2][l] * l2;
+            o1[l] = (m[3][l] * l0 + m[4][l] * l1) + m[5][l] * l2;
+            o2[l] = (m[6][l] * l0 + m[7][l] * l1) + m[8][l] * l2;
+        }
+        for (int l = 0; l < count; ++l) out[l][i] = Vec3(o0[l], o1[l], o2[l]);
+    }
+}
+
 void TetrahedronFEMForceField::add_forces(std::span<const Element> es, Method m, bool update, std::span<const Vec3> x,
                                           std::span<Frame> frames, std::span<Vec3> f) {
     std::array<Vec3, 4> out;
@@ -198,7 +285,7 @@ void TetrahedronFEMForceField::init(Scene& scene) {
     if (topo->tetrahedra().empty()) throw error("its topology has no tetrahedra (hexahedra are not split into tetrahedra)");
     const std::vector<Vec3>& rest = *state_->rest_position;
     elements_.clear();
-    frames_.clear();
+    lanes_.assign((topo->tetrahedra().size() + 1) / 2, Lanes{});
     for (const Tetrahedron& t : topo->tetrahedra()) {
         for (const std::uint32_t p : t)
             if (p >= rest.size())
@@ -208,8 +295,15 @@ void TetrahedronFEMForceField::init(Scene& scene) {
         if (!((b - a).dot((c - a).cross(d - a)) != 0))
             throw error("tetrahedron " + std::to_string(elements_.size()) + " has no volume at rest");
         Frame fr;
+        const std::size_t i = elements_.size();
         elements_.push_back(make_element(t, rest, e, nu, method_, fr));
-        frames_.push_back(fr);
+        Lanes& p = lanes_[i / 2];
+        const int l = static_cast<int>(i % 2);
+        store_frame(fr, p, l);
+        p.d[0][l] = elements_.back().d0;
+        p.d[1][l] = elements_.back().d1;
+        p.d[2][l] = elements_.back().d2;
+        for (int j = 0; j < 4; ++j) p.nodes[j][l] = p.nodes[j][1] = t[j];  // lane 1 valid until its own
     }
     // Incidence: per point, the corners 4 e + c on it, e ascending (then c).
     const std::size_t n = rest.size();
@@ -230,13 +324,17 @@ bool TetrahedronFEMForceField::one_task(const StepBuilder& sb) const {
 }
 
 std::vector<TetrahedronFEMForceField::ElementBlock> TetrahedronFEMForceField::element_blocks(
-    const StepBuilder& sb, const runtime::DataHandle& scratch) const {
-    const std::uint64_t nb = sb.blocks(elements_.size());
+    const StepBuilder& sb) const {
+    // sb.blocks(n) nearly equal blocks of whole pairs (the bits do not depend on the split).
+    const auto n = static_cast<std::uint32_t>(elements_.size());
+    const std::uint64_t pairs = lanes_.size();
+    const std::uint64_t nb = std::min<std::uint64_t>(sb.blocks(n), pairs);
+    const std::uint64_t q = pairs / nb, r = pairs % nb;
     std::vector<ElementBlock> out;
     out.reserve(nb);
     for (std::uint64_t k = 0; k < nb; ++k) {
-        const runtime::DataHandle h = scratch.block(k, nb);
-        ElementBlock blk{static_cast<std::uint32_t>(h.begin()), static_cast<std::uint32_t>(h.end()),
+        const std::uint64_t p0 = k * q + std::min(k, r), p1 = p0 + q + (k < r ? 1 : 0);
+        ElementBlock blk{static_cast<std::uint32_t>(2 * p0), static_cast<std::uint32_t>(std::min<std::uint64_t>(2 * p1, n)),
                          std::numeric_limits<std::uint32_t>::max(), 0};
         for (std::uint32_t i = blk.begin; i < blk.end; ++i)
             for (const std::uint32_t p : elements_[i].nodes) {
@@ -282,7 +380,7 @@ void TetrahedronFEMForceField::emit_add_force(StepBuilder& sb) {
     if (elements_.empty()) return;
     const std::string name = StepBuilder::qualified(*this) + ".addForce";
     const runtime::DataHandle x = sb.coord(*state_, vec::position), f = sb.deriv(*state_, vec::force);
-    const runtime::DataHandle frames = sb.storage(StepBuilder::qualified(*this) + ".frames", frames_);
+    const runtime::DataHandle frames = sb.storage(StepBuilder::qualified(*this) + ".frames", lanes_);
     const Element* es = elements_.data();
     const Method m = method_;
     const bool update = update_;
@@ -290,7 +388,15 @@ void TetrahedronFEMForceField::emit_add_force(StepBuilder& sb) {
         const std::size_t n = elements_.size();
         sb.graph()
             .emit(name, [es, n, m, update, x, f, frames](runtime::TaskContext& ctx) {
-                add_forces({es, n}, m, update, ctx.data<const Vec3>(x), ctx.data<Frame>(frames), ctx.data<Vec3>(f));
+                // add_forces' loop on the Lanes
+                const auto xs = ctx.data<const Vec3>(x);
+                const auto fs = ctx.data<Vec3>(f);
+                const auto ls = ctx.data<Lanes>(frames);
+                std::array<Vec3, 4> out;
+                for (std::size_t i = 0; i < n; ++i) {
+                    lane_force(es[i], m, update, xs, ls[i / 2], static_cast<int>(i % 2), out);
+                    for (int c = 0; c < 4; ++c) fs[es[i].nodes[c]] += out[c];
+                }
             })
             .read(x)
             .write(frames)
@@ -299,18 +405,18 @@ void TetrahedronFEMForceField::emit_add_force(StepBuilder& sb) {
         return;
     }
     const runtime::DataHandle scratch = sb.storage(name + ".F", force_);
-    for (const ElementBlock& k : element_blocks(sb, scratch)) {
+    for (const ElementBlock& k : element_blocks(sb)) {
         const runtime::DataHandle xh = x.sub(k.lo, k.hi), out = scratch.sub(k.begin, k.end);
-        const runtime::DataHandle fr = frames.sub(k.begin, k.end);
+        const runtime::DataHandle fr = frames.sub(k.begin / 2, (k.end + 1) / 2);
         sb.graph()
             .emit(name + ".elements", [es, k, m, update, xh, out, fr](runtime::TaskContext& ctx) {
                 // Element nodes index the whole state: shift the span so x[p] is point p.
                 const auto xs = ctx.data<const Vec3>(xh);
                 const std::span<const Vec3> whole(xs.data() - k.lo, k.hi);
                 const auto os = ctx.data<std::array<Vec3, 4>>(out);
-                const auto frs = ctx.data<Frame>(fr);
+                const auto ls = ctx.data<Lanes>(fr);
                 for (std::uint32_t i = k.begin; i < k.end; ++i)
-                    element_force(es[i], m, update, whole, frs[i - k.begin], os[i - k.begin]);
+                    lane_force(es[i], m, update, whole, ls[(i - k.begin) / 2], static_cast<int>(i % 2), os[i - k.begin]);
             })
             .read(xh)
             .write(fr)
@@ -325,14 +431,23 @@ void TetrahedronFEMForceField::emit_add_dforce(StepBuilder& sb, int dx, int df, 
     if (elements_.empty()) return;
     const std::string name = StepBuilder::qualified(*this) + ".addDForce";
     const runtime::DataHandle d = sb.deriv(*state_, dx), o = sb.deriv(*state_, df);
-    const runtime::DataHandle frames = sb.storage(StepBuilder::qualified(*this) + ".frames", frames_);
-    const Element* es = elements_.data();
+    const runtime::DataHandle frames = sb.storage(StepBuilder::qualified(*this) + ".frames", lanes_);
     if (one_task(sb)) {
         const std::size_t n = elements_.size();
         sb.graph()
-            .emit(name, [es, n, d, o, frames, k_factor](runtime::TaskContext& ctx) {
+            .emit(name, [n, d, o, frames, k_factor](runtime::TaskContext& ctx) {
+                // add_dforces' loop by pairs: each pair's elements scatter in element order.
                 const double k = k_factor.at(ctx.params<const StepParams>().dt);
-                add_dforces({es, n}, ctx.data<const Frame>(frames), ctx.data<const Vec3>(d), k, ctx.data<Vec3>(o));
+                const auto ds = ctx.data<const Vec3>(d);
+                const auto os = ctx.data<Vec3>(o);
+                const auto ls = ctx.data<const Lanes>(frames);
+                std::array<Vec3, 4> out[2];
+                for (std::size_t p = 0; p < ls.size(); ++p) {
+                    const int count = 2 * p + 1 < n ? 2 : 1;
+                    pair_dforce(ls[p], ds.data(), k, out, count);
+                    for (int l = 0; l < count; ++l)
+                        for (int c = 0; c < 4; ++c) os[ls[p].nodes[c][l]] += out[l][c];
+                }
             })
             .read(d)
             .read(frames)
@@ -341,18 +456,18 @@ void TetrahedronFEMForceField::emit_add_dforce(StepBuilder& sb, int dx, int df, 
         return;
     }
     const runtime::DataHandle scratch = sb.storage(name + ".dF", dforce_);
-    for (const ElementBlock& k : element_blocks(sb, scratch)) {
+    for (const ElementBlock& k : element_blocks(sb)) {
         const runtime::DataHandle dh = d.sub(k.lo, k.hi), out = scratch.sub(k.begin, k.end);
-        const runtime::DataHandle fr = frames.sub(k.begin, k.end);
+        const runtime::DataHandle fr = frames.sub(k.begin / 2, (k.end + 1) / 2);
         sb.graph()
-            .emit(name + ".elements", [es, k, dh, out, fr, k_factor](runtime::TaskContext& ctx) {
+            .emit(name + ".elements", [k, dh, out, fr, k_factor](runtime::TaskContext& ctx) {
                 const double kk = k_factor.at(ctx.params<const StepParams>().dt);
                 const auto ds = ctx.data<const Vec3>(dh);
-                const std::span<const Vec3> whole(ds.data() - k.lo, k.hi);
+                const Vec3* whole = ds.data() - k.lo;  // indexed by point
                 const auto os = ctx.data<std::array<Vec3, 4>>(out);
-                const auto frs = ctx.data<const Frame>(fr);
-                for (std::uint32_t i = k.begin; i < k.end; ++i)
-                    element_dforce(es[i], frs[i - k.begin], whole, kk, os[i - k.begin]);
+                const auto ls = ctx.data<const Lanes>(fr);
+                for (std::uint32_t i = k.begin; i < k.end; i += 2)
+                    pair_dforce(ls[(i - k.begin) / 2], whole, kk, &os[i - k.begin], k.end - i >= 2 ? 2 : 1);
             })
             .read(dh)
             .read(fr)

@@ -32,6 +32,16 @@
 // order of the serial loop `for e: for corner: f[node] += F`. So every point receives the same
 // additions in the same order for any block size, worker count and strategy: the bits are the
 // serial loop's. One block of everything emits that serial loop as one task.
+//
+// Layout: what addDForce reads per element (R, B, the material terms, the nodes) is stored two
+// elements side by side (Lanes), each value of element 2 p next to the same value of element
+// 2 p + 1, and pair_dforce computes both at once. Each of its steps is element_dforce's step
+// with the same operands in the same order (it spells out the order Eigen's 3x3 products use),
+// so the bits are element_dforce's; the gain is that a compiler turns every step into one
+// two-wide instruction (SSE2 is x86-64's baseline) instead of shuffling within one element.
+// Element blocks start at even elements so that no two tasks write one pair. addDForce runs in
+// every CG iteration and was about a third of Demos/chainAll.scn's step; the pair kernel takes
+// it from about 33 to 15 ns per element on the development VM.
 #pragma once
 
 #include <array>
@@ -91,6 +101,17 @@ public:
     static void element_dforce(const Element& e, const Frame& frame, std::span<const Vec3> dx, double k,
                                std::array<Vec3, 4>& out);
 
+    /// Two elements side by side (see the top of the file): value v of element 2 p + l is
+    /// v[..][l]. An odd count's last pair has a second lane of zeros on the first lane's nodes.
+    struct Lanes {
+        double rotation[9][2]{};  ///< R, column-major: R(r, c) is rotation[r + 3 c]
+        double grad[12][2]{};     ///< grad[3 i + c]: component c of row i of B
+        double d[3][2]{};         ///< the material terms d0 d1 d2
+        std::uint32_t nodes[4][2]{};
+    };
+    /// element_dforce of the `count` (1 or 2) elements of `p`, bit for bit, into out[0..count).
+    static void pair_dforce(const Lanes& p, const Vec3* dx, double k, std::array<Vec3, 4>* out, int count);
+
     /// Serial references (tests): f += forces at `x` (updates `frames`), df += k K dx.
     static void add_forces(std::span<const Element> es, Method m, bool update, std::span<const Vec3> x,
                            std::span<Frame> frames, std::span<Vec3> f);
@@ -100,9 +121,9 @@ public:
 private:
     /// A phase-1 block: its elements and the point span they read.
     struct ElementBlock {
-        std::uint32_t begin, end, lo, hi;
+        std::uint32_t begin, end, lo, hi;  ///< begin even: the block's pairs are begin / 2 ..
     };
-    [[nodiscard]] std::vector<ElementBlock> element_blocks(const StepBuilder& sb, const runtime::DataHandle& scratch) const;
+    [[nodiscard]] std::vector<ElementBlock> element_blocks(const StepBuilder& sb) const;
     [[nodiscard]] bool one_task(const StepBuilder& sb) const;
     void emit_gather(StepBuilder& sb, const std::string& name, const runtime::DataHandle& scratch,
                      const runtime::DataHandle& out) const;
@@ -111,7 +132,7 @@ private:
     Method method_ = Method::large;
     bool update_ = false;
     std::vector<Element> elements_;
-    std::vector<Frame> frames_;
+    std::vector<Lanes> lanes_;  ///< the Frames and what else addDForce reads, by pairs
     std::vector<std::uint32_t> start_, entry_;  ///< per point: the corners 4 e + c touching it
     std::vector<std::array<Vec3, 4>> force_, dforce_;  ///< per element scratch (phase 1 -> 2)
 };

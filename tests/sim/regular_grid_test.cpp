@@ -13,6 +13,7 @@
 #include <utility>
 
 #include "settee/sim/forcefield/regular_grid_spring_force_field.hpp"
+#include "settee/sim/forcefield/spring_force_field.hpp"
 #include "settee/sim/mechanics/mechanical_state.hpp"
 #include "settee/sim/topology/regular_grid_topology.hpp"
 #include "sim_test_data.hpp"
@@ -216,7 +217,13 @@ TEST_CASE("grid springs: addDForce (the CG's product) is the derivative of addFo
     for (Vec3& d : dx) d = Vec3(u(rng), u(rng), u(rng)) * 5;
     const std::vector<Vec3> x0 = *x.position;
     const std::size_t block = 5;
-    run_alone([&](StepBuilder& sb) { ff.emit_add_dforce(sb, vec::dx, vec::df, StepFactor{1, 0, 0}); }, block);
+    // addDForce linearises at the last addForce (spring_tasks.hpp), as in a solver's step.
+    run_alone(
+        [&](StepBuilder& sb) {
+            ff.emit_add_force(sb);
+            ff.emit_add_dforce(sb, vec::dx, vec::df, StepFactor{1, 0, 0});
+        },
+        block);
     const std::vector<Vec3> df = x.deriv(vec::df);
     const double e = 1e-6;
     const auto force_at = [&](double t) {
@@ -234,4 +241,40 @@ TEST_CASE("grid springs: addDForce (the CG's product) is the derivative of addFo
         CHECK((df[i] - fd).norm() <= 1e-5 * (1 + fd.norm()));
     }
     CHECK(largest > 1);  // the deformation is felt
+}
+
+TEST_CASE("grid springs: the one-task addDForce has the bits of the plain spring loop", "[sim][forcefield][grid]") {
+    // addDForce reads the linearisation addForce kept (spring_tasks.hpp) instead of x and v: the
+    // plain loop SpringForceField::add_dforces, which linearises from x and v per call, is the
+    // reference (one block: the tasks' order is the spring order).
+    Scene s = grid_scene("n=\"3 3 2\"", "stiffness=\"70\" damping=\"3\"");
+    auto& ff = *s.root().find<RegularGridSpringForceField>();
+    auto& x = *s.root().find<MechanicalObject<Vec3Types>>();
+    std::mt19937 rng(4);
+    std::uniform_real_distribution<double> u(-0.2, 0.2);
+    for (Vec3& p : x.position.value()) p += Vec3(u(rng), u(rng), u(rng));
+    for (Vec3& v : x.velocity.value()) v = Vec3(u(rng), u(rng), u(rng));
+    std::vector<Vec3>& dx = x.deriv(vec::dx);
+    for (Vec3& d : dx) d = Vec3(u(rng), u(rng), u(rng));
+    const double k = -0.7;
+    run_alone(
+        [&](StepBuilder& sb) {
+            ff.emit_add_force(sb);
+            ff.emit_add_dforce(sb, vec::dx, vec::df, StepFactor{k, 0, 0});
+        },
+        4096);
+    std::vector<Vec3> expected(x.size(), Vec3::Zero());
+    SpringForceField::add_dforces(ff.springs(), *x.position, *x.velocity, *x.position, *x.velocity, dx, dx, expected,
+                                  expected, k);
+    const std::vector<Vec3>& df = x.deriv(vec::df);
+    REQUIRE(df.size() == expected.size());
+    double largest = 0;
+    for (std::size_t i = 0; i < df.size(); ++i) {
+        INFO("point " << i);
+        CHECK(df[i].x() == expected[i].x());
+        CHECK(df[i].y() == expected[i].y());
+        CHECK(df[i].z() == expected[i].z());
+        largest = std::max(largest, expected[i].norm());
+    }
+    CHECK(largest > 1);
 }

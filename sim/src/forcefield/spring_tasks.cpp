@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <limits>
+#include <type_traits>
 
 namespace settee::sim {
 
@@ -33,14 +34,14 @@ struct SpringTasks::Plan {
     std::vector<std::uint32_t> in_start, in_slot;      ///< per point of b: slots into it, ascending s
     std::uint32_t slots = 0;
 
-    /// own(k): springs of block k, F from `force(s)`, into fa (starting at point fa0) and B
-    /// (starting at slot c0).
+    /// own(k): springs of block k, F from `force(e, s)` (e: the spring's index in `own`, where
+    /// its SpringLinear is), into fa (starting at point fa0) and B (starting at slot c0).
     template <class Force>
     void own_block(const std::vector<Spring>& sp, std::uint64_t k, const Force& force, std::span<Vec3> fa,
                    std::uint32_t fa0, std::span<Vec3> cross, std::uint32_t c0) const {
         for (std::uint32_t e = own_start[k]; e < own_start[k + 1]; ++e) {
             const std::uint32_t s = own[e];
-            const Vec3 f = force(s);
+            const Vec3 f = force(e, s);
             fa[sp[s].a - fa0] += f;
             if (slot_of[s] == kDirect)
                 fa[sp[s].b - fa0] -= f;
@@ -128,14 +129,18 @@ std::shared_ptr<const SpringTasks::Plan> SpringTasks::plan(std::size_t block_siz
 namespace {
 
 /// The tasks of one call: own(k) per block of a, then incoming(k) per block of b. `ra` / `rb`:
-/// the vectors read at the springs' a and b ends (x, v, and dx for addDForce); inside a task,
-/// `make(ctx, as, bs, a0, b0)` returns the force of a spring from their spans (`as[j]` starting
-/// at point a0), made once per task.
-template <std::size_t N, class Make>
+/// the vectors read at the springs' a and b ends (x and v for addForce, dx for addDForce);
+/// `linear`: the SpringLinear buffer, written by addForce (WriteLinear), read by addDForce.
+/// Inside a task, `make(ctx, as, bs, a0, b0, lin)` returns the force of spring (e, s) from
+/// their spans (`as[j]` starting at point a0, lin[e] the spring's SpringLinear), made once per
+/// task.
+template <std::size_t N, bool WriteLinear, class Make>
 void emit_blocks(StepBuilder& sb, const std::string& name, const std::shared_ptr<const SpringTasks::Plan>& plan,
                  const std::vector<Spring>* sp, const std::array<runtime::DataHandle, N>& ra,
                  const std::array<runtime::DataHandle, N>& rb, const runtime::DataHandle& fa,
-                 const runtime::DataHandle& fb, const runtime::DataHandle& cross, const Make& make) {
+                 const runtime::DataHandle& fb, const runtime::DataHandle& cross, const runtime::DataHandle& linear,
+                 const Make& make) {
+    using Linear = std::conditional_t<WriteLinear, SpringLinear, const SpringLinear>;
     const SpringTasks::Plan& p = *plan;
     for (std::uint64_t k = 0; k < p.nba; ++k) {
         if (p.own_start[k] == p.own_start[k + 1]) continue;
@@ -147,19 +152,26 @@ void emit_blocks(StepBuilder& sb, const std::string& name, const std::shared_ptr
             bs[j] = rb[j].sub(b0, p.b_hi[k]);
         }
         const runtime::DataHandle ck = c1 > c0 ? cross.sub(c0, c1) : runtime::DataHandle{};
+        const std::uint32_t e0 = p.own_start[k];
+        const runtime::DataHandle lk = linear.sub(e0, p.own_start[k + 1]);
         runtime::TaskBuilder t = sb.graph().emit(
-            name, [plan, sp, k, fk, as, bs, ck, a0, b0, c0, make](runtime::TaskContext& ctx) {
+            name, [plan, sp, k, fk, as, bs, ck, lk, a0, b0, c0, e0, make](runtime::TaskContext& ctx) {
                 std::array<std::span<const Vec3>, N> av, bv;
                 for (std::size_t j = 0; j < N; ++j) {
                     av[j] = ctx.data<const Vec3>(as[j]);
                     bv[j] = ctx.data<const Vec3>(bs[j]);
                 }
                 const std::span<Vec3> cs = ck.valid() ? ctx.data<Vec3>(ck) : std::span<Vec3>{};
-                const auto force = make(ctx, av, bv, a0, b0);
-                const auto f = [&](std::uint32_t s) { return force((*sp)[s]); };
+                Linear* lin = ctx.data<Linear>(lk).data() - e0;  // indexed by e
+                const auto force = make(ctx, av, bv, a0, b0, lin);
+                const auto f = [&](std::uint32_t e, std::uint32_t s) { return force(e, (*sp)[s]); };
                 plan->own_block(*sp, k, f, ctx.data<Vec3>(fk), static_cast<std::uint32_t>(fk.begin()), cs, c0);
             });
         for (std::size_t j = 0; j < N; ++j) t.read(as[j]).read(bs[j]);
+        if constexpr (WriteLinear)
+            t.write(lk);
+        else
+            t.read(lk);
         t.accumulate(fk).category("force");
         if (ck.valid()) t.write(ck);
     }
@@ -194,30 +206,35 @@ void SpringTasks::emit_add_force(StepBuilder& sb, const std::string& name) {
     const std::vector<Spring>* sp = springs_;
     const bool one = a_ == b_;
     const std::shared_ptr<const Plan> p = plan(sb.block_size());
+    linear_.resize(std::max<std::size_t>(sp->size(), 1));
+    const runtime::DataHandle linear = sb.storage(name + ".linear", linear_);
     if (p->nba == 1 && p->nbb == 1) {  // the serial loop, which is the blocked order here
-        runtime::TaskBuilder t = sb.graph().emit(name, [sp, xa, va, fa, xb, vb, fb, one](runtime::TaskContext& ctx) {
+        runtime::TaskBuilder t = sb.graph().emit(name, [sp, xa, va, fa, xb, vb, fb, one, linear](runtime::TaskContext& ctx) {
             const auto fas = ctx.data<Vec3>(fa);
             const auto fbs = one ? fas : ctx.data<Vec3>(fb);
             const auto xas = ctx.data<const Vec3>(xa), vas = ctx.data<const Vec3>(va);
             const auto xbs = ctx.data<const Vec3>(xb), vbs = ctx.data<const Vec3>(vb);
-            for (const Spring& s : *sp) {
-                const Vec3 f = spring_force(s, xas[s.a], vas[s.a], xbs[s.b], vbs[s.b]);
+            const auto lin = ctx.data<SpringLinear>(linear);  // one block: own order is spring order
+            for (std::size_t e = 0; e < sp->size(); ++e) {
+                const Spring& s = (*sp)[e];
+                const Vec3 f = spring_force(s, xas[s.a], vas[s.a], xbs[s.b], vbs[s.b], lin[e]);
                 fas[s.a] += f;
                 fbs[s.b] -= f;
             }
         });
-        t.read(xa).read(va).accumulate(fa).category("force");
+        t.read(xa).read(va).write(linear).accumulate(fa).category("force");
         if (!one) t.read(xb).read(vb).accumulate(fb);
         return;
     }
     crossing_.resize(std::max<std::size_t>(p->slots, 1));
     const runtime::DataHandle cross = sb.storage(name + ".crossing", crossing_);
-    emit_blocks<2>(sb, name, p, sp, {xa, va}, {xb, vb}, fa, fb, cross,
-                   [](runtime::TaskContext&, const auto& av, const auto& bv, std::uint32_t a0, std::uint32_t b0) {
-                       return [xa = av[0].data(), va = av[1].data(), xb = bv[0].data(), vb = bv[1].data(), a0,
-                               b0](const Spring& s) {
+    emit_blocks<2, true>(sb, name, p, sp, {xa, va}, {xb, vb}, fa, fb, cross, linear,
+                   [](runtime::TaskContext&, const auto& av, const auto& bv, std::uint32_t a0, std::uint32_t b0,
+                      SpringLinear* lin) {
+                       return [xa = av[0].data(), va = av[1].data(), xb = bv[0].data(), vb = bv[1].data(), a0, b0,
+                               lin](std::uint32_t e, const Spring& s) {
                            const std::uint32_t i = s.a - a0, j = s.b - b0;
-                           return spring_force(s, xa[i], va[i], xb[j], vb[j]);
+                           return spring_force(s, xa[i], va[i], xb[j], vb[j], lin[e]);
                        };
                    });
 }
@@ -226,40 +243,42 @@ void SpringTasks::emit_add_dforce(StepBuilder& sb, const std::string& name, int 
     if (springs_->empty()) return;
     MechanicalObject<Vec3Types>& a = *a_;
     MechanicalObject<Vec3Types>& b = *b_;
-    const runtime::DataHandle xa = sb.coord(a, vec::position), da = sb.deriv(a, dx), oa = sb.deriv(a, df);
-    const runtime::DataHandle xb = sb.coord(b, vec::position), db = sb.deriv(b, dx), ob = sb.deriv(b, df);
-    const runtime::DataHandle va = sb.deriv(a, vec::velocity), vb = sb.deriv(b, vec::velocity);
+    const runtime::DataHandle da = sb.deriv(a, dx), oa = sb.deriv(a, df);
+    const runtime::DataHandle db = sb.deriv(b, dx), ob = sb.deriv(b, df);
     const std::vector<Spring>* sp = springs_;
     const bool one = a_ == b_;
     const std::shared_ptr<const Plan> p = plan(sb.block_size());
+    // The linearisation of the last addForce: its name is the addForce's buffer name (the
+    // buffer is declared by whichever call comes first; StepBuilder::storage keys on storage).
+    linear_.resize(std::max<std::size_t>(sp->size(), 1));
+    const runtime::DataHandle linear = sb.storage(name + ".linear", linear_);
     if (p->nba == 1 && p->nbb == 1) {
         runtime::TaskBuilder t =
-            sb.graph().emit(name, [sp, xa, va, da, oa, xb, vb, db, ob, one, k_factor](runtime::TaskContext& ctx) {
+            sb.graph().emit(name, [sp, da, oa, db, ob, one, linear, k_factor](runtime::TaskContext& ctx) {
                 const double k = k_factor.at(ctx.params<const StepParams>().dt);
                 const auto oas = ctx.data<Vec3>(oa);
                 const auto obs = one ? oas : ctx.data<Vec3>(ob);
-                const auto xas = ctx.data<const Vec3>(xa), vas = ctx.data<const Vec3>(va), das = ctx.data<const Vec3>(da);
-                const auto xbs = ctx.data<const Vec3>(xb), vbs = ctx.data<const Vec3>(vb), dbs = ctx.data<const Vec3>(db);
-                for (const Spring& s : *sp) {
-                    const Vec3 f = spring_dforce(s, xas[s.a], vas[s.a], xbs[s.b], vbs[s.b], das[s.a], dbs[s.b], k);
+                const auto das = ctx.data<const Vec3>(da), dbs = ctx.data<const Vec3>(db);
+                const auto lin = ctx.data<const SpringLinear>(linear);
+                for (std::size_t e = 0; e < sp->size(); ++e) {
+                    const Spring& s = (*sp)[e];
+                    const Vec3 f = spring_dforce(lin[e], das[s.a], dbs[s.b], k);
                     oas[s.a] += f;
                     obs[s.b] -= f;
                 }
             });
-        t.read(xa).read(va).read(da).accumulate(oa).category("force");
-        if (!one) t.read(xb).read(vb).read(db).accumulate(ob);
+        t.read(da).read(linear).accumulate(oa).category("force");
+        if (!one) t.read(db).accumulate(ob);
         return;
     }
     dcrossing_.resize(std::max<std::size_t>(p->slots, 1));
     const runtime::DataHandle cross = sb.storage(name + ".crossing", dcrossing_);
-    emit_blocks<3>(sb, name, p, sp, {xa, va, da}, {xb, vb, db}, oa, ob, cross,
+    emit_blocks<1, false>(sb, name, p, sp, {da}, {db}, oa, ob, cross, linear,
                    [k_factor](runtime::TaskContext& ctx, const auto& av, const auto& bv, std::uint32_t a0,
-                              std::uint32_t b0) {
-                       return [k = k_factor.at(ctx.params<const StepParams>().dt), xa = av[0].data(), va = av[1].data(),
-                               da = av[2].data(), xb = bv[0].data(), vb = bv[1].data(), db = bv[2].data(), a0,
-                               b0](const Spring& s) {
-                           const std::uint32_t i = s.a - a0, j = s.b - b0;
-                           return spring_dforce(s, xa[i], va[i], xb[j], vb[j], da[i], db[j], k);
+                              std::uint32_t b0, const SpringLinear* lin) {
+                       return [k = k_factor.at(ctx.params<const StepParams>().dt), da = av[0].data(), db = bv[0].data(),
+                               a0, b0, lin](std::uint32_t e, const Spring& s) {
+                           return spring_dforce(lin[e], da[s.a - a0], db[s.b - b0], k);
                        };
                    });
 }
@@ -270,7 +289,9 @@ void SpringTasks::add_forces_serial(std::size_t block_size, std::span<const Vec3
     const std::shared_ptr<const Plan> p = plan(block_size);
     serial_cross_.resize(std::max<std::size_t>(p->slots, 1));
     const std::vector<Spring>& sp = *springs_;
-    const auto f = [&](std::uint32_t s) { return spring_force(sp[s], xa[sp[s].a], va[sp[s].a], xb[sp[s].b], vb[sp[s].b]); };
+    const auto f = [&](std::uint32_t, std::uint32_t s) {
+        return spring_force(sp[s], xa[sp[s].a], va[sp[s].a], xb[sp[s].b], vb[sp[s].b]);
+    };
     for (std::uint64_t k = 0; k < p->nba; ++k) p->own_block(sp, k, f, fa, 0, serial_cross_, 0);
     p->incoming_block(0, static_cast<std::uint32_t>(p->nb), fb, serial_cross_, 0);
 }
@@ -281,7 +302,7 @@ void SpringTasks::add_dforces_serial(std::size_t block_size, std::span<const Vec
     const std::shared_ptr<const Plan> p = plan(block_size);
     serial_cross_.resize(std::max<std::size_t>(p->slots, 1));
     const std::vector<Spring>& sp = *springs_;
-    const auto f = [&](std::uint32_t s) {
+    const auto f = [&](std::uint32_t, std::uint32_t s) {
         const Spring& q = sp[s];
         return spring_dforce(q, xa[q.a], va[q.a], xb[q.b], vb[q.b], dxa[q.a], dxb[q.b], k);
     };

@@ -32,6 +32,16 @@
 //
 // A set whose states are one block each emits the serial loop as one task (the same bits):
 // many small objects stay one task each.
+//
+// Linearisation: addDForce needs per spring the direction n, the force over length F/d and
+// ks - F/d, which depend on x and v only, and x and v do not change during a solve's CG. So
+// addForce keeps them (SpringLinear, as SOFA's springs keep their dfdx in addForce), in a
+// buffer declared to the step graph, and addDForce reads them instead of x and v: one
+// square root and four divisions fewer per spring and CG iteration (springs' addDForce was
+// about an eighth of Demos/chainAll.scn's step). The values are those spring_dforce computes
+// from x and v, and spring_dforce is linearise-then-apply, so the bits do not change. The
+// contract, the same as the FEM's Frames: addDForce linearises at the positions and velocities
+// of the last addForce emitted before it (every solver computes f before its products).
 #pragma once
 
 #include <cstdint>
@@ -53,27 +63,52 @@ struct Spring {
     double ks, kd, rest;
 };
 
+/// What addDForce needs of a spring at given x and v (see the top of the file).
+struct SpringLinear {
+    Vec3 n = Vec3::Zero();  ///< unit direction a -> b
+    double f_over_d = 0;    ///< the force's magnitude over the length
+    double stiff = 0;       ///< ks - f_over_d
+    bool live = false;      ///< false for a spring shorter than 1e-9 (no force, no derivative)
+};
+
 /// The force the spring adds into its point a (b gets the opposite), SpringForceField's law; 0
-/// for a spring shorter than 1e-9 (which the serial loop skips).
-inline Vec3 spring_force(const Spring& s, const Vec3& xa, const Vec3& va, const Vec3& xb, const Vec3& vb) {
+/// for a spring shorter than 1e-9 (which the serial loop skips). Fills `lin` for addDForce.
+inline Vec3 spring_force(const Spring& s, const Vec3& xa, const Vec3& va, const Vec3& xb, const Vec3& vb,
+                         SpringLinear& lin) {
     const Vec3 u = xb - xa;
     const double d = u.norm();
-    if (d < 1e-9) return Vec3::Zero();
+    if (d < 1e-9) {
+        lin = SpringLinear{};
+        return Vec3::Zero();
+    }
     const Vec3 n = u / d;
-    return (s.ks * (d - s.rest) + s.kd * (vb - va).dot(n)) * n;
+    const double f = s.ks * (d - s.rest) + s.kd * (vb - va).dot(n);
+    lin.n = n;
+    lin.f_over_d = f / d;
+    lin.stiff = s.ks - lin.f_over_d;
+    lin.live = true;
+    return f * n;
 }
 
-/// k K_s (dxb - dxa), the change of spring_force for displacements dxa, dxb (see
-/// spring_force_field.hpp for K_s); 0 for a spring shorter than 1e-9.
+inline Vec3 spring_force(const Spring& s, const Vec3& xa, const Vec3& va, const Vec3& xb, const Vec3& vb) {
+    SpringLinear lin;
+    return spring_force(s, xa, va, xb, vb, lin);
+}
+
+/// k K_s (dxb - dxa), the change of the spring's force for displacements dxa, dxb (see
+/// spring_force_field.hpp for K_s), from its linearisation.
+inline Vec3 spring_dforce(const SpringLinear& lin, const Vec3& dxa, const Vec3& dxb, double k) {
+    if (!lin.live) return Vec3::Zero();
+    const Vec3 ddx = dxb - dxa;
+    return k * (lin.stiff * lin.n.dot(ddx) * lin.n + lin.f_over_d * ddx);
+}
+
+/// The same at x and v: linearise, then apply.
 inline Vec3 spring_dforce(const Spring& s, const Vec3& xa, const Vec3& va, const Vec3& xb, const Vec3& vb,
                           const Vec3& dxa, const Vec3& dxb, double k) {
-    const Vec3 u = xb - xa;
-    const double d = u.norm();
-    if (d < 1e-9) return Vec3::Zero();
-    const Vec3 n = u / d;
-    const double f_over_d = (s.ks * (d - s.rest) + s.kd * (vb - va).dot(n)) / d;
-    const Vec3 ddx = dxb - dxa;
-    return k * ((s.ks - f_over_d) * n.dot(ddx) * n + f_over_d * ddx);
+    SpringLinear lin;
+    spring_force(s, xa, va, xb, vb, lin);
+    return spring_dforce(lin, dxa, dxb, k);
 }
 
 /// The tasks of a set of springs between two Vec3 states (see the top of the file). Build with
@@ -109,6 +144,7 @@ private:
     MechanicalObject<Vec3Types>* b_ = nullptr;
     mutable std::shared_ptr<const Plan> plan_;  // of the last block size asked for
     std::vector<Vec3> crossing_, dcrossing_;    // B for addForce, for addDForce
+    std::vector<SpringLinear> linear_;          // per spring in the plan's own order (addForce -> addDForce)
     mutable std::vector<Vec3> serial_cross_;    // B of the serial loops
 };
 

@@ -363,11 +363,16 @@ void TetrahedronFEMForceField::emit_gather(StepBuilder& sb, const std::string& n
             .emit(name, [start = &start_, entry = &entry_, p0, p1, lo, fh, ob](runtime::TaskContext& ctx) {
                 const auto fs = ctx.data<const std::array<Vec3, 4>>(fh);
                 const auto os = ctx.data<Vec3>(ob);
-                for (std::uint32_t i = p0; i < p1; ++i)
+                // The sum in a local: through os[i] each addition waited for the previous store
+                // (the compiler cannot tell os from fs). The same additions in the same order.
+                for (std::uint32_t i = p0; i < p1; ++i) {
+                    Vec3 o = os[i - p0];
                     for (std::uint32_t k = (*start)[i]; k < (*start)[i + 1]; ++k) {
                         const std::uint32_t code = (*entry)[k];
-                        os[i - p0] += fs[code / 4 - lo][code % 4];
+                        o += fs[code / 4 - lo][code % 4];
                     }
+                    os[i - p0] = o;
+                }
             })
             .read(fh)
             .accumulate(ob)

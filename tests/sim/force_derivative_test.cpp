@@ -93,3 +93,34 @@ TEST_CASE("FEM stiffness is the derivative of the FEM forces", "[sim][forcefield
         CHECK(worst <= tol * scale);
     }
 }
+
+TEST_CASE("spring_dforce has the bits of its formula written with Eigen's vectors", "[sim][forcefield][determinism]") {
+    // spring_dforce spells out k ((ks - F/d) n.(dxb - dxa) n + F/d (dxb - dxa)) in scalars; the
+    // same formula as Eigen expressions (how it was written first, and the bits SOFA scenes'
+    // recorded hashes come from) is the reference, on random springs, states and factors.
+    std::mt19937 rng(17);
+    std::uniform_real_distribution<double> u(-1, 1);
+    int live = 0;
+    for (int t = 0; t < 2000; ++t) {
+        const Spring s{0, 1, 100 * (1 + u(rng)), 5 * (1 + u(rng)), 1 + 0.5 * u(rng)};
+        const Vec3 xa(u(rng), u(rng), u(rng)), xb(u(rng), u(rng), u(rng)), va(u(rng), u(rng), u(rng)),
+            vb(u(rng), u(rng), u(rng)), dxa(u(rng), u(rng), u(rng)), dxb(u(rng), u(rng), u(rng));
+        const double k = 3 * u(rng);
+        const Vec3 got = spring_dforce(s, xa, va, xb, vb, dxa, dxb, k);
+        const Vec3 uu = xb - xa;
+        const double d = uu.norm();
+        Vec3 expected = Vec3::Zero();
+        if (d >= 1e-9) {
+            ++live;
+            const Vec3 n = uu / d;
+            const double f_over_d = (s.ks * (d - s.rest) + s.kd * (vb - va).dot(n)) / d;
+            const Vec3 ddx = dxb - dxa;
+            expected = k * ((s.ks - f_over_d) * n.dot(ddx) * n + f_over_d * ddx);
+        }
+        INFO("spring " << t);
+        CHECK(got.x() == expected.x());
+        CHECK(got.y() == expected.y());
+        CHECK(got.z() == expected.z());
+    }
+    CHECK(live > 1900);
+}

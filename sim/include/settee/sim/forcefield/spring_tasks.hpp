@@ -97,10 +97,15 @@ inline Vec3 spring_force(const Spring& s, const Vec3& xa, const Vec3& va, const 
 
 /// k K_s (dxb - dxa), the change of the spring's force for displacements dxa, dxb (see
 /// spring_force_field.hpp for K_s), from its linearisation.
+/// Spelled out: k * (stiff * n.dot(ddx) * n + f_over_d * ddx) in the order Eigen evaluates it
+/// (its Vec3 dot sums (a0 + a1) + a2), so that this runs once per spring and CG iteration
+/// without the temporaries the compiler kept in memory and without a call.
 inline Vec3 spring_dforce(const SpringLinear& lin, const Vec3& dxa, const Vec3& dxb, double k) {
     if (!lin.live) return Vec3::Zero();
-    const Vec3 ddx = dxb - dxa;
-    return k * (lin.stiff * lin.n.dot(ddx) * lin.n + lin.f_over_d * ddx);
+    const double d0 = dxb.x() - dxa.x(), d1 = dxb.y() - dxa.y(), d2 = dxb.z() - dxa.z();
+    const double c = lin.stiff * ((lin.n.x() * d0 + lin.n.y() * d1) + lin.n.z() * d2);
+    const double fd = lin.f_over_d;
+    return Vec3(k * (c * lin.n.x() + fd * d0), k * (c * lin.n.y() + fd * d1), k * (c * lin.n.z() + fd * d2));
 }
 
 /// The same at x and v: linearise, then apply.

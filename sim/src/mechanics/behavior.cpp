@@ -7,6 +7,10 @@ namespace settee::sim {
 
 void ForceField::emit_add_dforce(StepBuilder&, int, int, StepFactor) {}
 
+bool ForceField::acts_on(const BaseMechanicalState&) const { return true; }
+
+bool ProjectiveConstraint::acts_on(const BaseMechanicalState&) const { return true; }
+
 MechanicalObject<Vec3Types>& vec3_state_of(const Object& o) {
     if (o.node())
         if (auto* s = o.node()->find<MechanicalObject<Vec3Types>>()) return *s;

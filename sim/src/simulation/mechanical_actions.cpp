@@ -1,6 +1,7 @@
 // Mechanical actions (mechanical_actions.hpp).
 #include "settee/sim/simulation/mechanical_actions.hpp"
 
+#include <algorithm>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -99,8 +100,62 @@ void emit_accumulate_up(StepBuilder& sb, const SolveScope& scope, int id) {
     for (auto it = maps.rbegin(); it != maps.rend(); ++it) (*it)->emit_apply_jt(sb, id);
 }
 
-void emit_reset(StepBuilder& sb, const SolveScope& scope, int id) {
-    for (const StateRef& r : states(scope))
+namespace {
+
+void emit_reset_states(StepBuilder& sb, const std::vector<StateRef>& rs, int id);
+
+}  // namespace
+
+ProductScope product_scope(const SolveScope& scope) {
+    const std::vector<Mapping*> maps = collect<Mapping>(scope);
+    const std::vector<ForceField*> ffs = collect<ForceField>(scope);
+    const std::vector<ProjectiveConstraint*> pcs = collect<ProjectiveConstraint>(scope);
+    const auto acted_on = [&](const BaseMechanicalState& s) {
+        for (const ForceField* f : ffs)
+            if (f->acts_on(s)) return true;
+        for (const ProjectiveConstraint* c : pcs)
+            if (c->acts_on(s)) return true;
+        return false;
+    };
+    std::vector<bool> keep(maps.size());
+    for (std::size_t i = 0; i < maps.size(); ++i) keep[i] = acted_on(maps[i]->output());
+    // A kept mapping needs its input's vectors: keep what maps into it (chains), to a fixpoint.
+    for (bool changed = true; changed;) {
+        changed = false;
+        for (std::size_t i = 0; i < maps.size(); ++i)
+            if (keep[i])
+                for (std::size_t j = 0; j < maps.size(); ++j)
+                    if (!keep[j] && &maps[j]->output() == &maps[i]->input()) keep[j] = changed = true;
+    }
+    ProductScope out;
+    std::vector<const BaseMechanicalState*> skipped;
+    for (std::size_t i = 0; i < maps.size(); ++i) {
+        if (keep[i])
+            out.mappings.push_back(maps[i]);
+        else
+            skipped.push_back(&maps[i]->output());
+    }
+    for (BaseMechanicalState* s : collect<BaseMechanicalState>(scope))
+        if (std::find(skipped.begin(), skipped.end(), s) == skipped.end()) out.states.push_back(state_ref(*s));
+    return out;
+}
+
+void emit_reset(StepBuilder& sb, const ProductScope& scope, int id) { emit_reset_states(sb, scope.states, id); }
+
+void emit_propagate_deriv(StepBuilder& sb, const ProductScope& scope, int id) {
+    for (Mapping* m : scope.mappings) m->emit_apply_j(sb, id);
+}
+
+void emit_accumulate_up(StepBuilder& sb, const ProductScope& scope, int id) {
+    for (auto it = scope.mappings.rbegin(); it != scope.mappings.rend(); ++it) (*it)->emit_apply_jt(sb, id);
+}
+
+void emit_reset(StepBuilder& sb, const SolveScope& scope, int id) { emit_reset_states(sb, states(scope), id); }
+
+namespace {
+
+void emit_reset_states(StepBuilder& sb, const std::vector<StateRef>& rs, int id) {
+    for (const StateRef& r : rs)
         std::visit(
             [&](auto* s) {
                 using Deriv = typename std::remove_pointer_t<decltype(s)>::Deriv;
@@ -119,6 +174,8 @@ void emit_reset(StepBuilder& sb, const SolveScope& scope, int id) {
             },
             r);
 }
+
+}  // namespace
 
 void emit_compute_force(StepBuilder& sb, const SolveScope& scope) {
     for (ForceField* f : collect<ForceField>(scope)) f->emit_add_force(sb);

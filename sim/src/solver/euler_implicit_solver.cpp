@@ -15,12 +15,14 @@ namespace {
 using detail::kCgR;
 
 /// q = A p = ((1 + h rM) M - h (h + rK) K) p, projected.
+/// (Mapped states nothing acts on are skipped: ProductScope.)
 void emit_product(StepBuilder& sb, const SolveScope& scope, int p, int q, double rk, double rm) {
-    emit_propagate_deriv(sb, scope, p);
-    emit_reset(sb, scope, q);
+    const ProductScope visited = product_scope(scope);
+    emit_propagate_deriv(sb, visited, p);
+    emit_reset(sb, visited, q);
     for (Mass* m : collect<Mass>(scope)) m->emit_add_mdx(sb, p, q, StepFactor{1, rm, 0});
     for (ForceField* f : collect<ForceField>(scope)) f->emit_add_dforce(sb, p, q, StepFactor{0, -rk, -1});
-    emit_accumulate_up(sb, scope, q);
+    emit_accumulate_up(sb, visited, q);
     emit_project(sb, scope, q);
 }
 

@@ -17,11 +17,13 @@ using detail::kCgR;
 constexpr int kU = detail::kCgFirstFree;  // the step's total correction
 
 /// q = -K p, projected (positive semi-definite where K = df/dx is negative semi-definite).
+/// (Mapped states nothing acts on are skipped: ProductScope.)
 void emit_stiffness_product(StepBuilder& sb, const SolveScope& scope, int p, int q) {
-    emit_propagate_deriv(sb, scope, p);
-    emit_reset(sb, scope, q);
+    const ProductScope visited = product_scope(scope);
+    emit_propagate_deriv(sb, visited, p);
+    emit_reset(sb, visited, q);
     for (ForceField* f : collect<ForceField>(scope)) f->emit_add_dforce(sb, p, q, StepFactor{-1, 0, 0});
-    emit_accumulate_up(sb, scope, q);
+    emit_accumulate_up(sb, visited, q);
     emit_project(sb, scope, q);
 }
 

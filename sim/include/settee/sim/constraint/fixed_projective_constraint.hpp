@@ -18,6 +18,9 @@ public:
 
     void init(Scene& scene) override;
     void emit_project(StepBuilder& sb, int id) override;
+    [[nodiscard]] bool acts_on(const BaseMechanicalState& s) const override {
+        return &s == state_ || &s == rigid_state_;
+    }
 
     /// The fixed indices (every point with fixAll), sorted, without duplicates.
     [[nodiscard]] const std::vector<std::uint32_t>& fixed() const noexcept { return fixed_; }

@@ -35,6 +35,7 @@ public:
     void init(Scene& scene) override;
     void emit_add_force(StepBuilder& sb) override;
     void emit_add_dforce(StepBuilder& sb, int dx, int df, StepFactor k_factor) override;
+    [[nodiscard]] bool acts_on(const BaseMechanicalState& s) const override { return tasks_.acts_on(s); }
 
     [[nodiscard]] const std::vector<SpringForceField::Spring>& springs() const noexcept { return springs_; }
     /// The block-parallel tasks of its springs (and their serial loop).

@@ -42,6 +42,7 @@ public:
     void init(Scene& scene) override;
     void emit_add_force(StepBuilder& sb) override;
     void emit_add_dforce(StepBuilder& sb, int dx, int df, StepFactor k_factor) override;
+    [[nodiscard]] bool acts_on(const BaseMechanicalState& s) const override { return tasks_.acts_on(s); }
 
     /// k K dx of `springs` (the serial loop) at positions xa / xb and velocities va / vb, added into dfa / dfb.
     static void add_dforces(const std::vector<Spring>& springs, std::span<const Vec3> xa, std::span<const Vec3> va,

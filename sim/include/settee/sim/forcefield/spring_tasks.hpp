@@ -139,6 +139,9 @@ public:
                             std::span<const Vec3> xb, std::span<const Vec3> vb, std::span<const Vec3> dxa,
                             std::span<const Vec3> dxb, std::span<Vec3> dfa, std::span<Vec3> dfb, double k) const;
 
+    /// Whether `s` is one of the two states (ForceField::acts_on).
+    [[nodiscard]] bool acts_on(const BaseMechanicalState& s) const { return &s == a_ || &s == b_; }
+
     struct Plan;  ///< the blocks, owned springs and slots for one block size (spring_tasks.cpp)
 
 private:

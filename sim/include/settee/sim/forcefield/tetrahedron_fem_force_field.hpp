@@ -86,6 +86,7 @@ public:
     void init(Scene& scene) override;
     void emit_add_force(StepBuilder& sb) override;
     void emit_add_dforce(StepBuilder& sb, int dx, int df, StepFactor k_factor) override;
+    [[nodiscard]] bool acts_on(const BaseMechanicalState& s) const override { return &s == state_; }
 
     [[nodiscard]] Method resolved_method() const noexcept { return method_; }
     [[nodiscard]] std::span<const Element> elements() const noexcept { return elements_; }

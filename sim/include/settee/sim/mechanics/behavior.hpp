@@ -30,6 +30,10 @@ public:
     /// `k_factor` at the run's dt (derivative vectors `dx`, `df`). The default adds nothing
     /// (a force that does not depend on positions).
     virtual void emit_add_dforce(StepBuilder& sb, int dx, int df, StepFactor k_factor);
+    /// Whether this force field may add into a vector of `s` (a CG product skips the mapped
+    /// states nothing acts on: mechanical_actions.hpp, ProductScope). The default, true for
+    /// every state, is always correct; a force field that knows its states says so.
+    [[nodiscard]] virtual bool acts_on(const BaseMechanicalState& s) const;
 };
 
 /// A mass: its addForce adds gravity (f += m g, as SOFA's masses do); acc_from_f computes
@@ -42,6 +46,7 @@ public:
     virtual void emit_add_mdx(StepBuilder& sb, int dx, int df, StepFactor m_factor) = 0;
     /// The state this mass weighs.
     [[nodiscard]] virtual const BaseMechanicalState& mass_state() const = 0;
+    [[nodiscard]] bool acts_on(const BaseMechanicalState& s) const override { return &s == &mass_state(); }
 };
 
 /// Filters a derivative vector of its state (a fixed point's acceleration, velocity and dx are
@@ -50,6 +55,8 @@ class ProjectiveConstraint : public Object {
 public:
     /// Emits the projection of derivative vector `id`.
     virtual void emit_project(StepBuilder& sb, int id) = 0;
+    /// Whether this constraint may write a vector of `s` (as ForceField::acts_on; true by default).
+    [[nodiscard]] virtual bool acts_on(const BaseMechanicalState& s) const;
 };
 
 /// Integrates the states of its node's subtree (or of an integration group) over one step.

@@ -81,4 +81,25 @@ struct StateBlock {
 };
 std::vector<StateBlock> state_blocks(StepBuilder& sb, const SolveScope& scope);
 
+/// What a CG product q = A p visits (the mappings and states of emit_reset, emit_propagate_deriv
+/// and emit_accumulate_up below): every state and mapping of the scope except the mapped states
+/// nothing of the scope acts on (no force field, mass or projective constraint, per acts_on) and
+/// the mappings into them, unless such a state feeds a mapping that is kept. In chainAll most
+/// collision surfaces have no contact in a given step, and their mapping's J p and J^T q were
+/// about 5% of the step (100 CG iterations per step).
+///
+/// Skipping them keeps the bits. A skipped mapping would add J^T q_out with q_out reset to +0
+/// and nothing added: each parent component gets a sum of products with +0, a signed zero, and
+/// x + (+-0) is x for every x but -0. A product's q never holds -0: it starts at +0 (the reset)
+/// and only receives additions, and a sum starting at +0 is -0 only if every addend is -0.
+struct ProductScope {
+    std::vector<Mapping*> mappings;  ///< in visiting order
+    std::vector<StateRef> states;    ///< in visiting order
+};
+ProductScope product_scope(const SolveScope& scope);
+/// emit_reset, emit_propagate_deriv and emit_accumulate_up on a ProductScope.
+void emit_reset(StepBuilder& sb, const ProductScope& scope, int id);
+void emit_propagate_deriv(StepBuilder& sb, const ProductScope& scope, int id);
+void emit_accumulate_up(StepBuilder& sb, const ProductScope& scope, int id);
+
 }  // namespace settee::sim

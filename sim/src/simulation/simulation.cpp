@@ -242,7 +242,7 @@ void Simulation::step(scheduler::Executor& exec, runtime::Strategy strategy) {
 void Simulation::step(scheduler::Executor& exec, const runtime::RunOptions& options) {
     runtime::RunOptions o = options;
     o.params = params_;
-    if (pipeline_ && (!detected_ || state_hash() != detected_hash_)) detect(exec, o);
+    if (pipeline_ && (!detected_ || !unchanged_since_detection())) detect(exec, o);
     graph_.run(exec, o);
     time_ += params_.dt;
     ++steps_;
@@ -250,9 +250,54 @@ void Simulation::step(scheduler::Executor& exec, const runtime::RunOptions& opti
     if (pipeline_) {
         // The run ended with detection on its final state: the contacts of the next step.
         if (pipeline_->update_response(scene_)) rebuild();
-        detected_hash_ = state_hash();
+        save_detected_state();
         detected_ = true;
     }
+}
+
+namespace {
+
+/// Calls `use(bytes, size)` for the positions, then the velocities, of each state in order. A
+/// Vec3 is three doubles without padding, so its vectors go as they are; rigid states (a frame
+/// or a few, whose Coord may hold alignment padding) go as their flattened components.
+template <class Use>
+void for_state_bytes(const std::vector<BaseMechanicalState*>& states, const Use& use) {
+    static_assert(sizeof(Vec3) == 3 * sizeof(double));
+    std::vector<double> flat;
+    const auto use_flat = [&] {
+        use(reinterpret_cast<const unsigned char*>(flat.data()), flat.size() * sizeof(double));
+    };
+    for (BaseMechanicalState* s : states) {
+        if (auto* m = dynamic_cast<MechanicalObject<Vec3Types>*>(s)) {
+            const std::vector<Vec3>& x = m->coord(vec::position);
+            const std::vector<Vec3>& v = m->deriv(vec::velocity);
+            use(reinterpret_cast<const unsigned char*>(x.data()), x.size() * sizeof(Vec3));
+            use(reinterpret_cast<const unsigned char*>(v.data()), v.size() * sizeof(Vec3));
+            continue;
+        }
+        s->flatten_position(flat);
+        use_flat();
+        s->flatten_velocity(flat);
+        use_flat();
+    }
+}
+
+}  // namespace
+
+void Simulation::save_detected_state() {
+    detected_state_.clear();
+    for_state_bytes(states_, [&](const unsigned char* p, std::size_t n) { detected_state_.insert(detected_state_.end(), p, p + n); });
+}
+
+bool Simulation::unchanged_since_detection() const {
+    std::size_t at = 0;
+    bool same = true;
+    for_state_bytes(states_, [&](const unsigned char* p, std::size_t n) {
+        if (!same) return;
+        same = at + n <= detected_state_.size() && (n == 0 || std::memcmp(detected_state_.data() + at, p, n) == 0);
+        at += n;
+    });
+    return same && at == detected_state_.size();
 }
 
 void Simulation::check_finite() const {

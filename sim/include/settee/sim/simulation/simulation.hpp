@@ -16,7 +16,10 @@
 // contact force field per pair of models that touch); when that changed the structure, the step
 // graph is rebuilt before the next step (recompiles() counts it). Contacts are detected on the
 // state a step starts from: the end of the previous step, or, for the first step or a state set
-// from outside (its hash differs from the one detection saw), a detection-only graph run first.
+// from outside (its bytes differ from those detection saw), a detection-only graph run first.
+// That test keeps a copy of every state's positions and velocities at the end of a step and
+// compares it with the states at the next one (a copy and a memcmp of some 400 kB in chainAll,
+// where hashing them twice per step, serially, took about 0.5 ms of a 28 ms step).
 //
 // Contacts between objects that different solvers integrate (ContactSolve): SOFA's way is
 // explicit forces (the contact force field sits at a node without a solver and adds its forces
@@ -112,8 +115,12 @@ private:
     std::vector<std::uint8_t> finite_;          // per state of states_: 1 when all finite (step graph)
     runtime::CompiledGraph detection_;   // compiled on first use after each rebuild
     bool detection_compiled_ = false;
-    bool detected_ = false;              // contacts are those of the state with detected_hash_
-    std::uint64_t detected_hash_ = 0;
+    bool detected_ = false;              // contacts are those of the states in detected_state_
+    std::vector<unsigned char> detected_state_;  // states_' positions and velocities, byte for byte
+    /// Copies states_' positions and velocities into detected_state_.
+    void save_detected_state();
+    /// Whether states_' positions and velocities are still those of detected_state_.
+    [[nodiscard]] bool unchanged_since_detection() const;
     double time_ = 0;
     std::uint64_t steps_ = 0;
     std::uint64_t compiles_ = 0;

@@ -317,20 +317,23 @@ void TetrahedronFEMForceField::init(Scene& scene) {
         for (std::uint32_t c = 0; c < 4; ++c) entry_[fill[elements_[i].nodes[c]]++] = 4 * i + c;
     force_.assign(elements_.size(), {});
     dforce_.assign(elements_.size(), {});
+    blocks_for_ = 0;
 }
 
 bool TetrahedronFEMForceField::one_task(const StepBuilder& sb) const {
     return sb.blocks(elements_.size()) == 1 && sb.blocks(state_->size()) == 1;
 }
 
-std::vector<TetrahedronFEMForceField::ElementBlock> TetrahedronFEMForceField::element_blocks(
+const std::vector<TetrahedronFEMForceField::ElementBlock>& TetrahedronFEMForceField::element_blocks(
     const StepBuilder& sb) const {
+    if (blocks_for_ == sb.block_size()) return element_blocks_;
     // sb.blocks(n) nearly equal blocks of whole pairs (the bits do not depend on the split).
     const auto n = static_cast<std::uint32_t>(elements_.size());
     const std::uint64_t pairs = lanes_.size();
     const std::uint64_t nb = std::min<std::uint64_t>(sb.blocks(n), pairs);
     const std::uint64_t q = pairs / nb, r = pairs % nb;
-    std::vector<ElementBlock> out;
+    std::vector<ElementBlock>& out = element_blocks_;
+    out.clear();
     out.reserve(nb);
     for (std::uint64_t k = 0; k < nb; ++k) {
         const std::uint64_t p0 = k * q + std::min(k, r), p1 = p0 + q + (k < r ? 1 : 0);
@@ -343,22 +346,33 @@ std::vector<TetrahedronFEMForceField::ElementBlock> TetrahedronFEMForceField::el
             }
         out.push_back(blk);
     }
-    return out;
+    // The gather blocks: the state's point blocks (split as DataHandle::block splits) that some
+    // element touches, and the elements whose scratch each reads.
+    gather_blocks_.clear();
+    const std::uint64_t pb = sb.blocks(state_->size());
+    for (std::uint64_t b = 0; b < pb; ++b) {
+        const std::uint64_t size = state_->size(), qq = size / pb, rr = size % pb;
+        const auto p0 = static_cast<std::uint32_t>(b * qq + std::min(b, rr));
+        const auto p1 = static_cast<std::uint32_t>(p0 + qq + (b < rr ? 1 : 0));
+        if (start_[p0] == start_[p1]) continue;  // no element touches this block
+        GatherBlock g{p0, p1, std::numeric_limits<std::uint32_t>::max(), 0};
+        for (std::uint32_t k = start_[p0]; k < start_[p1]; ++k) {
+            g.lo = std::min(g.lo, entry_[k] / 4);
+            g.hi = std::max(g.hi, entry_[k] / 4 + 1);
+        }
+        gather_blocks_.push_back(g);
+    }
+    blocks_for_ = sb.block_size();
+    return element_blocks_;
 }
 
 void TetrahedronFEMForceField::emit_gather(StepBuilder& sb, const std::string& name, const runtime::DataHandle& scratch,
                                            const runtime::DataHandle& out) const {
-    const std::uint64_t nb = sb.blocks(state_->size());
-    for (std::uint64_t b = 0; b < nb; ++b) {
-        const runtime::DataHandle ob = out.block(b, nb);
-        const auto p0 = static_cast<std::uint32_t>(ob.begin()), p1 = static_cast<std::uint32_t>(ob.end());
-        if (start_[p0] == start_[p1]) continue;  // no element touches this block
-        std::uint32_t lo = std::numeric_limits<std::uint32_t>::max(), hi = 0;
-        for (std::uint32_t k = start_[p0]; k < start_[p1]; ++k) {
-            lo = std::min(lo, entry_[k] / 4);
-            hi = std::max(hi, entry_[k] / 4 + 1);
-        }
-        const runtime::DataHandle fh = scratch.sub(lo, hi);
+    static_cast<void>(element_blocks(sb));  // computes the gather blocks too
+    for (const GatherBlock& g : gather_blocks_) {
+        const std::uint32_t p0 = g.p0, p1 = g.p1, lo = g.lo;
+        const runtime::DataHandle ob = out.sub(p0, p1);
+        const runtime::DataHandle fh = scratch.sub(lo, g.hi);
         sb.graph()
             .emit(name, [start = &start_, entry = &entry_, p0, p1, lo, fh, ob](runtime::TaskContext& ctx) {
                 const auto fs = ctx.data<const std::array<Vec3, 4>>(fh);

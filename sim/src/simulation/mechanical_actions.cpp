@@ -26,8 +26,10 @@ std::vector<T*> collect(Node& node) {
     return out;
 }
 
+namespace {
+
 template <class T>
-std::vector<T*> collect(const SolveScope& scope) {
+std::vector<T*> collect_uncached(const SolveScope& scope) {
     std::vector<T*> out;
     for (Node* root : scope.roots) {
         std::vector<T*> part = collect<T>(*root);
@@ -36,6 +38,46 @@ std::vector<T*> collect(const SolveScope& scope) {
     for (ForceField* f : scope.interactions)
         if (auto* t = dynamic_cast<T*>(f)) out.push_back(t);
     return out;
+}
+
+template <class T>
+std::optional<std::vector<T*>>& slot(SolveScope::Collected& c);
+
+}  // namespace
+
+struct SolveScope::Collected {
+    std::optional<std::vector<ForceField*>> force_fields;
+    std::optional<std::vector<Mass*>> masses;
+    std::optional<std::vector<ProjectiveConstraint*>> constraints;
+    std::optional<std::vector<BaseMechanicalState*>> states;
+    std::optional<std::vector<Mapping*>> mappings;
+};
+
+namespace {
+
+template <>
+std::optional<std::vector<ForceField*>>& slot<ForceField>(SolveScope::Collected& c) { return c.force_fields; }
+template <>
+std::optional<std::vector<Mass*>>& slot<Mass>(SolveScope::Collected& c) { return c.masses; }
+template <>
+std::optional<std::vector<ProjectiveConstraint*>>& slot<ProjectiveConstraint>(SolveScope::Collected& c) {
+    return c.constraints;
+}
+template <>
+std::optional<std::vector<BaseMechanicalState*>>& slot<BaseMechanicalState>(SolveScope::Collected& c) {
+    return c.states;
+}
+template <>
+std::optional<std::vector<Mapping*>>& slot<Mapping>(SolveScope::Collected& c) { return c.mappings; }
+
+}  // namespace
+
+template <class T>
+std::vector<T*> collect(const SolveScope& scope) {
+    if (!scope.collected) scope.collected = std::make_shared<SolveScope::Collected>();
+    std::optional<std::vector<T*>>& cached = slot<T>(*scope.collected);
+    if (!cached) cached = collect_uncached<T>(scope);
+    return *cached;
 }
 
 template std::vector<ForceField*> collect<ForceField>(Node&);

@@ -124,7 +124,14 @@ private:
     struct ElementBlock {
         std::uint32_t begin, end, lo, hi;  ///< begin even: the block's pairs are begin / 2 ..
     };
-    [[nodiscard]] std::vector<ElementBlock> element_blocks(const StepBuilder& sb) const;
+    /// A gather block: points [p0, p1), reading the scratch of elements [lo, hi).
+    struct GatherBlock {
+        std::uint32_t p0, p1, lo, hi;
+    };
+    /// The element blocks for sb's block size, and the gather blocks beside them
+    /// (gather_blocks_), computed once per block size (each emission of addForce and addDForce
+    /// asks, and chainAll's step graph is emitted again on every contact change).
+    [[nodiscard]] const std::vector<ElementBlock>& element_blocks(const StepBuilder& sb) const;
     [[nodiscard]] bool one_task(const StepBuilder& sb) const;
     void emit_gather(StepBuilder& sb, const std::string& name, const runtime::DataHandle& scratch,
                      const runtime::DataHandle& out) const;
@@ -136,6 +143,9 @@ private:
     std::vector<Lanes> lanes_;  ///< the Frames and what else addDForce reads, by pairs
     std::vector<std::uint32_t> start_, entry_;  ///< per point: the corners 4 e + c touching it
     std::vector<std::array<Vec3, 4>> force_, dforce_;  ///< per element scratch (phase 1 -> 2)
+    mutable std::vector<ElementBlock> element_blocks_;  ///< for block size blocks_for_
+    mutable std::vector<GatherBlock> gather_blocks_;
+    mutable std::size_t blocks_for_ = 0;  ///< 0: none computed (since init)
 };
 
 }  // namespace settee::sim

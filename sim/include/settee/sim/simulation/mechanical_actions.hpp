@@ -14,6 +14,7 @@
 // rigid rule of types.hpp (x += h v).
 #pragma once
 
+#include <memory>
 #include <utility>
 #include <variant>
 #include <vector>
@@ -34,6 +35,13 @@ struct SolveScope {
 
     std::vector<Node*> roots;
     std::vector<ForceField*> interactions;
+
+    /// collect<T>(scope)'s results, filled on first use and shared by copies: one solve's
+    /// emission visits its scope dozens of times (every action, every CG product), and each
+    /// visit walked the subtrees with a dynamic_cast per object (a fifth of emitting chainAll's
+    /// solves). The scene does not change while a solve is emitted; a scope is made for that.
+    struct Collected;
+    mutable std::shared_ptr<Collected> collected;
 };
 
 /// Every object of type T in `node`'s subtree, in visiting order.

@@ -7,7 +7,13 @@
 //
 // Exit status 0 on success; 1 with a message naming file, line and element on a scene error,
 // a divergence or an I/O error (everything already written stays written).
+//
+// The process keeps the memory it frees (keep_freed_memory): see there for why.
 #include <unistd.h>
+
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
 
 #include <chrono>
 #include <cstdio>
@@ -36,6 +42,20 @@ struct Common {
     std::string scene;
     std::vector<std::string> data_path;
 };
+
+/// glibc gives freed memory back to the system eagerly: blocks from 128 kB up (a threshold that
+/// grows only to the largest block freed so far) are mapped and unmapped per allocation, and
+/// the heap is trimmed once 128 kB are free at its top. A scene with contacts rebuilds its step
+/// graph (megabytes of task and plan tables) every few steps, and each rebuild then faulted all
+/// of it in again: Demos/chainAll.scn took about 30000 page faults in 100 steps (1 thread), and
+/// its 47 recompiles about 0.5 s; with these two settings, about 14000 and 0.27 s. The command
+/// line sets them for its own process (an embedder of the library chooses its allocator's).
+void keep_freed_memory() {
+#if defined(__GLIBC__)
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 128 << 20);
+#endif
+}
 
 sim::Scene load(const Common& c, const sim::io::DataPath& roots) {
     const sim::io::SceneDocument doc = sim::io::read_scene_file(c.scene, roots);
@@ -164,6 +184,7 @@ int graph(const Common& c, const std::string& dot) {
 }  // namespace
 
 int main(int argc, char** argv) {
+    keep_freed_memory();
     CLI::App app{"settee: SOFA-style simulation of deformable objects on a task-graph runtime"};
     app.require_subcommand(1);
     Common common;

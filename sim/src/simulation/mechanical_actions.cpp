@@ -1,6 +1,7 @@
 // Mechanical actions (mechanical_actions.hpp).
 #include "settee/sim/simulation/mechanical_actions.hpp"
 
+#include <algorithm>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -25,8 +26,10 @@ std::vector<T*> collect(Node& node) {
     return out;
 }
 
+namespace {
+
 template <class T>
-std::vector<T*> collect(const SolveScope& scope) {
+std::vector<T*> collect_uncached(const SolveScope& scope) {
     std::vector<T*> out;
     for (Node* root : scope.roots) {
         std::vector<T*> part = collect<T>(*root);
@@ -35,6 +38,46 @@ std::vector<T*> collect(const SolveScope& scope) {
     for (ForceField* f : scope.interactions)
         if (auto* t = dynamic_cast<T*>(f)) out.push_back(t);
     return out;
+}
+
+template <class T>
+std::optional<std::vector<T*>>& slot(SolveScope::Collected& c);
+
+}  // namespace
+
+struct SolveScope::Collected {
+    std::optional<std::vector<ForceField*>> force_fields;
+    std::optional<std::vector<Mass*>> masses;
+    std::optional<std::vector<ProjectiveConstraint*>> constraints;
+    std::optional<std::vector<BaseMechanicalState*>> states;
+    std::optional<std::vector<Mapping*>> mappings;
+};
+
+namespace {
+
+template <>
+std::optional<std::vector<ForceField*>>& slot<ForceField>(SolveScope::Collected& c) { return c.force_fields; }
+template <>
+std::optional<std::vector<Mass*>>& slot<Mass>(SolveScope::Collected& c) { return c.masses; }
+template <>
+std::optional<std::vector<ProjectiveConstraint*>>& slot<ProjectiveConstraint>(SolveScope::Collected& c) {
+    return c.constraints;
+}
+template <>
+std::optional<std::vector<BaseMechanicalState*>>& slot<BaseMechanicalState>(SolveScope::Collected& c) {
+    return c.states;
+}
+template <>
+std::optional<std::vector<Mapping*>>& slot<Mapping>(SolveScope::Collected& c) { return c.mappings; }
+
+}  // namespace
+
+template <class T>
+std::vector<T*> collect(const SolveScope& scope) {
+    if (!scope.collected) scope.collected = std::make_shared<SolveScope::Collected>();
+    std::optional<std::vector<T*>>& cached = slot<T>(*scope.collected);
+    if (!cached) cached = collect_uncached<T>(scope);
+    return *cached;
 }
 
 template std::vector<ForceField*> collect<ForceField>(Node&);
@@ -99,8 +142,62 @@ void emit_accumulate_up(StepBuilder& sb, const SolveScope& scope, int id) {
     for (auto it = maps.rbegin(); it != maps.rend(); ++it) (*it)->emit_apply_jt(sb, id);
 }
 
-void emit_reset(StepBuilder& sb, const SolveScope& scope, int id) {
-    for (const StateRef& r : states(scope))
+namespace {
+
+void emit_reset_states(StepBuilder& sb, const std::vector<StateRef>& rs, int id);
+
+}  // namespace
+
+ProductScope product_scope(const SolveScope& scope) {
+    const std::vector<Mapping*> maps = collect<Mapping>(scope);
+    const std::vector<ForceField*> ffs = collect<ForceField>(scope);
+    const std::vector<ProjectiveConstraint*> pcs = collect<ProjectiveConstraint>(scope);
+    const auto acted_on = [&](const BaseMechanicalState& s) {
+        for (const ForceField* f : ffs)
+            if (f->acts_on(s)) return true;
+        for (const ProjectiveConstraint* c : pcs)
+            if (c->acts_on(s)) return true;
+        return false;
+    };
+    std::vector<bool> keep(maps.size());
+    for (std::size_t i = 0; i < maps.size(); ++i) keep[i] = acted_on(maps[i]->output());
+    // A kept mapping needs its input's vectors: keep what maps into it (chains), to a fixpoint.
+    for (bool changed = true; changed;) {
+        changed = false;
+        for (std::size_t i = 0; i < maps.size(); ++i)
+            if (keep[i])
+                for (std::size_t j = 0; j < maps.size(); ++j)
+                    if (!keep[j] && &maps[j]->output() == &maps[i]->input()) keep[j] = changed = true;
+    }
+    ProductScope out;
+    std::vector<const BaseMechanicalState*> skipped;
+    for (std::size_t i = 0; i < maps.size(); ++i) {
+        if (keep[i])
+            out.mappings.push_back(maps[i]);
+        else
+            skipped.push_back(&maps[i]->output());
+    }
+    for (BaseMechanicalState* s : collect<BaseMechanicalState>(scope))
+        if (std::find(skipped.begin(), skipped.end(), s) == skipped.end()) out.states.push_back(state_ref(*s));
+    return out;
+}
+
+void emit_reset(StepBuilder& sb, const ProductScope& scope, int id) { emit_reset_states(sb, scope.states, id); }
+
+void emit_propagate_deriv(StepBuilder& sb, const ProductScope& scope, int id) {
+    for (Mapping* m : scope.mappings) m->emit_apply_j(sb, id);
+}
+
+void emit_accumulate_up(StepBuilder& sb, const ProductScope& scope, int id) {
+    for (auto it = scope.mappings.rbegin(); it != scope.mappings.rend(); ++it) (*it)->emit_apply_jt(sb, id);
+}
+
+void emit_reset(StepBuilder& sb, const SolveScope& scope, int id) { emit_reset_states(sb, states(scope), id); }
+
+namespace {
+
+void emit_reset_states(StepBuilder& sb, const std::vector<StateRef>& rs, int id) {
+    for (const StateRef& r : rs)
         std::visit(
             [&](auto* s) {
                 using Deriv = typename std::remove_pointer_t<decltype(s)>::Deriv;
@@ -119,6 +216,8 @@ void emit_reset(StepBuilder& sb, const SolveScope& scope, int id) {
             },
             r);
 }
+
+}  // namespace
 
 void emit_compute_force(StepBuilder& sb, const SolveScope& scope) {
     for (ForceField* f : collect<ForceField>(scope)) f->emit_add_force(sb);

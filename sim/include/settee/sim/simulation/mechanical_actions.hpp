@@ -14,6 +14,7 @@
 // rigid rule of types.hpp (x += h v).
 #pragma once
 
+#include <memory>
 #include <utility>
 #include <variant>
 #include <vector>
@@ -34,6 +35,13 @@ struct SolveScope {
 
     std::vector<Node*> roots;
     std::vector<ForceField*> interactions;
+
+    /// collect<T>(scope)'s results, filled on first use and shared by copies: one solve's
+    /// emission visits its scope dozens of times (every action, every CG product), and each
+    /// visit walked the subtrees with a dynamic_cast per object (a fifth of emitting chainAll's
+    /// solves). The scene does not change while a solve is emitted; a scope is made for that.
+    struct Collected;
+    mutable std::shared_ptr<Collected> collected;
 };
 
 /// Every object of type T in `node`'s subtree, in visiting order.
@@ -80,5 +88,26 @@ struct StateBlock {
     std::uint64_t block, blocks;
 };
 std::vector<StateBlock> state_blocks(StepBuilder& sb, const SolveScope& scope);
+
+/// What a CG product q = A p visits (the mappings and states of emit_reset, emit_propagate_deriv
+/// and emit_accumulate_up below): every state and mapping of the scope except the mapped states
+/// nothing of the scope acts on (no force field, mass or projective constraint, per acts_on) and
+/// the mappings into them, unless such a state feeds a mapping that is kept. In chainAll most
+/// collision surfaces have no contact in a given step, and their mapping's J p and J^T q were
+/// about 5% of the step (100 CG iterations per step).
+///
+/// Skipping them keeps the bits. A skipped mapping would add J^T q_out with q_out reset to +0
+/// and nothing added: each parent component gets a sum of products with +0, a signed zero, and
+/// x + (+-0) is x for every x but -0. A product's q never holds -0: it starts at +0 (the reset)
+/// and only receives additions, and a sum starting at +0 is -0 only if every addend is -0.
+struct ProductScope {
+    std::vector<Mapping*> mappings;  ///< in visiting order
+    std::vector<StateRef> states;    ///< in visiting order
+};
+ProductScope product_scope(const SolveScope& scope);
+/// emit_reset, emit_propagate_deriv and emit_accumulate_up on a ProductScope.
+void emit_reset(StepBuilder& sb, const ProductScope& scope, int id);
+void emit_propagate_deriv(StepBuilder& sb, const ProductScope& scope, int id);
+void emit_accumulate_up(StepBuilder& sb, const ProductScope& scope, int id);
 
 }  // namespace settee::sim

@@ -68,6 +68,8 @@ struct RunState {
     CompiledData* bindings = nullptr;
     /// bindings' table as TaskContext::data reads it inline (set with `bindings`).
     BindingView view;
+    /// A static run: ListPlan::nested_static of its plan (else null).
+    const std::uint8_t* nested_static = nullptr;
 
     /// Completion units outstanding (sink nodes or task lists). Written by every finishing
     /// unit: on its own cache line.
@@ -176,6 +178,12 @@ struct ListPlan {
     std::size_t raw_cross_edges = 0;  ///< cross-list edges before leaving the implied ones out
     std::vector<ListRunner> runners;
     std::uint32_t nonempty = 0;
+    /// By task: 1 when the sub-graphs the task runs (a loop body, a composite part) run with
+    /// their own static plans, over every worker; 0 when they run as under fine (on the task's
+    /// worker, its tasks kept where they last ran), because another loop or composite of this
+    /// graph, on another list, can run beside it (plans.cpp, "Nested runs").
+    std::vector<std::uint8_t> nested_static;
+    std::size_t containers = 0, split_containers = 0;  ///< for StaticPartitionStats
 };
 
 /// The worker list of each task in a static partition for `workers` workers of the graph a

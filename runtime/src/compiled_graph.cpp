@@ -142,6 +142,7 @@ void CompiledGraph::run_impl(scheduler::Executor& exec, const RunOptions& option
     run.trace = options.trace;
     run.affinity = sticky;
     run.record_worker = record_worker;
+    run.nested_static = list != nullptr ? list->nested_static.data() : nullptr;
     run.params = options.params;
     run.bindings = bindings;
     // The inline lookup's table: empty when the buffer table is gone, so every lookup takes the
@@ -356,7 +357,10 @@ std::span<const std::uint32_t> CompiledGraph::static_mapping(unsigned workers) {
 
 StaticPartitionStats CompiledGraph::static_partition_stats(unsigned workers) {
     const detail::ListPlan& p = d_->static_plan(workers);
-    return {p.nonempty, p.raw_cross_edges, p.cross.size()};
+    StaticPartitionStats s{p.nonempty, p.raw_cross_edges, p.cross.size()};
+    s.split_containers = p.split_containers;
+    s.containers = p.containers;
+    return s;
 }
 
 int CompiledGraph::last_worker(TaskId t) const {
@@ -399,6 +403,9 @@ void TaskContext::run(CompiledGraph& graph, RunParams params) const {
     if (moved_ != nullptr) *moved_ = true;
     RunOptions options;
     options.strategy = run_->strategy;
+    // Under static, a body beside other loops of its graph runs as under fine (plans.cpp,
+    // "Nested runs"): split over both workers it would take the other loops' worker too.
+    if (run_->nested_static != nullptr && run_->nested_static[task_.value] == 0) options.strategy = Strategy::fine;
     // A traced run traces its sub-graphs too: without that a loop shows in the trace as one
     // long task, whatever its body did on the workers. The body's events are copied into this
     // run's graph after each of its runs (allocation: traced runs with sub-graphs only).

@@ -679,6 +679,58 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         if (p.init[k] != 0) ++p.init[k];  // + the runner's arrival
         p.pending[k] = p.init[k];
     }
+    // Nested runs: a loop or composite task (category loop or graph, as emit_loop and emit
+    // give them) runs its sub-graph with that sub-graph's own static plan, over every worker,
+    // only when every other such task on another list is its ancestor or descendant (so none
+    // can run beside it). Where loops of several objects can run side by side (22 CG loops on
+    // 2 workers in SOFA's torus chain), each body split over both workers made every body wait
+    // on the other list and moved its blocks between workers: a traced step had 509 of 544
+    // body runs on both workers, the bodies' tasks 1.6-3x slower than under fine, and steps
+    // 2.6x longer. Those bodies now run as under fine (on the loop's worker, their tasks kept
+    // where they last ran); a lone loop (a large FEM object, the CG benchmark) keeps its split.
+    // Ancestry by bitsets of containers propagated in topological order; past 512 containers
+    // (or 4M words of bits) every container counts as running beside another.
+    p.nested_static.assign(n, 1);
+    {
+        std::uint32_t loop_cat = kNone, graph_cat = kNone;
+        for (std::uint32_t c = 0; c < tasks.categories.size(); ++c) {
+            if (tasks.categories[c] == "loop") loop_cat = c;
+            if (tasks.categories[c] == "graph") graph_cat = c;
+        }
+        std::vector<std::uint32_t> containers, index(tasks.category.empty() ? 0 : n, kNone);
+        if (!tasks.category.empty() && (loop_cat != kNone || graph_cat != kNone))
+            for (std::uint32_t t = 0; t < n; ++t)
+                if (tasks.category[t] == loop_cat || tasks.category[t] == graph_cat) {
+                    index[t] = static_cast<std::uint32_t>(containers.size());
+                    containers.push_back(t);
+                }
+        const std::size_t c = containers.size(), words = (c + 63) / 64;
+        p.containers = c;
+        if (c > 512 || static_cast<std::size_t>(n) * words > (std::size_t{1} << 22)) {
+            for (const std::uint32_t t : containers) p.nested_static[t] = 0;
+        } else if (c > 1) {
+            std::vector<std::uint64_t> anc(static_cast<std::size_t>(n) * words, 0);  // containers above each task
+            for (const std::uint32_t t : topo) {
+                const std::uint64_t* from = anc.data() + static_cast<std::size_t>(t) * words;
+                for (std::uint32_t k = off[t]; k < off[t + 1]; ++k) {
+                    std::uint64_t* to = anc.data() + static_cast<std::size_t>(out[k]) * words;
+                    for (std::size_t w = 0; w < words; ++w) to[w] |= from[w];
+                    if (index[t] != kNone) to[index[t] / 64] |= std::uint64_t{1} << (index[t] % 64);
+                }
+            }
+            auto above = [&](std::uint32_t t, std::uint32_t i) {
+                return (anc[static_cast<std::size_t>(t) * words + i / 64] >> (i % 64) & 1) != 0;
+            };
+            for (std::uint32_t i = 0; i < c; ++i)
+                for (std::uint32_t j = 0; j < c; ++j) {
+                    const std::uint32_t a = containers[i], b = containers[j];
+                    if (p.owner[a] == p.owner[b] || above(a, j) || above(b, i)) continue;
+                    p.nested_static[a] = 0;  // b can run beside a, on another worker
+                    break;
+                }
+        }
+        for (const std::uint32_t t : containers) p.split_containers += p.nested_static[t];
+    }
     p.runners.resize(workers);
     for (unsigned w = 0; w < workers; ++w) {
         p.runners[w].fn = &list_runner_job;

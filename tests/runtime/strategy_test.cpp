@@ -261,3 +261,45 @@ TEST_CASE("a graph runs on several executors in turn", "[concurrency][strategy]"
         }
     }
 }
+
+TEST_CASE("static partition: a loop body is split over the workers only when no other loop can run beside it",
+          "[strategy]") {
+    // Two loops over equal bodies of 8 independent block tasks each. Independent loops land on
+    // two lists and can run side by side: their bodies run as under fine. Chained (the second
+    // reads what the first writes) they never overlap: each body keeps its own static plan.
+    // Every variant must still compute the same values.
+    for (const bool chained : {false, true}) {
+        INFO((chained ? "chained" : "independent") << " loops");
+        Graph g("two loops");
+        const DataHandle a = g.buffer("a", 8), b = g.buffer("b", 8);
+        std::vector<double> va(8, 1.0), vb(8, 1.0);
+        for (int l = 0; l < 2; ++l) {
+            Graph body = g.subgraph("body");
+            const DataHandle mine = l == 0 ? a : b;
+            std::vector<double>& v = l == 0 ? va : vb;
+            for (std::uint64_t k = 0; k < 8; ++k)
+                body.emit("block", [&v, k, &va, chained, l] { v[k] = v[k] * 2 + (chained && l == 1 ? va[k] : 0); })
+                    .read_write(mine.block(k, 8))
+                    .read(chained && l == 1 ? a.block(k, 8) : mine.block(k, 8));
+            auto trips = std::make_shared<int>(0);
+            g.emit_loop("loop", std::move(body), [trips] {
+                if (*trips == 3) {
+                    *trips = 0;
+                    return false;
+                }
+                ++*trips;
+                return true;
+            });
+        }
+        CompiledGraph c = g.compile();
+        const StaticPartitionStats st = c.static_partition_stats(2);
+        CHECK(st.containers == 2);
+        CHECK(st.split_containers == (chained ? 2u : 0u));
+        auto exec = ExecutorConfig{settee::scheduler::ExecutorKind::work_stealing, 2}.make();
+        c.run(*exec, Strategy::static_partition);
+        for (std::uint64_t k = 0; k < 8; ++k) {
+            CHECK(va[k] == 8.0);
+            CHECK(vb[k] == (chained ? ((((2.0 + 8) * 2 + 8) * 2) + 8) : 8.0));
+        }
+    }
+}

@@ -19,7 +19,9 @@ enum class Strategy : std::uint8_t {
     /// order; clusters run in parallel as their own DAG (the quotient graph).
     coarse,
     /// Critical-path list scheduling onto concurrency() workers, computed once per worker count;
-    /// each worker's task list is one job, replayed in the same order every run.
+    /// each worker's task list is one job, replayed in the same order every run. A loop or
+    /// composite task runs its sub-graph with the sub-graph's own static plan only when no
+    /// other loop or composite on another list can run beside it; otherwise as under fine.
     static_partition,
     /// As fine, but released tasks go to the worker that ran them in the previous run: grouped
     /// by that worker, each group offered (Executor::submit_to) as one job that hands the rest

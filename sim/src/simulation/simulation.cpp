@@ -250,6 +250,10 @@ void Simulation::step(scheduler::Executor& exec, const runtime::RunOptions& opti
     if (o.trace) {
         last_categories_ = graph_.category_times();
         if (keep_trace_) last_trace_ = graph_.chrome_trace();
+        // The measured durations become the tasks' costs: the static plan is rebuilt from them
+        // (a loop's cost is its whole run, which no estimate at emit knows), and a recompile
+        // keeps them for the tasks that did not change.
+        if (learn_costs_) graph_.costs_from_trace();
     }
     if (o.stats) last_stats_ = graph_.last_run_stats();
     time_ += params_.dt;

@@ -109,6 +109,10 @@ public:
     /// as much as a traced step of a large scene, and sampling steps for category times does
     /// not need it).
     void set_keep_trace(bool on) noexcept { keep_trace_ = on; }
+    /// Whether a traced step sets every task's cost to its measured duration (on by default):
+    /// static plans are then balanced by measured work, not by estimates (a CG loop's cost is
+    /// its iterations' work, which nothing knows at emit). The results are the same bits.
+    void set_learn_costs(bool on) noexcept { learn_costs_ = on; }
     [[nodiscard]] const runtime::RunStats& last_run_stats() const noexcept { return last_stats_; }
 
 private:
@@ -146,6 +150,7 @@ private:
     std::vector<runtime::CategoryTime> last_categories_;
     std::string last_trace_;
     bool keep_trace_ = false;
+    bool learn_costs_ = true;
     runtime::RunStats last_stats_;
 };
 

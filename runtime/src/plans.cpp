@@ -529,6 +529,26 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
     // The level split: levels over the ordering edges; each level ordered by the mean position
     // of its tasks' predecessors in their own levels (the barycentre heuristic of layered graph
     // drawing), then cut into `workers` runs of equal cost.
+    // A task without predecessors has no barycentre: it is placed by the data it touches, the
+    // mean position of its accessed ranges in their buffers (in [0, 1]), so that the blocks k
+    // of several root tasks (a CG iteration's p, M dx and w updates, which all read the
+    // previous iteration's vectors) land on one worker. By emission order they did not: a
+    // traced FEM step had every p block on one worker and the M dx blocks of the same points on
+    // the other, and those vector tasks ran 3-4x slower than on one worker. Tasks with no
+    // ranged access keep their place in the level (`fallback`).
+    auto data_key = [&](std::uint32_t t, double fallback) {
+        if (access_off.empty() || table == nullptr) return fallback;
+        double sum = 0;
+        unsigned used = 0;
+        for (std::uint32_t k = access_off[t]; k < access_off[t + 1]; ++k) {
+            const DataHandle& h = accesses[k].handle;
+            const std::uint64_t size = table->buffers[h.buffer().value].size;
+            if (size <= 1) continue;
+            sum += (static_cast<double>(h.begin()) + static_cast<double>(h.end())) / (2.0 * static_cast<double>(size));
+            ++used;
+        }
+        return used != 0 ? sum / used : fallback;
+    };
     auto level_split = [&](std::vector<std::uint32_t>& order, std::vector<std::uint32_t>& own) {
         std::vector<std::uint32_t> lv(n, 0);
         std::uint32_t levels = 0;
@@ -551,7 +571,7 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
             const std::uint32_t b = lv_off[l], e = lv_off[l + 1];
             for (std::uint32_t i = b; i < e; ++i) {
                 const std::uint32_t t = order[i];
-                key[t] = count[t] != 0 ? sum[t] / count[t] : (i - b + 0.5) / (e - b);
+                key[t] = count[t] != 0 ? sum[t] / count[t] : data_key(t, (i - b + 0.5) / (e - b));
             }
             std::stable_sort(order.begin() + b, order.begin() + e,
                              [&](std::uint32_t x, std::uint32_t y) { return key[x] < key[y]; });

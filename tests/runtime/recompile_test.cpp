@@ -25,6 +25,10 @@ struct StreamChange {
     bool contact = false;  ///< one more task in object 1, emitted before its forces
     bool grown = false;    ///< object 2's first force reads one element more
     bool renamed = false;  ///< object 3's solve has another name
+    /// Costs given at emit to the grown and the renamed task (0: none), so that a test can keep
+    /// the lists' loads where they were: a recompile keeps inherited lists only while their
+    /// heaviest load stays within 10% of a fresh plan's.
+    double grown_cost = 0, renamed_cost = 0;
 };
 
 /// A step-like stream: per object o, blocks b: "force" reads x_o.block(b), accumulates
@@ -33,14 +37,17 @@ void emit_step_stream(Graph& g, StreamChange change = {}) {
     for (int o = 0; o < 4; ++o) {
         const std::string s = std::to_string(o);
         const DataHandle x = g.buffer("x" + s, 64), f = g.buffer("f" + s, 64), v = g.buffer("v" + s, 64);
-        // A small new task: the inherited lists stay within 10% of a fresh plan's loads and are kept.
-        if (change.contact && o == 1) g.emit("contact", [] {}).read(x).accumulate(f).cost(4);
+        if (change.contact && o == 1) g.emit("contact", [] {}).read(x).accumulate(f).cost(1);
         for (std::uint64_t b = 0; b < 4; ++b) {
             DataHandle in = x.block(b, 4);
-            if (change.grown && o == 2 && b == 0) in = x.sub(0, 17);
-            g.emit("force", [] { spin(200); }).read(in).accumulate(f.block(b, 4));
+            const bool grown = change.grown && o == 2 && b == 0;
+            if (grown) in = x.sub(0, 17);
+            TaskBuilder t = g.emit("force", [] { spin(200); }).read(in).accumulate(f.block(b, 4));
+            if (grown && change.grown_cost > 0) t.cost(change.grown_cost);
         }
-        g.emit(change.renamed && o == 3 ? "solve2" : "solve", [] { spin(100); }).read(f).read_write(v);
+        const bool renamed = change.renamed && o == 3;
+        TaskBuilder t = g.emit(renamed ? "solve2" : "solve", [] { spin(100); }).read(f).read_write(v);
+        if (renamed && change.renamed_cost > 0) t.cost(change.renamed_cost);
     }
 }
 
@@ -133,8 +140,11 @@ TEST_CASE("a recompile keeps what unchanged tasks learnt and gives nothing to ch
     const Learnt was = learnt_of(before);
     for (std::uint32_t t = 0; t < n; ++t) REQUIRE(was.worker[t] != -1);
 
-    // One task added (object 1), one with a grown access (object 2), one renamed (object 3).
-    const StreamChange change{true, true, true};
+    // One task added (object 1, small), one with a grown access (object 2), one renamed
+    // (object 3); the last two are given their predecessors' costs at emit, so the lists' loads
+    // stay where they were and the inherited lists are kept.
+    const StreamChange change{true, true, true, was.cost[nth_named(before, "force", 8).value],
+                              was.cost[nth_named(before, "solve", 3).value]};
     emit_step_stream(g, change);
     CompiledGraph after = g.compile(std::move(before));
     REQUIRE(after.task_count() == n + 1);

@@ -142,34 +142,27 @@ struct RunArgs {
 };
 
 int run(const Common& c, const RunArgs& a) {
-    const std::uint64_t steps = a.steps, state_every = a.state_every;
-    const double dt = a.dt;
-    const unsigned threads = a.threads;
-    const std::string &executor = a.executor, &strategy = a.strategy, &contacts = a.contacts,
-                      &state_dir = a.state_dir, &trace = a.trace, &stats = a.stats;
-    const bool state_mapped = a.state_mapped;
-    const VtkOutput& vtk_out = a.vtk_out;
     const auto t0 = Clock::now();
     sim::Scene scene = load(c, roots_of(c));
-    if (dt > 0) scene.dt = dt;
+    if (a.dt > 0) scene.dt = a.dt;
     sim::Simulation simulation(scene);
-    if (contacts == "groups") simulation.set_contact_solve(sim::ContactSolve::integration_groups);
+    if (a.contacts == "groups") simulation.set_contact_solve(sim::ContactSolve::integration_groups);
     const auto t1 = Clock::now();
 
     scheduler::Options o;
-    o.kind = scheduler::parse_executor_kind(executor);
-    o.threads = threads;
+    o.kind = scheduler::parse_executor_kind(a.executor);
+    o.threads = a.threads;
     std::unique_ptr<scheduler::Executor> exec = scheduler::make_executor(o);
     runtime::RunOptions ro;
-    ro.strategy = runtime::parse_strategy(strategy);
+    ro.strategy = runtime::parse_strategy(a.strategy);
 
     std::unique_ptr<sim::StateRecorder> recorder;
-    if (!state_dir.empty()) recorder = std::make_unique<sim::StateRecorder>(scene, state_dir, false, state_mapped);
+    if (!a.state_dir.empty()) recorder = std::make_unique<sim::StateRecorder>(scene, a.state_dir, false, a.state_mapped);
     // VTK frames at t = 0, after every vtk_out.every steps and after the last step, written
     // between steps on this thread (the step graph is not running then).
     std::unique_ptr<sim::VtkRecorder> vtk;
-    if (!vtk_out.dir.empty()) {
-        vtk = std::make_unique<sim::VtkRecorder>(scene, vtk_out.dir);
+    if (!a.vtk_out.dir.empty()) {
+        vtk = std::make_unique<sim::VtkRecorder>(scene, a.vtk_out.dir);
         vtk->record(simulation.time());
     }
     const bool tty = isatty(STDERR_FILENO) != 0;
@@ -179,13 +172,13 @@ int run(const Common& c, const RunArgs& a) {
     double stepping_s = 0, untraced_s = 0;
     std::uint64_t traced_steps = 0;
     PhaseTimes phases;
-    for (std::uint64_t i = 0; i < steps; ++i) {
-        if (recorder && i % state_every == 0) recorder->record(simulation.time());
-        const bool last = i + 1 == steps;
+    for (std::uint64_t i = 0; i < a.steps; ++i) {
+        if (recorder && i % a.state_every == 0) recorder->record(simulation.time());
+        const bool last = i + 1 == a.steps;
         const bool sample = a.phase_every != 0 && i % a.phase_every == a.phase_every / 2;
-        ro.trace = (last && !trace.empty()) || sample;
-        ro.stats = last && !stats.empty();
-        simulation.set_keep_trace(last && !trace.empty());
+        ro.trace = (last && !a.trace.empty()) || sample;
+        ro.stats = last && !a.stats.empty();
+        simulation.set_keep_trace(last && !a.trace.empty());
         const auto s0 = Clock::now();
         simulation.step(*exec, ro);
         const double s = std::chrono::duration<double>(Clock::now() - s0).count();
@@ -195,20 +188,20 @@ int run(const Common& c, const RunArgs& a) {
         else
             untraced_s += s;
         if (sample) phases.add(simulation.last_category_times());
-        if (vtk && ((i + 1) % vtk_out.every == 0 || last)) vtk->record(simulation.time());
+        if (vtk && ((i + 1) % a.vtk_out.every == 0 || last)) vtk->record(simulation.time());
         if (tty && (i % 16 == 0 || last))
-            progress(i + 1, steps, std::chrono::duration<double>(Clock::now() - start).count());
+            progress(i + 1, a.steps, std::chrono::duration<double>(Clock::now() - start).count());
     }
     // Steps per second of the untraced steps (all of them when every step was traced).
-    const std::uint64_t timed_steps = traced_steps == steps ? steps : steps - traced_steps;
-    const double timed_s = traced_steps == steps ? stepping_s : untraced_s;
+    const std::uint64_t timed_steps = traced_steps == a.steps ? a.steps : a.steps - traced_steps;
+    const double timed_s = traced_steps == a.steps ? stepping_s : untraced_s;
     const double build_s = std::chrono::duration<double>(t1 - t0).count();
     const runtime::CompiledGraph& g = simulation.step_graph();
-    std::cout << "settee: " << c.scene << ": " << steps << " steps of " << scene.dt << " s on " << exec->concurrency()
-              << " threads (" << executor << ", " << strategy << (contacts == "groups" ? ", integration groups" : "")
+    std::cout << "settee: " << c.scene << ": " << a.steps << " steps of " << scene.dt << " s on " << exec->concurrency()
+              << " threads (" << a.executor << ", " << a.strategy << (a.contacts == "groups" ? ", integration groups" : "")
               << ")\n"
               << "  " << (timed_s > 0 ? static_cast<double>(timed_steps) / timed_s : 0.0) << " steps/s"
-              << (timed_steps != steps ? " (untraced steps)" : "") << ", "
+              << (timed_steps != a.steps ? " (untraced steps)" : "") << ", "
               << g.task_count() << " tasks and " << g.edge_count() << " edges per step, " << simulation.recompiles()
               << " recompiles";
     if (simulation.recompiles() > 0)
@@ -220,28 +213,28 @@ int run(const Common& c, const RunArgs& a) {
               << std::dec << '\n';
     phases.print(std::cout, a.phase_every);
     if (recorder)
-        std::cout << "  states: " << recorder->files().size() << " files in " << state_dir << '\n';
+        std::cout << "  states: " << recorder->files().size() << " files in " << a.state_dir << '\n';
     if (vtk) {
         vtk->finish();
         std::cout << "  vtk: " << vtk->series().size() << " objects, " << vtk->frames() << " frames each, in "
-                  << vtk_out.dir << " (open the .pvd files in ParaView)\n";
+                  << a.vtk_out.dir << " (open the .pvd files in ParaView)\n";
     }
-    if (!trace.empty()) {
-        std::ofstream out(trace);
+    if (!a.trace.empty()) {
+        std::ofstream out(a.trace);
         out << simulation.last_trace();
-        if (!out) throw std::runtime_error("cannot write " + trace);
-        std::cout << "  trace of the last step: " << trace << '\n';
+        if (!out) throw std::runtime_error("cannot write " + a.trace);
+        std::cout << "  trace of the last step: " << a.trace << '\n';
     }
-    if (!stats.empty()) {
+    if (!a.stats.empty()) {
         const runtime::RunStats& rs = simulation.last_run_stats();
-        std::ofstream out(stats);
-        out << "{\"scene\":\"" << c.scene << "\",\"steps\":" << steps << ",\"threads\":" << exec->concurrency()
+        std::ofstream out(a.stats);
+        out << "{\"scene\":\"" << c.scene << "\",\"steps\":" << a.steps << ",\"threads\":" << exec->concurrency()
             << ",\"tasks_per_step\":" << g.task_count() << ",\"edges_per_step\":" << g.edge_count()
             << ",\"steps_per_s\":" << (timed_s > 0 ? static_cast<double>(timed_steps) / timed_s : 0.0)
             << ",\"last_step_wall_ns\":" << rs.wall_ns << ",\"recompiles\":" << simulation.recompiles()
             << ",\"recompile_s\":" << simulation.recompile_seconds() << "}\n";
-        if (!out) throw std::runtime_error("cannot write " + stats);
-        std::cout << "  statistics: " << stats << '\n';
+        if (!out) throw std::runtime_error("cannot write " + a.stats);
+        std::cout << "  statistics: " << a.stats << '\n';
     }
     return 0;
 }

@@ -36,6 +36,7 @@ using settee::sim::test::build;
 using settee::sim::test::error_of;
 using settee::sim::test::kAsanBuild;
 using settee::sim::test::kSlowBuild;
+using settee::sim::test::points_text;
 
 namespace {
 
@@ -54,13 +55,6 @@ std::string pipeline(double alarm, double contact) {
     o << "<CollisionPipeline/><BruteForceBroadPhase/><BVHNarrowPhase/>"
       << "<MinProximityIntersection alarmDistance=\"" << alarm << "\" contactDistance=\"" << contact << "\"/>"
       << "<CollisionResponse response=\"PenalityContactForceField\"/>";
-    return o.str();
-}
-
-std::string points_text(const std::vector<Vec3>& ps) {
-    std::ostringstream o;
-    o.precision(17);
-    for (const Vec3& p : ps) o << p.x() << ' ' << p.y() << ' ' << p.z() << ' ';
     return o.str();
 }
 

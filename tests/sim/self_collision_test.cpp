@@ -31,6 +31,8 @@ using namespace settee::sim;
 using settee::sim::test::build;
 using settee::sim::test::executor;
 using settee::sim::test::kSlowBuild;
+using settee::sim::test::points_text;
+using settee::sim::test::run_alone;
 
 namespace {
 
@@ -38,13 +40,6 @@ std::string pipeline(const std::string& broad, const std::string& intersection, 
     std::ostringstream o;
     o << "<CollisionPipeline/>" << broad << "<BVHNarrowPhase/><" << intersection << " alarmDistance=\"" << alarm
       << "\" contactDistance=\"" << contact << "\"/><CollisionResponse response=\"PenalityContactForceField\"/>";
-    return o.str();
-}
-
-std::string points_text(const std::vector<Vec3>& ps) {
-    std::ostringstream o;
-    o.precision(17);
-    for (const Vec3& p : ps) o << p.x() << ' ' << p.y() << ' ' << p.z() << ' ';
     return o.str();
 }
 
@@ -95,6 +90,17 @@ struct FoldedSheet {
     std::vector<std::array<std::uint32_t, 3>> triangles;
 };
 
+/// The point at arc length t of a fold's centre line: `flat` along z, a half circle of radius
+/// r up in y, then `flat` back along z at height 2r.
+Vec3 fold_point(double t, double r, double flat) {
+    if (t <= flat) return Vec3(0, 0, t);
+    if (t <= flat + std::numbers::pi * r) {
+        const double a = (t - flat) / r;
+        return Vec3(0, r - r * std::cos(a), flat + r * std::sin(a));
+    }
+    return Vec3(0, 2 * r, flat - (t - flat - std::numbers::pi * r));
+}
+
 FoldedSheet folded_sheet() {
     FoldedSheet s;
     constexpr int nu = 9, nv = 17;
@@ -103,15 +109,7 @@ FoldedSheet folded_sheet() {
     std::uniform_real_distribution<double> jitter(-0.01, 0.01);
     for (int j = 0; j < nv; ++j) {
         const double t = length * j / (nv - 1);
-        Vec3 c;
-        if (t <= flat)
-            c = Vec3(0, 0, t);
-        else if (t <= flat + std::numbers::pi * r) {
-            const double a = (t - flat) / r;
-            c = Vec3(0, r - r * std::cos(a), flat + r * std::sin(a));
-        } else {
-            c = Vec3(0, 2 * r, flat - (t - flat - std::numbers::pi * r));
-        }
+        const Vec3 c = fold_point(t, r, flat);
         for (int i = 0; i < nu; ++i) s.x.push_back(c + Vec3(i * 0.1, 0, 0) + Vec3(jitter(rng), jitter(rng), jitter(rng)));
     }
     for (int j = 0; j + 1 < nv; ++j)
@@ -176,16 +174,7 @@ TEST_CASE("the self-collision narrow phase finds the contacts of the brute-force
                             "<PointCollisionModel selfCollision=\"1\"/>"
                             "<SphereCollisionModel radius=\"0.02\" selfCollision=\"1\"/></Node></Node>");
         auto* pipe = scene.root().find<CollisionPipeline>();
-        runtime::Graph g("detection");
-        StepBuilder sb(g, 8);
-        pipe->emit_detection(sb);
-        runtime::CompiledGraph c = g.compile();
-        sb.bind(c);
-        auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
-        StepParams params;
-        runtime::RunOptions o;
-        o.params = params;
-        c.run(*exec, o);
+        run_alone([pipe](StepBuilder& sb) { pipe->emit_detection(sb); }, 8);
 
         // Self pairs of the four models; one-node pairs triangle-point, triangle-sphere,
         // line-point, line-sphere, sphere-point (NewProximity joins no triangle-line).
@@ -399,15 +388,7 @@ std::string folding_strip(const std::string& flag) {
     std::ostringstream fixed, tris;
     for (int j = 0; j < nv; ++j) {
         const double t = length * j / (nv - 1);
-        Vec3 c;
-        if (t <= flat)
-            c = Vec3(0, 0, t);
-        else if (t <= flat + std::numbers::pi * r) {
-            const double a = (t - flat) / r;
-            c = Vec3(0, r - r * std::cos(a), flat + r * std::sin(a));
-        } else {
-            c = Vec3(0, 2 * r, flat - (t - flat - std::numbers::pi * r));
-        }
+        const Vec3 c = fold_point(t, r, flat);
         for (int i = 0; i < nu; ++i) {
             if (t <= flat) fixed << j * nu + i << ' ';
             x.push_back(c + Vec3(i * 0.1, 0, 0));

@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <functional>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -62,6 +63,14 @@ inline std::unique_ptr<scheduler::Executor> executor(scheduler::ExecutorKind s, 
     o.kind = s;
     o.threads = threads;
     return scheduler::make_executor(o);
+}
+
+/// Points as a `position` attribute, every digit kept.
+inline std::string points_text(const std::vector<Vec3>& ps) {
+    std::ostringstream o;
+    o.precision(17);
+    for (const Vec3& p : ps) o << p.x() << ' ' << p.y() << ' ' << p.z() << ' ';
+    return o.str();
 }
 
 /// Runs what `emit` emits once, as its own graph (blocks of `block_size` elements).

@@ -103,9 +103,10 @@ struct LoadedScene {
     }
 };
 
-/// Tasks the last step ran: the step graph's, plus each CG body's times its iterations.
+/// Tasks the last step ran: the step and detection graphs', plus each CG body's times its
+/// iterations.
 std::uint64_t tasks_of_last_step(sim::Simulation& simulation) {
-    std::uint64_t n = simulation.step_graph().task_count();
+    std::uint64_t n = simulation.tasks_per_step();
     for (sim::OdeSolver* s : sim::collect<sim::OdeSolver>(simulation.scene().root()))
         if (auto* e = dynamic_cast<sim::EulerImplicitSolver*>(s)) n += e->cg_body_tasks() * e->last_cg().iterations;
     return n;
@@ -132,7 +133,7 @@ public:
             for (unsigned i = 0; i < o_.steps; ++i) {
                 simulation.step(*exec, traced);
                 tasks += tasks_of_last_step(simulation);
-                for (const runtime::CategoryTime& t : simulation.step_graph().category_times())
+                for (const runtime::CategoryTime& t : simulation.last_category_times())
                     phase_ns_[t.category] += static_cast<double>(t.busy_ns);
             }
             expected = ref.hash();
@@ -185,7 +186,7 @@ public:
                         auto loaded = std::make_shared<LoadedScene>(o_.scene);
                         auto simulation = std::make_shared<sim::Simulation>(*loaded->scene, o_.block_size);
                         simulation->set_contact_solve(contact_solve(o_.contacts));
-                        simulation->step_graph().prepare(gs, exec->concurrency());
+                        simulation->prepare(gs, exec->concurrency());
                         const std::string key =
                             cfg.kind == scheduler::ExecutorKind::serial ? "serial/" + gname : "";
                         Contender c = contender(name, "settee", cfg.name + "/" + gname, key, "serial/" + gname, t,

@@ -13,8 +13,11 @@
 #include <algorithm>
 #include <cstdio>
 #include <ostream>
+#include <span>
 #include <sstream>
+#include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "compiled_data.hpp"
 #include "settee/runtime/compiled_graph.hpp"
@@ -67,32 +70,35 @@ void write_micros(std::ostream& out, std::int64_t ns) {
 
 }  // namespace
 
-void CompiledGraph::write_chrome_trace(std::ostream& out) const {
-    const detail::CompiledData& d = *d_;
-    const bool have = d.trace_complete && d.trace.size() == d.size();
+namespace {
+
+/// The trace of the last traced runs of `graphs` (runs one after another: each run's tasks
+/// keep their absolute times, so the base is the earliest start over all of them and the runs
+/// appear where they happened). A graph whose last run was not traced adds nothing.
+void write_trace(std::ostream& out, std::span<const detail::CompiledData* const> graphs) {
     std::int64_t base = 0;
     int max_worker = -1;
     bool outside = false;
-    if (have) {
-        bool first = true;
-        for (const detail::TraceSlot& s : d.trace) {
-            if (s.start_ns < 0) continue;
-            if (first || s.start_ns < base) base = s.start_ns;
-            first = false;
-            max_worker = std::max(max_worker, s.worker);
-            outside = outside || s.worker < 0;
-        }
-        for (const auto& e : d.block_trace) {
-            if (first || e.slot.start_ns < base) base = e.slot.start_ns;
-            first = false;
-            max_worker = std::max(max_worker, e.slot.worker);
-            outside = outside || e.slot.worker < 0;
-        }
+    bool first = true;
+    const auto see = [&](const detail::TraceSlot& s) {
+        if (first || s.start_ns < base) base = s.start_ns;
+        first = false;
+        max_worker = std::max(max_worker, s.worker);
+        outside = outside || s.worker < 0;
+    };
+    const auto traced = [](const detail::CompiledData& d) { return d.trace_complete && d.trace.size() == d.size(); };
+    std::string names;
+    for (const detail::CompiledData* d : graphs) {
+        names += (names.empty() ? "" : " + ") + d->name;
+        if (!traced(*d)) continue;
+        for (const detail::TraceSlot& s : d->trace)
+            if (s.start_ns >= 0) see(s);
+        for (const auto& e : d->block_trace) see(e.slot);
     }
     const int caller_tid = max_worker + 1;
     out << "{\"traceEvents\":[";
     out << "{\"name\":\"process_name\",\"ph\":\"M\",\"pid\":1,\"tid\":0,\"args\":{\"name\":";
-    write_json_string(out, "settee graph " + d.name);
+    write_json_string(out, (graphs.size() > 1 ? "settee graphs " : "settee graph ") + names);
     out << "}}";
     for (int w = 0; w <= max_worker; ++w)
         out << ",{\"name\":\"thread_name\",\"ph\":\"M\",\"pid\":1,\"tid\":" << w << ",\"args\":{\"name\":\"worker " << w
@@ -100,7 +106,15 @@ void CompiledGraph::write_chrome_trace(std::ostream& out) const {
     if (outside)
         out << ",{\"name\":\"thread_name\",\"ph\":\"M\",\"pid\":1,\"tid\":" << caller_tid
             << ",\"args\":{\"name\":\"caller\"}}";
-    if (have) {
+    for (const detail::CompiledData* dp : graphs) {
+        const detail::CompiledData& d = *dp;
+        if (!traced(d)) continue;
+        // With several graphs, args name the graph too: task indices are per graph.
+        const auto graph_arg = [&] {
+            if (graphs.size() < 2) return;
+            out << ",\"graph\":";
+            write_json_string(out, d.name);
+        };
         for (std::uint32_t t = 0; t < d.size(); ++t) {
             const detail::TraceSlot& s = d.trace[t];
             if (s.start_ns < 0) continue;
@@ -113,8 +127,9 @@ void CompiledGraph::write_chrome_trace(std::ostream& out) const {
             write_micros(out, s.start_ns - base);
             out << ",\"dur\":";
             write_micros(out, s.end_ns - s.start_ns);
-            out << ",\"pid\":1,\"tid\":" << (s.worker < 0 ? caller_tid : s.worker) << ",\"args\":{\"task\":" << t
-                << "}}";
+            out << ",\"pid\":1,\"tid\":" << (s.worker < 0 ? caller_tid : s.worker) << ",\"args\":{\"task\":" << t;
+            graph_arg();
+            out << "}}";
         }
         for (const auto& e : d.block_trace) {
             out << ",\n{\"name\":";
@@ -127,12 +142,31 @@ void CompiledGraph::write_chrome_trace(std::ostream& out) const {
             write_micros(out, e.slot.end_ns - e.slot.start_ns);
             out << ",\"pid\":1,\"tid\":" << (e.slot.worker < 0 ? caller_tid : e.slot.worker) << ",\"args\":{\"task\":" << e.task;
             if (e.nested)
-                out << ",\"sub_task\":" << e.block << ",\"run\":" << e.run << "}}";
+                out << ",\"sub_task\":" << e.block << ",\"run\":" << e.run;
             else
-                out << ",\"block\":" << e.block << ",\"blocks\":" << e.blocks << "}}";
+                out << ",\"block\":" << e.block << ",\"blocks\":" << e.blocks;
+            graph_arg();
+            out << "}}";
         }
     }
     out << "],\"displayTimeUnit\":\"ns\"}\n";
+}
+
+}  // namespace
+
+void CompiledGraph::write_chrome_trace(std::ostream& out) const {
+    const detail::CompiledData* const one = d_.get();
+    write_trace(out, std::span<const detail::CompiledData* const>(&one, 1));
+}
+
+void CompiledGraph::write_chrome_trace(std::ostream& out, std::span<const CompiledGraph* const> graphs) {
+    std::vector<const detail::CompiledData*> data;
+    data.reserve(graphs.size());
+    for (const CompiledGraph* g : graphs) {
+        if (g == nullptr || !g->d_) throw std::invalid_argument("CompiledGraph::write_chrome_trace: a null or moved-from graph");
+        data.push_back(g->d_.get());
+    }
+    write_trace(out, data);
 }
 
 std::vector<CategoryTime> CompiledGraph::category_times() const {
@@ -162,6 +196,12 @@ std::vector<CategoryTime> CompiledGraph::category_times() const {
 std::string CompiledGraph::chrome_trace() const {
     std::ostringstream s;
     write_chrome_trace(s);
+    return s.str();
+}
+
+std::string CompiledGraph::chrome_trace(std::span<const CompiledGraph* const> graphs) {
+    std::ostringstream s;
+    write_chrome_trace(s, graphs);
     return s.str();
 }
 

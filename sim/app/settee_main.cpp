@@ -3,7 +3,7 @@
 //   settee run SCENE [--steps N] [--dt H] [--threads T] [--executor E] [--strategy S] [--state-mapped 0]
 //                    [--state DIR] [--state-every N] [--vtk DIR] [--vtk-every N]
 //                    [--trace out.json] [--stats out.json] [--phase-every 10]
-//   settee graph SCENE --dot step.dot
+//   settee graph SCENE --dot step.dot   (and step.detection.dot for a scene with collision)
 //
 // Exit status 0 on success; 1 with a message naming file, line and element on a scene error,
 // a divergence or an I/O error (everything already written stays written).
@@ -18,6 +18,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iostream>
 #include <memory>
@@ -196,13 +197,14 @@ int run(const Common& c, const RunArgs& a) {
     const std::uint64_t timed_steps = traced_steps == a.steps ? a.steps : a.steps - traced_steps;
     const double timed_s = traced_steps == a.steps ? stepping_s : untraced_s;
     const double build_s = std::chrono::duration<double>(t1 - t0).count();
-    const runtime::CompiledGraph& g = simulation.step_graph();
     std::cout << "settee: " << c.scene << ": " << a.steps << " steps of " << scene.dt << " s on " << exec->concurrency()
               << " threads (" << a.executor << ", " << a.strategy << (a.contacts == "groups" ? ", integration groups" : "")
               << ")\n"
               << "  " << (timed_s > 0 ? static_cast<double>(timed_steps) / timed_s : 0.0) << " steps/s"
               << (timed_steps != a.steps ? " (untraced steps)" : "") << ", "
-              << g.task_count() << " tasks and " << g.edge_count() << " edges per step, " << simulation.recompiles()
+              << simulation.tasks_per_step() << " tasks and " << simulation.edges_per_step() << " edges per step"
+              << (simulation.collision() ? " (" + std::to_string(simulation.detection_graph().task_count()) + " of them detection)" : "")
+              << ", " << simulation.recompiles()
               << " recompiles";
     if (simulation.recompiles() > 0)
         std::cout << " (" << simulation.recompile_seconds() * 1e3 << " ms, "
@@ -229,7 +231,7 @@ int run(const Common& c, const RunArgs& a) {
         const runtime::RunStats& rs = simulation.last_run_stats();
         std::ofstream out(a.stats);
         out << "{\"scene\":\"" << c.scene << "\",\"steps\":" << a.steps << ",\"threads\":" << exec->concurrency()
-            << ",\"tasks_per_step\":" << g.task_count() << ",\"edges_per_step\":" << g.edge_count()
+            << ",\"tasks_per_step\":" << simulation.tasks_per_step() << ",\"edges_per_step\":" << simulation.edges_per_step()
             << ",\"steps_per_s\":" << (timed_s > 0 ? static_cast<double>(timed_steps) / timed_s : 0.0)
             << ",\"last_step_wall_ns\":" << rs.wall_ns << ",\"recompiles\":" << simulation.recompiles()
             << ",\"recompile_s\":" << simulation.recompile_seconds() << "}\n";
@@ -239,14 +241,30 @@ int run(const Common& c, const RunArgs& a) {
     return 0;
 }
 
+/// `dot` with ".detection" before its extension: where the detection graph goes.
+std::string detection_path(const std::string& dot) {
+    std::filesystem::path p(dot);
+    const std::string ext = p.extension().string();
+    p.replace_extension();
+    return p.string() + ".detection" + (ext.empty() ? ".dot" : ext);
+}
+
 int graph(const Common& c, const std::string& dot) {
     sim::Scene scene = load(c, roots_of(c));
     sim::Simulation simulation(scene);
-    std::ofstream out(dot);
-    simulation.step_graph().write_dot(out);
-    if (!out) throw std::runtime_error("cannot write " + dot);
-    std::cout << "settee: step graph of " << c.scene << ": " << simulation.step_graph().task_count() << " tasks, "
-              << simulation.step_graph().edge_count() << " edges -> " << dot << '\n';
+    const auto write = [](runtime::CompiledGraph& g, const std::string& file, const char* what, const std::string& scn) {
+        std::ofstream out(file);
+        g.write_dot(out);
+        if (!out) throw std::runtime_error("cannot write " + file);
+        std::cout << "settee: " << what << " of " << scn << ": " << g.task_count() << " tasks, " << g.edge_count()
+                  << " edges -> " << file << '\n';
+    };
+    write(simulation.step_graph(), dot, "step graph", c.scene);
+    // A scene with a collision pipeline also runs the detection graph after it, every step.
+    if (simulation.collision()) {
+        simulation.prepare(runtime::Strategy::fine, 1);
+        write(simulation.detection_graph(), detection_path(dot), "detection graph", c.scene);
+    }
     return 0;
 }
 

@@ -2,7 +2,9 @@
 // with its accesses, graph and run statistics are right.
 #include <catch2/catch.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <stdexcept>
 #include <map>
 #include <string>
 #include <vector>
@@ -74,6 +76,57 @@ TEST_CASE("the Chrome trace is JSON with one complete event per task on worker t
             (void)mids;
         }
     }
+}
+TEST_CASE("one trace of two graphs run one after the other puts each run where it happened", "[concurrency][trace]") {
+    // A step graph and the graph run after it (as a simulation runs its mechanics, then its
+    // detection): the combined trace has both graphs' events on one time base, so every task
+    // of the second run starts after every task of the first ended, and each event names its
+    // graph. An untraced graph adds no event.
+    Graph ga("first graph");
+    for (int k = 0; k < 4; ++k) ga.emit("a" + std::to_string(k), [] { spin(20000); });
+    Graph gb("second graph");
+    for (int k = 0; k < 3; ++k) gb.emit("b" + std::to_string(k), [] { spin(20000); });
+    CompiledGraph a = ga.compile(), b = gb.compile();
+    for (const ExecutorConfig& cfg : few_executor_configs()) {
+        auto exec = cfg.make();
+        INFO(cfg.describe());
+        RunOptions o;
+        o.trace = true;
+        a.run(*exec, o);
+        b.run(*exec, o);
+        const CompiledGraph* both[] = {&a, &b};
+        const nlohmann::json j = nlohmann::json::parse(CompiledGraph::chrome_trace(both));
+        double a_end = 0, b_start = 1e300;
+        int na = 0, nb = 0;
+        for (const auto& e : j["traceEvents"]) {
+            if (e["ph"] != "X") continue;
+            REQUIRE(e["args"].contains("graph"));
+            const std::string graph = e["args"]["graph"].get<std::string>();
+            const double ts = e["ts"].get<double>(), dur = e["dur"].get<double>();
+            CHECK(ts >= 0);
+            if (graph == "first graph") {
+                ++na;
+                CHECK(e["name"].get<std::string>()[0] == 'a');
+                a_end = std::max(a_end, ts + dur);
+            } else {
+                ++nb;
+                CHECK(graph == "second graph");
+                CHECK(e["name"].get<std::string>()[0] == 'b');
+                b_start = std::min(b_start, ts);
+            }
+        }
+        CHECK(na == 4);
+        CHECK(nb == 3);
+        CHECK(b_start >= a_end - 0.0015);
+        // The second graph untraced: only the first one's events.
+        b.run(*exec);
+        const nlohmann::json k = nlohmann::json::parse(CompiledGraph::chrome_trace(both));
+        int events = 0;
+        for (const auto& e : k["traceEvents"]) events += e["ph"] == "X" ? 1 : 0;
+        CHECK(events == 4);
+    }
+    const CompiledGraph* none[] = {nullptr};
+    CHECK_THROWS_AS(CompiledGraph::chrome_trace(none), std::invalid_argument);
 }
 TEST_CASE("a traced run shows each iteration's body tasks of a loop, on the workers that ran them", "[concurrency][trace]") {
     // A loop of 3 iterations over a body of 4 independent tasks and a tail, nested in a

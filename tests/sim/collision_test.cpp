@@ -307,6 +307,39 @@ TEST_CASE("two spheres in a head-on collision conserve momentum, touch once and 
     CHECK(sim.recompiles() == 2);
 }
 
+TEST_CASE("detection is a graph of its own, compiled once, that rebuilds leave alone", "[sim][collision]") {
+    // The head-on scene above: its step graph is rebuilt when the contact starts and when it
+    // ends. Every collision task is in the detection graph and none in the step graph, the
+    // detection graph is compiled at the first step and never again (its tasks keep the costs
+    // set on them before the rebuilds), and the step's task count is both graphs'.
+    Scene scene = build("<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + pipeline(0.2, 0.1) +
+                        "<Node name=\"a\"><EulerExplicitSolver/><MechanicalObject position=\"0 0 0\" velocity=\"1 0 0\"/>"
+                        "<UniformMass totalMass=\"1\"/><SphereCollisionModel radius=\"0.5\"/></Node>"
+                        "<Node name=\"b\"><EulerExplicitSolver/><MechanicalObject position=\"2 0.1 0\" velocity=\"-0.25 0 0\"/>"
+                        "<UniformMass totalMass=\"2\"/><SphereCollisionModel radius=\"0.5\"/></Node></Node>");
+    Simulation sim(scene);
+    auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
+    sim.step(*exec);
+    runtime::CompiledGraph& det = sim.detection_graph();
+    REQUIRE(det.task_count() > 0);
+    const auto collision_tasks = [](const runtime::CompiledGraph& c) {
+        std::size_t n = 0;
+        for (std::uint32_t t = 0; t < c.task_count(); ++t) n += c.task_category(runtime::TaskId{t}) == "collision" ? 1 : 0;
+        return n;
+    };
+    CHECK(collision_tasks(det) == det.task_count());
+    for (std::uint32_t t = 0; t < det.task_count(); ++t) det.set_cost(runtime::TaskId{t}, 7.0 + t);
+    const std::size_t detection_tasks = det.task_count();
+    for (int i = 0; i < 1500; ++i) {
+        sim.step(*exec, runtime::Strategy::static_partition);
+        CHECK(collision_tasks(sim.step_graph()) == 0);
+        CHECK(sim.tasks_per_step() == sim.step_graph().task_count() + detection_tasks);
+    }
+    REQUIRE(sim.recompiles() == 2);
+    REQUIRE(det.task_count() == detection_tasks);
+    for (std::uint32_t t = 0; t < det.task_count(); ++t) CHECK(det.task_cost(runtime::TaskId{t}) == 7.0 + t);
+}
+
 TEST_CASE("a recompile on a contact keeps the costs set on the step graph for unchanged tasks", "[sim][collision]") {
     // The head-on scene of the test above: its step graph is recompiled when the contact
     // starts. Costs set on the step graph before must reach every task whose name and accesses

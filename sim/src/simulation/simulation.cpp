@@ -171,6 +171,44 @@ std::uint64_t mix(std::uint64_t h, double v) {
     return h;
 }
 
+/// Adds the category times of a second run (the detection after the step graph) into `into`,
+/// categories in order of first appearance.
+void add_category_times(std::vector<runtime::CategoryTime>& into, const std::vector<runtime::CategoryTime>& more) {
+    for (const runtime::CategoryTime& c : more) {
+        auto it = std::find_if(into.begin(), into.end(), [&](const runtime::CategoryTime& x) { return x.category == c.category; });
+        if (it == into.end()) {
+            into.push_back(c);
+        } else {
+            it->tasks += c.tasks;
+            it->busy_ns += c.busy_ns;
+        }
+    }
+}
+
+/// Adds the statistics of the detection's run to those of the step graph's: one step's record.
+/// Work, span and the parallelism are summed as the two runs are sequential (the span of the
+/// step is the sum of the spans).
+void add_run_stats(runtime::RunStats& into, const runtime::RunStats& more) {
+    into.tasks += more.tasks;
+    into.edges += more.edges;
+    into.work += more.work;
+    into.span += more.span;
+    into.parallelism = into.span > 0 ? into.work / into.span : 0;
+    into.wall_ns += more.wall_ns;
+    into.tasks_outside += more.tasks_outside;
+    if (into.per_worker.size() < more.per_worker.size()) into.per_worker.resize(more.per_worker.size());
+    for (std::size_t w = 0; w < more.per_worker.size(); ++w) {
+        runtime::WorkerRunStats& a = into.per_worker[w];
+        const runtime::WorkerRunStats& b = more.per_worker[w];
+        a.jobs += b.jobs;
+        a.steals += b.steals;
+        a.steal_attempts += b.steal_attempts;
+        a.parks += b.parks;
+        a.idle_ns += b.idle_ns;
+        a.tasks += b.tasks;
+    }
+}
+
 }  // namespace
 
 Simulation::Simulation(Scene& scene, std::size_t block_size) : scene_(scene), block_size_(block_size) {
@@ -196,15 +234,40 @@ void Simulation::rebuild() {
     states_ = collect<BaseMechanicalState>(scene_.root());
     finite_.assign(states_.size(), 1);
     if (!states_.empty()) emit_finite_checks(sb, states_, sb.storage("step.finite", finite_));
-    // Detection last: on the positions the next step starts from (the solves wrote them).
-    if (pipeline_) pipeline_->emit_detection(sb);
+    // Detection is not part of this graph: it is the same for the whole run (simulation.hpp),
+    // compiled once in detection_ and run after this graph in every step.
     // From the previous step graph: its unchanged tasks keep their learnt costs, last workers
     // and static lists (plans only; what a step computes does not depend on them).
     graph_ = g.compile(std::move(graph_));
     builder_empty_ = true;
     sb.bind(graph_);
     if (compiles_++ > 0) recompile_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    detection_compiled_ = false;
+}
+
+void Simulation::compile_detection() {
+    if (detection_compiled_) return;
+    runtime::Graph g("detection");
+    StepBuilder sb(g, block_size_);
+    pipeline_->emit_detection(sb);
+    detection_ = g.compile();
+    sb.bind(detection_);
+    detection_compiled_ = true;
+}
+
+void Simulation::prepare(runtime::Strategy strategy, unsigned workers) {
+    graph_.prepare(strategy, workers);
+    if (pipeline_) {
+        compile_detection();
+        detection_.prepare(strategy, workers);
+    }
+}
+
+std::size_t Simulation::tasks_per_step() const noexcept {
+    return graph_.task_count() + (detection_compiled_ ? detection_.task_count() : 0);
+}
+
+std::size_t Simulation::edges_per_step() const noexcept {
+    return graph_.edge_count() + (detection_compiled_ ? detection_.edge_count() : 0);
 }
 
 void Simulation::set_contact_solve(ContactSolve mode) {
@@ -221,15 +284,11 @@ void Simulation::set_contact_solve(ContactSolve mode) {
 }
 
 void Simulation::detect(scheduler::Executor& exec, const runtime::RunOptions& options) {
-    if (!detection_compiled_) {
-        runtime::Graph g("detection");
-        StepBuilder sb(g, block_size_);
-        pipeline_->emit_detection(sb);
-        detection_ = g.compile(std::move(detection_));  // as the step graph (rebuild)
-        sb.bind(detection_);
-        detection_compiled_ = true;
-    }
-    detection_.run(exec, options);
+    compile_detection();
+    runtime::RunOptions o = options;
+    o.trace = false;  // the step's record is that of the step graph and the detection after it
+    o.stats = false;
+    detection_.run(exec, o);
     if (pipeline_->update_response(scene_, true)) rebuild();
 }
 
@@ -244,18 +303,37 @@ void Simulation::step(scheduler::Executor& exec, const runtime::RunOptions& opti
     o.params = params_;
     if (pipeline_ && (!detected_ || !unchanged_since_detection())) detect(exec, o);
     graph_.run(exec, o);
+    // Detection on the positions the next step starts from (the step graph's run wrote them).
+    if (pipeline_) {
+        compile_detection();
+        detection_.run(exec, o);
+    }
     // Before a rebuild replaces the graph (the step's record would go with it).
     last_categories_.clear();
     last_trace_.clear();
     if (o.trace) {
         last_categories_ = graph_.category_times();
-        if (keep_trace_) last_trace_ = graph_.chrome_trace();
+        if (pipeline_) add_category_times(last_categories_, detection_.category_times());
+        if (keep_trace_) {
+            if (pipeline_) {
+                const runtime::CompiledGraph* both[] = {&graph_, &detection_};
+                last_trace_ = runtime::CompiledGraph::chrome_trace(both);
+            } else {
+                last_trace_ = graph_.chrome_trace();
+            }
+        }
         // The measured durations become the tasks' costs: the static plan is rebuilt from them
         // (a loop's cost is its whole run, which no estimate at emit knows), and a recompile
         // keeps them for the tasks that did not change.
-        if (learn_costs_) graph_.costs_from_trace();
+        if (learn_costs_) {
+            graph_.costs_from_trace();
+            if (pipeline_) detection_.costs_from_trace();
+        }
     }
-    if (o.stats) last_stats_ = graph_.last_run_stats();
+    if (o.stats) {
+        last_stats_ = graph_.last_run_stats();
+        if (pipeline_) add_run_stats(last_stats_, detection_.last_run_stats());
+    }
     time_ += params_.dt;
     ++steps_;
     check_finite();

@@ -246,6 +246,12 @@ public:
     /// workers), with thread-name metadata. Opens in Perfetto and chrome://tracing.
     void write_chrome_trace(std::ostream& out) const;
     [[nodiscard]] std::string chrome_trace() const;
+    /// The same for the last traced runs of several graphs run one after another (a step and
+    /// the detection that follows it): one trace on one time base, so each run's tasks appear
+    /// where they ran; the args of each event also name its graph. An untraced graph adds no
+    /// events. Throws std::invalid_argument for a null or moved-from graph.
+    static void write_chrome_trace(std::ostream& out, std::span<const CompiledGraph* const> graphs);
+    [[nodiscard]] static std::string chrome_trace(std::span<const CompiledGraph* const> graphs);
     /// Task time per category in the last run, when it was traced (else empty), categories in
     /// order of first appearance (this graph's tasks, then the sub-graph tasks and blocks they
     /// ran). A task that ran a sub-graph (a loop, a composite) or parallel_for blocks is left

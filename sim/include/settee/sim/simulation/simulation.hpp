@@ -11,12 +11,22 @@
 // reads one flag per state; a NaN or an infinity stops the run with an error naming the object,
 // the step and the first bad component (found again, serially, only then).
 //
-// Collision (a CollisionPipeline at the root, collision/collision_pipeline.hpp): the step graph
-// ends with the detection tasks, and after each run the contact manager updates the scene (a
-// contact force field per pair of models that touch); when that changed the structure, the step
-// graph is rebuilt before the next step (recompiles() counts it). Contacts are detected on the
-// state a step starts from: the end of the previous step, or, for the first step or a state set
-// from outside (its bytes differ from those detection saw), a detection-only graph run first.
+// Collision (a CollisionPipeline at the root, collision/collision_pipeline.hpp): every step runs
+// the step graph, then the detection graph on the positions it wrote; after that the contact
+// manager updates the scene (a contact force field per pair of models that touch), and when
+// that changed the structure the step graph is rebuilt before the next step (recompiles()
+// counts it). Contacts are detected on the state a step starts from: the end of the previous
+// step, or, for the first step or a state set from outside (its bytes differ from those
+// detection saw), the detection graph run once more first.
+//
+// Why detection is a graph of its own: its tasks (boxes, broad, narrow and filter tasks of every
+// pair of models) are fixed for the whole run, since the pairs are fixed at the first emission
+// and contacts are data, while the step graph changes with every contact that starts or ends.
+// Inside the step graph they were re-emitted and recompiled on every rebuild: in SOFA's torus
+// chain 5,000 of the step's 7,000 tasks, and 47 rebuilds in 100 steps, for 11.7% of the
+// stepping time on 1 thread, serial on any number. Compiled once, a rebuild only re-emits the
+// mechanics. The price is one more run per step: a join between the solves and the detection,
+// so boxes of objects whose solve ended early no longer start before the last solve ends.
 // That test keeps a copy of every state's positions and velocities at the end of a step and
 // compares it with the states at the next one (a copy and a memcmp of some 400 kB in chainAll,
 // where hashing them twice per step, serially, took about 0.5 ms of a 28 ms step).
@@ -87,7 +97,18 @@ public:
     [[nodiscard]] std::uint64_t recompiles() const noexcept { return compiles_ - 1; }
     /// Wall time spent in those recompiles (emission, compile and binding; seconds).
     [[nodiscard]] double recompile_seconds() const noexcept { return recompile_s_; }
+    /// The step graph: the mechanics of one step (without detection, see above).
     [[nodiscard]] runtime::CompiledGraph& step_graph() noexcept { return graph_; }
+    /// The detection graph run after it (compiled at the first step; empty without a collision
+    /// pipeline or before).
+    [[nodiscard]] runtime::CompiledGraph& detection_graph() noexcept { return detection_; }
+    /// Tasks and edges run per step: the step graph's and the detection graph's (once compiled).
+    [[nodiscard]] std::size_t tasks_per_step() const noexcept;
+    [[nodiscard]] std::size_t edges_per_step() const noexcept;
+    /// Builds the plans of `strategy` for `workers` workers of both graphs now, so that the
+    /// first step allocates none (runtime::CompiledGraph::prepare); compiles the detection
+    /// graph if it is not yet.
+    void prepare(runtime::Strategy strategy, unsigned workers);
     [[nodiscard]] Scene& scene() noexcept { return scene_; }
     [[nodiscard]] StepParams& params() noexcept { return params_; }
     /// The scene's collision pipeline (at the root), or null.
@@ -118,8 +139,10 @@ public:
 private:
     /// Throws for the first state whose flag the step's check tasks cleared.
     void check_finite() const;
-    /// Detection on the current state (the detection-only graph), then the response.
+    /// Detection on the current state (the detection graph), then the response.
     void detect(scheduler::Executor& exec, const runtime::RunOptions& options);
+    /// Emits and compiles the detection graph unless it is (once per simulation: see above).
+    void compile_detection();
 
     Scene& scene_;
     std::size_t block_size_;
@@ -133,7 +156,7 @@ private:
     CollisionPipeline* pipeline_ = nullptr;
     std::vector<BaseMechanicalState*> states_;  // every mechanical state, depth-first (rebuild)
     std::vector<std::uint8_t> finite_;          // per state of states_: 1 when all finite (step graph)
-    runtime::CompiledGraph detection_;   // compiled on first use after each rebuild
+    runtime::CompiledGraph detection_;   // compiled on first use, then kept
     bool detection_compiled_ = false;
     bool detected_ = false;              // contacts are those of the states in detected_state_
     std::vector<unsigned char> detected_state_;  // states_' positions and velocities, byte for byte

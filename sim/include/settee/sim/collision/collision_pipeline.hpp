@@ -14,16 +14,17 @@
 //                             "default" (the same); any other name is an error at its element
 // The pipeline needs one of each in its node (an error names what is missing).
 //
-// The problem: contacts change the scene, and the step is one compiled task graph. The design:
+// The problem: contacts change the scene, and the step is a compiled task graph. The design:
 // the set of model pairs in contact is structure, their contact points are data.
 //
 //   step graph:  [contact forces of the pairs in contact] -> [solves] -> [visual mappings]
-//                -> boxes (per moving model) -> broad (per pair) -> narrow (per block of a
+//   then the detection graph (emit_detection; compiled once, as the pairs are fixed: Simulation):
+//                boxes (per moving model) -> broad (per pair) -> narrow (per block of a
 //                   pair's first model's elements)
 //                      writes the pair's contacts, read by its force field in the next step
 //                (with DirectSAP: boxes -> one sweep -> a fixed number of narrow tasks over the
 //                 near pairs' blocks -> one response task; direct_sap.hpp)
-//   after a run: update_response(): a pair that started touching gets a
+//   after the runs: update_response(): a pair that started touching gets a
 //                PenaltyContactForceField in the scene, one whose boxes (grown by the alarm
 //                distance) no longer meet loses it; if any did, Simulation rebuilds
 //                (recompiles) the step graph.

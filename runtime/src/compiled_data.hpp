@@ -218,6 +218,8 @@ struct CompiledData {
     bool critical_valid = false;
     GraphStats stats;
 
+    /// Tasks that run a sub-graph (loops and composites, marked at emit), ascending.
+    std::vector<std::uint32_t> container_tasks;
     /// Relaxed accumulates: exclusion class per task (kNone: none), and the same classes as
     /// chains in topological order (edges for the plans that do not use tokens).
     std::vector<std::uint32_t> exclusion;

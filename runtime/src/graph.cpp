@@ -424,9 +424,12 @@ TaskBuilder Graph::emit(std::string_view name, Graph&& sub) {
     CompiledGraph compiled = compile_body(name, std::move(sub));
     const detail::CompiledData* data = body_data(compiled);
     TaskBuilder t = emit(name, [g = std::move(compiled)](TaskContext& ctx) mutable { ctx.run(g); }).category("graph");
+    mark_container(t);
     derive_accesses(t, data);
     return t;
 }
+
+void Graph::mark_container(TaskBuilder t) { d_->containers.push_back(t.id().value); }
 
 CompiledGraph Graph::compile_body(std::string_view task, Graph&& body) {
     if (body.d_ == nullptr || body.d_->table != d_->table)
@@ -709,6 +712,7 @@ CompiledGraph Graph::compile_impl(const CompileOptions& options, const detail::C
         for (const std::uint32_t b : g.use_ids) bind_slot(b);
         std::sort(c.typed_buffers.begin() + static_cast<std::ptrdiff_t>(first), c.typed_buffers.end());
     }
+    c.container_tasks = std::move(g.containers);  // emission order: ascending
     const bool had_costs = !tasks_.cost.empty();  // emitted ones (inherit_from may add a column)
     c.cost = std::move(tasks_.cost);  // empty: every cost is 1
     c.tasks = std::move(tasks_);

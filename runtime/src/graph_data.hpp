@@ -118,6 +118,9 @@ struct GraphData {
     std::vector<CheckedBody> checked_bodies;
     /// Bodies run by reference (emit/emit_loop with a CompiledGraph&), with their task.
     std::vector<CheckedBody> referenced_bodies;
+    /// Tasks that run a sub-graph (emit with a graph, emit_loop), in emission order: the static
+    /// plan treats them apart (plans.cpp, "Nested runs"), whatever category they carry.
+    std::vector<std::uint32_t> containers;
     /// The previous compile's inference, kept for its memory (DependencyInference::reset).
     std::unique_ptr<DependencyInference> inference;
 

@@ -699,8 +699,8 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         if (p.init[k] != 0) ++p.init[k];  // + the runner's arrival
         p.pending[k] = p.init[k];
     }
-    // Nested runs: a loop or composite task (category loop or graph, as emit_loop and emit
-    // give them) runs its sub-graph with that sub-graph's own static plan, over every worker,
+    // Nested runs: a loop or composite task (marked as such by emit_loop and emit with a
+    // graph, whatever category it was given afterwards) runs its sub-graph with that sub-graph's own static plan, over every worker,
     // only when every other such task on another list is its ancestor or descendant (so none
     // can run beside it). Where loops of several objects can run side by side (22 CG loops on
     // 2 workers in SOFA's torus chain), each body split over both workers made every body wait
@@ -712,18 +712,9 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
     // (or 4M words of bits) every container counts as running beside another.
     p.nested_static.assign(n, 1);
     {
-        std::uint32_t loop_cat = kNone, graph_cat = kNone;
-        for (std::uint32_t c = 0; c < tasks.categories.size(); ++c) {
-            if (tasks.categories[c] == "loop") loop_cat = c;
-            if (tasks.categories[c] == "graph") graph_cat = c;
-        }
-        std::vector<std::uint32_t> containers, index(tasks.category.empty() ? 0 : n, kNone);
-        if (!tasks.category.empty() && (loop_cat != kNone || graph_cat != kNone))
-            for (std::uint32_t t = 0; t < n; ++t)
-                if (tasks.category[t] == loop_cat || tasks.category[t] == graph_cat) {
-                    index[t] = static_cast<std::uint32_t>(containers.size());
-                    containers.push_back(t);
-                }
+        const std::vector<std::uint32_t>& containers = container_tasks;
+        std::vector<std::uint32_t> index(containers.empty() ? 0 : n, kNone);
+        for (std::uint32_t i = 0; i < containers.size(); ++i) index[containers[i]] = i;
         const std::size_t c = containers.size(), words = (c + 63) / 64;
         p.containers = c;
         if (c > 512 || static_cast<std::size_t>(n) * words > (std::size_t{1} << 22)) {

@@ -268,8 +268,11 @@ TEST_CASE("static partition: a loop body is split over the workers only when no 
     // two lists and can run side by side: their bodies run as under fine. Chained (the second
     // reads what the first writes) they never overlap: each body keeps its own static plan.
     // Every variant must still compute the same values.
-    for (const bool chained : {false, true}) {
-        INFO((chained ? "chained" : "independent") << " loops");
+    // The loops are known as such however they are categorised (emit_loop marks them): two
+    // variants give them a category of their own.
+    for (int variant = 0; variant < 4; ++variant) {
+        const bool chained = (variant & 1) != 0, renamed = (variant & 2) != 0;
+        INFO((chained ? "chained" : "independent") << " loops" << (renamed ? ", categorised \"cg\"" : ""));
         Graph g("two loops");
         const DataHandle a = g.buffer("a", 8), b = g.buffer("b", 8);
         std::vector<double> va(8, 1.0), vb(8, 1.0);
@@ -282,7 +285,7 @@ TEST_CASE("static partition: a loop body is split over the workers only when no 
                     .read_write(mine.block(k, 8))
                     .read(chained && l == 1 ? a.block(k, 8) : mine.block(k, 8));
             auto trips = std::make_shared<int>(0);
-            g.emit_loop("loop", std::move(body), [trips] {
+            TaskBuilder loop = g.emit_loop("loop", std::move(body), [trips] {
                 if (*trips == 3) {
                     *trips = 0;
                     return false;
@@ -290,6 +293,7 @@ TEST_CASE("static partition: a loop body is split over the workers only when no 
                 ++*trips;
                 return true;
             });
+            if (renamed) loop.category("cg");
         }
         CompiledGraph c = g.compile();
         const StaticPartitionStats st = c.static_partition_stats(2);

@@ -117,7 +117,7 @@ struct StaticPartitionStats {
     unsigned lists = 0;              ///< non-empty worker lists
     std::size_t cross_edges = 0;     ///< edges between tasks on different lists
     std::size_t counted_edges = 0;   ///< of those, the ones a run counts (the others are implied)
-    /// Loop and composite tasks (categories loop and graph) whose sub-graphs run with their
+    /// Loop and composite tasks (emit_loop, emit with a graph) whose sub-graphs run with their
     /// own static plans over every worker; the others' run as under fine, because another such
     /// task on another list can run beside them (see Strategy::static_partition).
     std::size_t split_containers = 0;

@@ -157,6 +157,7 @@ public:
     TaskBuilder emit(std::string_view name, CompiledGraph& sub) {
         const detail::CompiledData* body = checked_body(sub, name);
         TaskBuilder t = emit(name, [g = &sub](TaskContext& ctx) { ctx.run(*g); }).category("graph");
+        mark_container(t);
         check_later(t, body);
         note_reference(t, sub);
         return t;
@@ -165,6 +166,7 @@ public:
     TaskBuilder emit(std::string_view name, CompiledGraph&& sub) {
         const detail::CompiledData* body = checked_body(sub, name);
         TaskBuilder t = emit(name, [g = std::move(sub)](TaskContext& ctx) mutable { ctx.run(g); }).category("graph");
+        mark_container(t);
         check_later(t, body);
         return t;
     }
@@ -192,6 +194,7 @@ public:
         TaskBuilder t = emit(name, [g = &body, c = std::forward<C>(condition)](TaskContext& ctx) mutable {
                             while (evaluate(c, ctx)) ctx.run(*g);
                         }).category("loop");
+        mark_container(t);
         check_later(t, data);
         note_reference(t, body);
         return t;
@@ -258,10 +261,14 @@ private:
 
     template <class C>
     TaskBuilder emit_loop_task(std::string_view name, CompiledGraph&& body, C&& condition) {
-        return emit(name, [g = std::move(body), c = std::forward<C>(condition)](TaskContext& ctx) mutable {
-                   while (evaluate(c, ctx)) ctx.run(g);
-               }).category("loop");
+        TaskBuilder t = emit(name, [g = std::move(body), c = std::forward<C>(condition)](TaskContext& ctx) mutable {
+                            while (evaluate(c, ctx)) ctx.run(g);
+                        }).category("loop");
+        mark_container(t);
+        return t;
     }
+    /// Records that task t runs a sub-graph (GraphData::containers).
+    void mark_container(TaskBuilder t);
 
     CompiledGraph compile_impl(const CompileOptions& options, const detail::CompiledData* previous);
     /// Compiles a sub-graph handed to emit/emit_loop; throws unless it shares this graph's table.

@@ -2,6 +2,7 @@
 #include "bench_common.hpp"
 
 #if defined(__unix__)
+#include <sched.h>
 #include <time.h>
 #endif
 
@@ -72,10 +73,25 @@ InstanceKey instance_of(const Json& row) {
     return {row["bench"].get<std::string>(), shape, row["tasks"].get<std::uint64_t>()};
 }
 
+/// The process's scheduling policy: "fifo" or "rr" under a real-time policy (chrt -f / -r: other
+/// processes of the machine then cannot preempt the benchmark's threads), else "normal". Every
+/// row says it, as the ratios between thread counts depend on it on a shared machine.
+std::string scheduling_policy() {
+#if defined(__linux__)
+    switch (sched_getscheduler(0)) {
+        case SCHED_FIFO: return "fifo";
+        case SCHED_RR: return "rr";
+        default: return "normal";
+    }
+#else
+    return "normal";
+#endif
+}
+
 const std::set<std::string>& standard_fields() {
     static const std::set<std::string> s{"bench", "runtime", "strategy", "threads", "tasks", "reps",
                                          "min_ns_per_task", "median_ns_per_task", "max_ns_per_task",
-                                         "result", "shape"};
+                                         "result", "shape", "sched"};
     return s;
 }
 
@@ -101,6 +117,7 @@ Json Reporter::to_json(const Record& r) {
     j["median_ns_per_task"] = round3(s.median);
     j["max_ns_per_task"] = round3(s.max);
     j["result"] = r.timing.results.empty() ? 0 : r.timing.results.back();
+    j["sched"] = scheduling_policy();
     for (const auto& [key, value] : r.extra.items()) j[key] = value;
     return j;
 }

@@ -50,9 +50,9 @@ void Object::init(Scene&) {}
 
 // ---- Node --------------------------------------------------------------------------------------
 
-std::string Node::path() const {
+std::string Node::make_path() const {
     if (!parent_) return "/";
-    const std::string up = parent_->path();
+    const std::string& up = parent_->path();
     return (up == "/" ? up : up + "/") + name_;
 }
 
@@ -95,6 +95,7 @@ Object& Scene::add_object(Node& node, std::unique_ptr<Object> object, std::strin
     object->class_name_ = std::move(class_name);
     object->where_ = std::move(where);
     object->node_ = &node;
+    object->qualified_ = (node.path() == "/" ? node.path() : node.path() + "/") + object->name_;
     node.objects_.push_back(object.get());
     objects_.push_back(std::move(object));
     return *objects_.back();

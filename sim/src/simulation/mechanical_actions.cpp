@@ -51,6 +51,7 @@ struct SolveScope::Collected {
     std::optional<std::vector<ProjectiveConstraint*>> constraints;
     std::optional<std::vector<BaseMechanicalState*>> states;
     std::optional<std::vector<Mapping*>> mappings;
+    std::optional<std::vector<StateRef>> independent;  ///< independent_states(): a dozen uses per solve
 };
 
 namespace {
@@ -122,11 +123,16 @@ bool is_mapped(const BaseMechanicalState& s, const std::vector<Mapping*>& mappin
 }  // namespace
 
 std::vector<StateRef> independent_states(const SolveScope& scope) {
-    const std::vector<Mapping*> maps = collect<Mapping>(scope);
-    std::vector<StateRef> out;
-    for (BaseMechanicalState* s : collect<BaseMechanicalState>(scope))
-        if (!is_mapped(*s, maps)) out.push_back(state_ref(*s));
-    return out;
+    if (!scope.collected) scope.collected = std::make_shared<SolveScope::Collected>();
+    std::optional<std::vector<StateRef>>& cached = scope.collected->independent;
+    if (!cached) {
+        const std::vector<Mapping*> maps = collect<Mapping>(scope);
+        std::vector<StateRef> out;
+        for (BaseMechanicalState* s : collect<BaseMechanicalState>(scope))
+            if (!is_mapped(*s, maps)) out.push_back(state_ref(*s));
+        cached = std::move(out);
+    }
+    return *cached;
 }
 
 void emit_propagate(StepBuilder& sb, const SolveScope& scope) {

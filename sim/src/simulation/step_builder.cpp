@@ -5,11 +5,7 @@
 
 namespace settee::sim {
 
-std::string StepBuilder::qualified(const Object& o) {
-    if (!o.node()) return o.name();
-    const std::string p = o.node()->path();
-    return (p == "/" ? p : p + "/") + o.name();
-}
+const std::string& StepBuilder::qualified(const Object& o) { return o.qualified_name(); }
 
 void StepBuilder::bind(runtime::CompiledGraph& compiled) const {
     for (const Entry& e : entries_->list) e.bind(compiled, e.handle);

@@ -18,7 +18,7 @@ class Object;
 class Node {
 public:
     Node(std::string name, Node* parent, io::SourceLocation where)
-        : name_(std::move(name)), parent_(parent), where_(std::move(where)) {}
+        : name_(std::move(name)), parent_(parent), where_(std::move(where)), path_(make_path()) {}
     Node(const Node&) = delete;
     Node& operator=(const Node&) = delete;
 
@@ -29,8 +29,9 @@ public:
     [[nodiscard]] const io::SourceLocation& where() const noexcept { return where_; }
     /// 0 for the root.
     [[nodiscard]] int depth() const noexcept { return parent_ ? parent_->depth() + 1 : 0; }
-    /// "/Chain/FEM" (the root is "/").
-    [[nodiscard]] std::string path() const;
+    /// "/Chain/FEM" (the root is "/"). Made once: a node's name and parent never change, and
+    /// task and buffer names are built from paths at every emission of a step graph.
+    [[nodiscard]] const std::string& path() const noexcept { return path_; }
 
     /// The child node `name`, or nullptr.
     [[nodiscard]] Node* child(std::string_view name) const noexcept;
@@ -60,6 +61,9 @@ private:
     io::SourceLocation where_;
     std::vector<Node*> children_;
     std::vector<Object*> objects_;
+    std::string path_;
+
+    [[nodiscard]] std::string make_path() const;
 };
 
 }  // namespace settee::sim

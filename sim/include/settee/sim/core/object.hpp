@@ -32,6 +32,9 @@ public:
     [[nodiscard]] const io::SourceLocation& where() const noexcept { return where_; }
     /// The node holding it (null until added to one).
     [[nodiscard]] Node* node() const noexcept { return node_; }
+    /// "/node/path/name" once added to a node (its name until then): unique in a scene, used for
+    /// task and buffer names (StepBuilder::qualified).
+    [[nodiscard]] const std::string& qualified_name() const noexcept { return node_ ? qualified_ : name_; }
     /// `<Class name="...">` for messages.
     [[nodiscard]] std::string label() const;
     /// A SceneError located at this object's element.
@@ -59,7 +62,7 @@ private:
     friend class FieldBase;
     friend class Scene;
 
-    std::string name_, class_name_;
+    std::string name_, class_name_, qualified_;
     io::SourceLocation where_;
     Node* node_ = nullptr;
     std::vector<FieldBase*> fields_;

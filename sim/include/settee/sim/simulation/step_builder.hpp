@@ -118,7 +118,7 @@ public:
     void bind(runtime::CompiledGraph& compiled) const;
 
     /// "/node/path/name" of an object: unique in a scene, used for buffer and task names.
-    [[nodiscard]] static std::string qualified(const Object& o);
+    [[nodiscard]] static const std::string& qualified(const Object& o);
 
 private:
     struct Entry {

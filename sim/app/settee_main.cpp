@@ -242,6 +242,12 @@ int run(const Common& c, const RunArgs& a) {
 int graph(const Common& c, const std::string& dot) {
     sim::Scene scene = load(c, roots_of(c));
     sim::Simulation simulation(scene);
+    // The graph of the first step: with the contact nodes and force fields of the scene's
+    // initial state (its detection runs here, on one thread, as the first step would run it).
+    scheduler::Options o;
+    o.kind = scheduler::parse_executor_kind("serial");
+    o.threads = 1;
+    simulation.detect_contacts(*scheduler::make_executor(o));
     std::ofstream out(dot);
     simulation.step_graph().write_dot(out);
     if (!out) throw std::runtime_error("cannot write " + dot);

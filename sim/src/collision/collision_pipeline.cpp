@@ -6,6 +6,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "settee/sim/collision/contact_mapping.hpp"
 #include "settee/sim/core/node.hpp"
 #include "settee/sim/core/scene.hpp"
 
@@ -565,8 +566,25 @@ bool CollisionPipeline::pair_near(std::size_t k) const {
     return pairs_[k]->overlap.front().near;
 }
 
+namespace {
+
+/// The smallest contact state: a pair's count wanders around a few contacts in resting contact,
+/// and a capacity below that would rebuild the step graph on each new maximum.
+constexpr std::uint32_t kMinContactCapacity = 8;
+
+/// The capacity of a contact state holding `count` contacts: a power of two, so that a pair
+/// whose count grows steadily rebuilds a logarithmic number of times.
+std::uint32_t capacity_for(std::size_t count) {
+    std::uint32_t c = kMinContactCapacity;
+    while (c < count) c *= 2;
+    return c;
+}
+
+}  // namespace
+
 bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
     bool changed = false;
+    std::vector<bool> kept(pairs_.size());
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         ModelPair& p = *pairs_[k];
         const bool touching = p.contact_count() > 0;
@@ -574,29 +592,58 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
         p.touching = touching;
         // Contacts imply near boxes (the narrow phase runs only on near pairs), so a kept force
         // field is one whose pair touches or touched and is still near.
-        const bool keep = touching || (!fresh && p.response != nullptr && pair_near(k));
-        if (keep != (p.response != nullptr)) changed = true;
+        kept[k] = touching || (!fresh && p.response != nullptr && pair_near(k));
+        if (kept[k] != (p.response != nullptr)) changed = true;
+        // More contacts than the contact states hold: the same pairs, larger states.
+        if (kept[k] && p.response && p.contact_count() > p.capacity) changed = true;
     }
     if (!changed) return false;
     // The structure must depend on which pairs keep a force field, never on the order they
-    // began in (a force field's place among its node's objects is its order of accumulation):
-    // every response is taken out and those of the kept pairs put back in pair order.
-    std::vector<bool> kept(pairs_.size());
+    // began in (a force field's place among its node's objects is its order of accumulation,
+    // a contact node's place among its parent's children its order of propagation): every
+    // response is taken out with its contact nodes and those of the kept pairs put back in pair
+    // order.
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         ModelPair& p = *pairs_[k];
-        kept[k] = p.touching || (!fresh && p.response != nullptr && pair_near(k));
         if (p.response) {
             scene.remove_object(*p.response);
             p.response = nullptr;
+            // A self pair's two contact nodes are both under its model's node: two nodes still.
+            for (Node*& n : p.contact_node) {
+                scene.remove_node(*n);
+                n = nullptr;
+            }
+            p.contact_state = {};
+            p.contact_mapping = {};
         }
+        // A pair keeps its capacity while its response stands (a rebuild for another pair does
+        // not shrink it back into a regrowth); a new response, or one kept across a state set
+        // from outside, starts from its contacts alone.
+        if (!kept[k] || fresh) p.capacity = 0;
     }
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         if (!kept[k]) continue;
         ModelPair& p = *pairs_[k];
+        p.capacity = std::max(p.capacity, capacity_for(p.contact_count()));
         CollisionModel& a = *p.first;
         CollisionModel& b = *p.second;
+        // SOFA's contact mapper: a child node of each model's node, with a state of contact
+        // points and the mapping that feeds it from the model's state.
+        for (int side = 0; side < 2; ++side) {
+            CollisionModel& m = side == 0 ? a : b;
+            Node& n = scene.add_node(*m.node(), "contact" + std::to_string(k) + (side == 0 ? "a" : "b"), where());
+            auto state = std::make_unique<MechanicalObject<Vec3Types>>();
+            state->resize(p.capacity);
+            auto& s = static_cast<MechanicalObject<Vec3Types>&>(
+                scene.add_object(n, std::move(state), "points", "MechanicalObject", where()));
+            auto map = std::make_unique<ContactMapping>(p, side == 0, m.state(), s);
+            p.contact_mapping[side] = map.get();
+            scene.add_object(n, std::move(map), "mapping", "ContactMapping", where());
+            p.contact_node[side] = &n;
+            p.contact_state[side] = &s;
+        }
         Node& at = !*a.simulated ? *b.node() : !*b.simulated ? *a.node() : common_ancestor(*a.node(), *b.node());
-        auto ff = std::make_unique<PenaltyContactForceField>(p);
+        auto ff = std::make_unique<PenaltyContactForceField>(p, *p.contact_state[0], *p.contact_state[1]);
         p.response = ff.get();
         scene.add_object(at, std::move(ff), "contact " + StepBuilder::qualified(a) + " " + StepBuilder::qualified(b),
                          "PenalityContactForceField", where());

@@ -107,6 +107,21 @@ void Scene::remove_object(Object& object) {
     objects_.erase(owned);
 }
 
+void Scene::remove_node(Node& node) {
+    if (&node == root_) throw std::invalid_argument("the root node cannot be removed");
+    const auto owned = std::find_if(nodes_.begin(), nodes_.end(), [&](const auto& n) { return n.get() == &node; });
+    if (owned == nodes_.end()) throw std::invalid_argument("node " + node.path() + " is not a node of this scene");
+    // Children first (copies: removal edits the lists), then the objects, last object first so
+    // that each erase finds its object at the end of the node's list.
+    const std::vector<Node*> kids(node.children_.begin(), node.children_.end());
+    for (auto it = kids.rbegin(); it != kids.rend(); ++it) remove_node(**it);
+    const std::vector<Object*> objects(node.objects_.begin(), node.objects_.end());
+    for (auto it = objects.rbegin(); it != objects.rend(); ++it) remove_object(**it);
+    if (Node* parent = node.parent_)
+        parent->children_.erase(std::find(parent->children_.begin(), parent->children_.end(), &node));
+    nodes_.erase(std::find_if(nodes_.begin(), nodes_.end(), [&](const auto& n) { return n.get() == &node; }));
+}
+
 LinkTarget Scene::resolve_link(const Node& from, std::string_view link) const {
     if (link.empty() || link.front() != '@') throw std::invalid_argument("a link starts with '@'");
     link.remove_prefix(1);

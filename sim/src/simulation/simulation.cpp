@@ -15,6 +15,7 @@
 
 #include "settee/runtime/graph.hpp"
 #include "settee/sim/collision/collision_pipeline.hpp"
+#include "settee/sim/collision/contact_mapping.hpp"
 #include "settee/sim/core/node.hpp"
 #include "settee/sim/mechanics/behavior.hpp"
 #include "settee/sim/simulation/mechanical_actions.hpp"
@@ -40,6 +41,44 @@ void emit_explicit_interactions(StepBuilder& sb, Node& node, const std::unordere
             f->emit_add_force(b);
         }
     for (Node* c : node.children()) emit_explicit_interactions(sb, *c, grouped);
+}
+
+/// The node whose solve evaluates what lives at `n`: the first solver node on the way down from
+/// the root (where Animate prunes), or null when `n` is under no solver.
+const Node* solve_root(const Node* n) {
+    const Node* found = nullptr;
+    for (; n; n = n->parent())
+        if (n->find<OdeSolver>()) found = n;
+    return found;
+}
+
+bool in_subtree(const Node* n, const Node* root) {
+    for (; n; n = n->parent())
+        if (n == root) return true;
+    return false;
+}
+
+/// At the start of the step, before the explicit interactions: the contact mappings whose
+/// points a force field reads before any solve that holds them propagates them (see the file
+/// comment of simulation.hpp). A force field of an integration group (`grouped`) is evaluated
+/// inside the group's solve, which holds both sides and propagates them first.
+void emit_contact_points(StepBuilder& sb, const CollisionPipeline& pipeline,
+                         const std::unordered_set<const ForceField*>& grouped) {
+    for (const auto& pp : pipeline.pairs()) {
+        const ModelPair& p = *pp;
+        if (!p.response || grouped.contains(p.response)) continue;
+        const Node* solve = solve_root(p.response->node());
+        for (ContactMapping* m : p.contact_mapping)
+            if (!solve || !in_subtree(m->node(), solve)) m->emit_apply(sb);
+    }
+}
+
+/// The states of the scene without the contact states (state checks, detection's copy, hash).
+std::vector<BaseMechanicalState*> scene_states(Node& root) {
+    std::vector<BaseMechanicalState*> out;
+    for (BaseMechanicalState* s : collect<BaseMechanicalState>(root))
+        if (!is_contact_state(*s)) out.push_back(s);
+    return out;
 }
 
 /// The nodes where Animate meets a solver (and prunes), in visiting order.
@@ -190,10 +229,11 @@ void Simulation::rebuild() {
     IntegrationGroups groups;
     if (pipeline_ && contacts_ == ContactSolve::integration_groups) groups = find_integration_groups(scene_.root(), *pipeline_);
     groups_ = groups.scopes.size();
+    if (pipeline_) emit_contact_points(sb, *pipeline_, groups.joining);
     emit_explicit_interactions(sb, scene_.root(), groups.joining);
     animate(sb, scene_.root(), groups);
     update_visuals(sb, scene_.root());
-    states_ = collect<BaseMechanicalState>(scene_.root());
+    states_ = scene_states(scene_.root());
     finite_.assign(states_.size(), 1);
     if (!states_.empty()) emit_finite_checks(sb, states_, sb.storage("step.finite", finite_));
     // Detection last: on the positions the next step starts from (the solves wrote them).
@@ -231,6 +271,15 @@ void Simulation::detect(scheduler::Executor& exec, const runtime::RunOptions& op
     }
     detection_.run(exec, options);
     if (pipeline_->update_response(scene_, true)) rebuild();
+}
+
+void Simulation::detect_contacts(scheduler::Executor& exec) {
+    if (!pipeline_ || (detected_ && unchanged_since_detection())) return;
+    runtime::RunOptions o;
+    o.params = params_;
+    detect(exec, o);
+    save_detected_state();
+    detected_ = true;
 }
 
 void Simulation::step(scheduler::Executor& exec, runtime::Strategy strategy) {
@@ -336,7 +385,7 @@ void Simulation::check_finite() const {
 std::uint64_t Simulation::state_hash() const {
     std::uint64_t h = 0x51ed270b27c0ffeeull;
     std::vector<double> flat;
-    for (BaseMechanicalState* s : collect<BaseMechanicalState>(scene_.root())) {
+    for (BaseMechanicalState* s : scene_states(scene_.root())) {
         s->flatten_position(flat);
         for (double v : flat) h = mix(h, v);
         s->flatten_velocity(flat);

@@ -1,6 +1,7 @@
 // StateRecorder (state_recorder.hpp).
 #include "settee/sim/simulation/state_recorder.hpp"
 
+#include "settee/sim/collision/contact_mapping.hpp"
 #include "settee/sim/core/node.hpp"
 #include "settee/sim/mechanics/behavior.hpp"
 #include "settee/sim/simulation/mechanical_actions.hpp"
@@ -16,7 +17,10 @@ std::vector<BaseMechanicalState*> solved_states(Scene& scene, bool mapped) {
     };
     std::vector<BaseMechanicalState*> out;
     for (BaseMechanicalState* s : collect<BaseMechanicalState>(scene.root()))
-        if (s->node()->find_in_context<OdeSolver>() && (mapped || !is_output(s))) out.push_back(s);
+        // Contact states come and go with the contacts: SOFA's regression files have none, and a
+        // recorder made after a contact began numbers the states as one made before it.
+        if (s->node()->find_in_context<OdeSolver>() && (mapped || !is_output(s)) && !is_contact_state(*s))
+            out.push_back(s);
     return out;
 }
 

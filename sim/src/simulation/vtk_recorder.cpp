@@ -6,6 +6,7 @@
 #include <system_error>
 
 #include "settee/sim/collision/collision_model.hpp"
+#include "settee/sim/collision/contact_mapping.hpp"
 #include "settee/sim/core/node.hpp"
 #include "settee/sim/forcefield/spring_force_field.hpp"
 #include "settee/sim/mechanics/mechanical_state.hpp"
@@ -124,6 +125,7 @@ VtkRecorder::VtkRecorder(const Scene& scene, const std::filesystem::path& folder
         s.source = o;
         std::size_t size = 0;
         if (const auto* state = dynamic_cast<const BaseMechanicalState*>(o)) {
+            if (is_contact_state(*state)) continue;  // they come and go with the contacts
             s.cells = state_cells(*state, s.volume);
             points_.push_back(positions_of(*state));
             size = state->size();

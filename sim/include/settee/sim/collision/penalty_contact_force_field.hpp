@@ -1,23 +1,35 @@
 // settee/sim/collision/penalty_contact_force_field.hpp — the penalty response of one pair of
 // collision models in contact (SOFA's PenalityContactForceField, which SOFA's contact manager
-// creates and removes, never a scene file): a force field on the two models' states.
+// creates and removes, never a scene file): an interaction force field between the pair's two
+// contact states, one in a contact node under each model's node (contact_mapping.hpp).
 //
 // Its contacts are data, not structure: the narrow phase's tasks write them, block by block, into
 // the pair's buffer (ModelPair::blocks) at the end of each step, a task per pair keeps one per
-// contact id (ModelPair::responses), and this force field's tasks read those in the next step. With, per contact, p1 and p2 the contact points at the current positions
-// (the detection's barycentric weights), n the detection's unit normal (from 1 to 2),
+// contact id (ModelPair::responses), and in the next step the contact mappings put contact j's
+// points in slot j of the two contact states and this force field reads those. With, per
+// contact j, p1 = x1[j] and p2 = x2[j] the contact points (the mappings' weighted sums at the
+// current positions), n the detection's unit normal (from 1 to 2),
 //   d   = contactDistance of the intersection + both models' contactDistance + the radii,
 //   ks  = k1 k2 / d   (the models' contactStiffness; k1 k2 when d = 0),
-//   pen = d - (p2 - p1).n:   if pen > 0,  F1 = -ks pen n,  F2 = +ks pen n,
-// spread over each end's points by its weights (the J^T of SOFA's contact mapping); no damping,
-// no friction. The stiffness for implicit solvers: dF1 = ks ((dp2 - dp1).n) n, dF2 = -dF1, for
-// contacts with pen > 0 at the current positions. A model with simulated="0" gets no force and
-// its points are taken as fixed (dx = 0).
+//   pen = d - (p2 - p1).n:   if pen > 0,  f1[j] += -ks pen n,  f2[j] += +ks pen n,
+// which the mappings carry to the models' points (J^T: each end's weights); no damping, no
+// friction. The stiffness for implicit solvers: df1[j] += ks ((dx2[j] - dx1[j]).n) n,
+// df2[j] -= the same, for contacts with pen > 0 at the current positions. A model with
+// simulated="0" gets no force and its points are taken as fixed (its dx is not read). Slots
+// beyond the contact count get nothing (their mapping carries nothing up).
 //
-// One task per call (contacts are few): the contacts are visited in block order, then detection
-// order, so every point receives its terms in one fixed order (deterministic accumulates).
+// Why the force field reads contact states rather than the models' states: that is SOFA's
+// structure (the contact points are a mapped state of each object, the force field an
+// interaction between two states), so the solvers treat a contact like any mapped interaction:
+// positions down, forces and products up through the mappings, and a CG product visits a
+// contact state only when a force field of the solve acts on it (acts_on).
+//
+// One task per call (contacts are few): the contacts are visited in detection order, so every
+// slot receives its term in one fixed order (deterministic accumulates).
 #pragma once
 
+#include <array>
+#include <cstdint>
 #include <span>
 #include <vector>
 
@@ -27,6 +39,8 @@
 namespace settee::sim {
 
 class CollisionModel;
+class ContactMapping;
+class Node;
 
 /// The contacts one narrow-phase task found: one entry of a pair's contact buffer.
 struct ContactBlock {
@@ -58,6 +72,13 @@ struct ModelPair {
     /// In the scene from the detection that found the pair touching until the first one that
     /// finds its boxes apart (CollisionPipeline::update_response).
     class PenaltyContactForceField* response = nullptr;
+    /// With `response`: the contact node under each model's node ([0] the first model's, [1] the
+    /// second's), its state of contact points and its mapping; `capacity` is the states' size,
+    /// kept while the response stands and grown (a rebuild) when a detection finds more.
+    std::array<Node*, 2> contact_node{};
+    std::array<MechanicalObject<Vec3Types>*, 2> contact_state{};
+    std::array<ContactMapping*, 2> contact_mapping{};
+    std::uint32_t capacity = 0;
     bool touching = false;  ///< the last detection found contacts (counts starts and ends)
 
     [[nodiscard]] const std::vector<Contact>& response_contacts() const noexcept { return (*responses)[index].contacts; }
@@ -66,20 +87,26 @@ struct ModelPair {
 
 class PenaltyContactForceField final : public ForceField {
 public:
-    explicit PenaltyContactForceField(ModelPair& pair) : pair_(&pair) {}
+    /// Between the pair's contact states `c1` (its first model's side) and `c2`.
+    PenaltyContactForceField(ModelPair& pair, MechanicalObject<Vec3Types>& c1, MechanicalObject<Vec3Types>& c2)
+        : pair_(&pair), c1_(&c1), c2_(&c2) {}
 
     void emit_add_force(StepBuilder& sb) override;
     void emit_add_dforce(StepBuilder& sb, int dx, int df, StepFactor k_factor) override;
+    /// The contact states of the simulated sides: the only vectors it adds into.
+    [[nodiscard]] bool acts_on(const BaseMechanicalState& s) const override;
 
     [[nodiscard]] const ModelPair& pair() const noexcept { return *pair_; }
 
-    /// The forces of `contacts` (the serial loop the tasks run) at positions x1, x2, added into
-    /// f1, f2 (either may be empty: that side gets nothing).
-    static void add_forces(const ModelPair& pair, std::span<const ContactBlock> contacts, std::span<const Vec3> x1,
+    /// The forces of `contacts` (the serial loop the tasks run) at contact points x1, x2 (slot j:
+    /// contact j), added into f1, f2 (either may be empty: that side gets nothing).
+    static void add_forces(const ModelPair& pair, std::span<const Contact> contacts, std::span<const Vec3> x1,
                            std::span<const Vec3> x2, std::span<Vec3> f1, std::span<Vec3> f2);
 
 private:
     ModelPair* pair_;
+    MechanicalObject<Vec3Types>* c1_;
+    MechanicalObject<Vec3Types>* c2_;
 };
 
 }  // namespace settee::sim

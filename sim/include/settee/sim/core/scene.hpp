@@ -55,6 +55,10 @@ public:
     /// Takes `object` out of its node and destroys it (the contact manager removes the force
     /// field of a contact that ended). Throws std::invalid_argument for an object of another scene.
     void remove_object(Object& object);
+    /// Takes `node` out of its parent and destroys it with its subtree and their objects (the
+    /// contact manager removes the contact nodes of a pair whose response ended). Throws
+    /// std::invalid_argument for the root or a node of another scene.
+    void remove_node(Node& node);
 
     /// Resolves `link` (see the file comment) from `from`; nullopt-like empty target when it
     /// names nothing. Throws std::invalid_argument when it does not start with '@'.

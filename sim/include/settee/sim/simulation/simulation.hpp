@@ -31,6 +31,14 @@
 // Groups follow the pairs that have a force field (touching, or touched and still near:
 // collision_pipeline.hpp), and change only when that set does, which rebuilds the graph anyway.
 //
+// Contact points (collision/contact_mapping.hpp): each pair with a force field has a contact
+// node under each model's node, its state mapped from the model's. A solve brings the contact
+// states it holds up to date itself (its first propagation). The step graph starts with the
+// contact mappings that no solve evaluating their force field does so before that force field
+// reads them: those of force fields at nodes without a solver (evaluated explicitly before every
+// solve) and those of a side outside the force field's solve (a simulated="0" model). The state
+// checks, the detection's copy of the states and state_hash() leave the contact states out.
+//
 //   Simulation sim(scene);
 //   for (int i = 0; i < 100; ++i) sim.step(executor);
 #pragma once
@@ -93,7 +101,14 @@ public:
     /// The scene's collision pipeline (at the root), or null.
     [[nodiscard]] CollisionPipeline* collision() const noexcept { return pipeline_; }
 
-    /// A hash of every state's positions and velocities (their bits), to compare runs.
+    /// Runs the detection of the current state now if the next step would (the first step, or
+    /// a state set from outside), so that step_graph() already has the contact nodes and force
+    /// fields of that state (`settee graph` shows them); step() then does not detect again.
+    void detect_contacts(scheduler::Executor& exec);
+
+    /// A hash of every state's positions and velocities (their bits), to compare runs. The
+    /// contact nodes' states are left out: they are functions of the others and of the
+    /// contacts, and the hash then compares with a run that has no contact nodes.
     [[nodiscard]] std::uint64_t state_hash() const;
 
     /// What the last step's run of the step graph recorded, kept by step() because a step

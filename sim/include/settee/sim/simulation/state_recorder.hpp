@@ -39,7 +39,7 @@ private:
 };
 
 /// The states StateRecorder writes: those with an ODE solver in their context, depth first;
-/// without the outputs of mappings unless `mapped`.
+/// without the outputs of mappings unless `mapped`, and never the contact nodes' states.
 [[nodiscard]] std::vector<BaseMechanicalState*> solved_states(Scene& scene, bool mapped = true);
 
 }  // namespace settee::sim

@@ -568,16 +568,29 @@ bool CollisionPipeline::pair_near(std::size_t k) const {
 
 namespace {
 
-/// The smallest contact state: a pair's count wanders around a few contacts in resting contact,
-/// and a capacity below that would rebuild the step graph on each new maximum.
-constexpr std::uint32_t kMinContactCapacity = 8;
+/// The smallest contact state. A pair's contacts start few and grow as its models interlock:
+/// in SOFA's torus chain pairs first touch with 1 to 4 contacts and reach up to 38. With a
+/// minimum of 8 the chain rebuilt its step graph 24 more times in 100 steps (71 instead of 47),
+/// with 16 13 more, with 32 5 more, with 64 none; a slot costs a few vectors of one Vec3 each
+/// (some kilobytes per state) and a few copies a step, a rebuild some milliseconds.
+constexpr std::uint32_t kMinContactCapacity = 64;
 
-/// The capacity of a contact state holding `count` contacts: a power of two, so that a pair
-/// whose count grows steadily rebuilds a logarithmic number of times.
-std::uint32_t capacity_for(std::size_t count) {
-    std::uint32_t c = kMinContactCapacity;
+/// The most contacts the pair's response can keep: one per contact id, and the ids are the
+/// elements of one model, except triangle-triangle's (3 per triangle of the first, 12 per
+/// triangle of the second).
+std::size_t max_contacts(const ModelPair& p) {
+    if (p.first->element_kind() == ElementKind::triangle && p.second->element_kind() == ElementKind::triangle)
+        return 3 * p.first->elements().size() + 12 * p.second->elements().size();
+    return (p.id_from_first ? p.first : p.second)->elements().size();
+}
+
+/// The capacity of a pair's contact states holding `count` contacts: a power of two of at least
+/// the minimum (a pair whose count grows steadily rebuilds a logarithmic number of times), never
+/// above what the pair can keep (a pair of spheres has one slot).
+std::uint32_t capacity_for(const ModelPair& p, std::size_t count) {
+    std::size_t c = kMinContactCapacity;
     while (c < count) c *= 2;
-    return c;
+    return static_cast<std::uint32_t>(std::max<std::size_t>(std::min(c, max_contacts(p)), count));
 }
 
 }  // namespace
@@ -624,7 +637,7 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         if (!kept[k]) continue;
         ModelPair& p = *pairs_[k];
-        p.capacity = std::max(p.capacity, capacity_for(p.contact_count()));
+        p.capacity = std::max(p.capacity, capacity_for(p, p.contact_count()));
         CollisionModel& a = *p.first;
         CollisionModel& b = *p.second;
         // SOFA's contact mapper: a child node of each model's node, with a state of contact

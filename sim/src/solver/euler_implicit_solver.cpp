@@ -46,9 +46,13 @@ void EulerImplicitSolver::emit_solve(StepBuilder& sb, const SolveScope& scope) {
     emit_reset(sb, scope, vec::force);
     emit_compute_force(sb, scope);
     // r = b = h (f + (h + rK) K v - rM M v), projected; then the CG solve A dv = b.
-    emit_reset(sb, scope, kCgR);
+    // The stiffness terms reach only the mapped states a force field acts on: as a CG product,
+    // the others are skipped (ProductScope; their J^T of a zero vector would add +0). In
+    // chainAll that leaves out every contact state of an explicit contact force field.
+    const ProductScope rhs = product_scope(scope);
+    emit_reset(sb, rhs, kCgR);
     for (ForceField* f : collect<ForceField>(scope)) f->emit_add_dforce(sb, vec::velocity, kCgR, StepFactor{0, rk, 1});
-    emit_accumulate_up(sb, scope, kCgR);
+    emit_accumulate_up(sb, rhs, kCgR);
     for (Mass* m : collect<Mass>(scope)) m->emit_add_mdx(sb, vec::velocity, kCgR, StepFactor{0, -rm, 0});
     emit_deriv_peq(sb, scope, kCgR, vec::force, StepFactor{0, 1, 0});
     emit_project(sb, scope, kCgR);

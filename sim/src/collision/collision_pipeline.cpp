@@ -566,14 +566,16 @@ bool CollisionPipeline::pair_near(std::size_t k) const {
     return pairs_[k]->overlap.front().near;
 }
 
-namespace {
-
-/// The smallest contact state. A pair's contacts start few and grow as its models interlock:
-/// in SOFA's torus chain pairs first touch with 1 to 4 contacts and reach up to 38. With a
+/// The smallest contact state (the default of CollisionPipeline::min_contact_capacity). A
+/// pair's contacts start few and grow as its models interlock: in SOFA's torus chain pairs first touch with 1 to 4 contacts and reach up to 38. With a
 /// minimum of 8 the chain rebuilt its step graph 24 more times in 100 steps (71 instead of 47),
 /// with 16 13 more, with 32 5 more, with 64 none; a slot costs a few vectors of one Vec3 each
 /// (some kilobytes per state) and a few copies a step, a rebuild some milliseconds.
 constexpr std::uint32_t kMinContactCapacity = 64;
+
+CollisionPipeline::CollisionPipeline() : min_capacity_(kMinContactCapacity) {}
+
+namespace {
 
 /// The most contacts the pair's response can keep: one per contact id, and the ids are the
 /// elements of one model, except triangle-triangle's (3 per triangle of the first, 12 per
@@ -587,8 +589,8 @@ std::size_t max_contacts(const ModelPair& p) {
 /// The capacity of a pair's contact states holding `count` contacts: a power of two of at least
 /// the minimum (a pair whose count grows steadily rebuilds a logarithmic number of times), never
 /// above what the pair can keep (a pair of spheres has one slot).
-std::uint32_t capacity_for(const ModelPair& p, std::size_t count) {
-    std::size_t c = kMinContactCapacity;
+std::uint32_t capacity_for(const ModelPair& p, std::size_t count, std::uint32_t min) {
+    std::size_t c = std::max<std::uint32_t>(min, 1);
     while (c < count) c *= 2;
     return static_cast<std::uint32_t>(std::max<std::size_t>(std::min(c, max_contacts(p)), count));
 }
@@ -637,7 +639,7 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         if (!kept[k]) continue;
         ModelPair& p = *pairs_[k];
-        p.capacity = std::max(p.capacity, capacity_for(p, p.contact_count()));
+        p.capacity = std::max(p.capacity, capacity_for(p, p.contact_count(), min_capacity_));
         CollisionModel& a = *p.first;
         CollisionModel& b = *p.second;
         // SOFA's contact mapper: a child node of each model's node, with a state of contact

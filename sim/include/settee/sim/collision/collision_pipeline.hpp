@@ -142,6 +142,8 @@ public:
 /// CollisionPipeline (DefaultPipeline).
 class CollisionPipeline final : public Object {
 public:
+    CollisionPipeline();
+
     Field<int> depth{*this, "depth", 6, "bounding-tree depth (kept: the tree's depth follows from its leaf size)"};
     Field<bool> verbose{*this, "verbose", false};
     Field<bool> draw{*this, "draw", false, "display only"};
@@ -170,6 +172,11 @@ public:
     [[nodiscard]] std::uint64_t contacts_ended() const noexcept { return ended_; }
     /// Contacts found by the last detection, over all pairs.
     [[nodiscard]] std::size_t contact_count() const noexcept;
+    /// The fewest slots a new pair's contact states get (64; the next power of two of its
+    /// contacts when more, never more than the pair can keep). Takes effect at the next
+    /// structure change; a smaller value makes growth, and its rebuilds, likelier (tests).
+    void set_min_contact_capacity(std::uint32_t n) noexcept { min_capacity_ = n; }
+    [[nodiscard]] std::uint32_t min_contact_capacity() const noexcept { return min_capacity_; }
 
 private:
     void prepare();
@@ -213,6 +220,7 @@ private:
     std::vector<std::unique_ptr<ModelPair>> pairs_;
     std::vector<ContactBlock> responses_;  // per pair, its response contacts (ModelPair::responses)
     std::uint64_t started_ = 0, ended_ = 0;
+    std::uint32_t min_capacity_;
 };
 
 }  // namespace settee::sim

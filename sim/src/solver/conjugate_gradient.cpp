@@ -43,9 +43,12 @@ std::size_t emit_cg(StepBuilder& sb, const SolveScope& scope, const CGLinearSolv
     const runtime::DataHandle cg = sb.storage(base + ".cg", storage);
     CgState* state = storage.data();
 
-    // x = 0, p = 0; the scalars from |b|^2.
-    emit_reset(sb, scope, vec::dx);
-    emit_reset(sb, scope, kCgP);
+    // x = 0, p = 0; the scalars from |b|^2. Only on the states a product visits: a mapped state
+    // nothing acts on (ProductScope: a contact state of an explicit contact force field, a
+    // surface without contacts) has its x and p read by no task, so zeroing them was work only.
+    const ProductScope visited = product_scope(scope);
+    emit_reset(sb, visited, vec::dx);
+    emit_reset(sb, visited, kCgP);
     const runtime::ScalarReduction<double> bb = emit_dot(sb, scope, base + ".b.b", kCgR, kCgR);
     sb.graph()
         .emit(base + ".cg.start", [bb, state] {

@@ -240,6 +240,34 @@ TEST_CASE("contact states hold the weighted contact points of their pair; J^T is
     }
     REQUIRE(checked == 10);
 
+    // A force field between objects of two solvers is evaluated before both solves, at the
+    // step's start state: its contact states are propagated then, once, and hold the points it
+    // read (those of the start state) after the step.
+    {
+        Scene two = build("<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + cn_pipeline(0.2, 0.1) +
+                          "<Node name=\"a\"><EulerExplicitSolver/><MechanicalObject position=\"0 0 0\" velocity=\"1 0 0\"/>"
+                          "<UniformMass totalMass=\"1\"/><SphereCollisionModel radius=\"0.5\"/></Node>"
+                          "<Node name=\"b\"><EulerExplicitSolver/><MechanicalObject position=\"1.2 0.1 0\"/>"
+                          "<UniformMass totalMass=\"2\"/><SphereCollisionModel radius=\"0.5\"/></Node></Node>");
+        Simulation s2(two);
+        int seen = 0;
+        for (int i = 0; i < 300 && seen < 5; ++i) {
+            const ModelPair& p = *s2.collision()->pairs().front();
+            const std::vector<Contact> contacts = p.response_contacts();
+            const std::vector<Vec3> x1 = *p.first->state().position, x2 = *p.second->state().position;
+            const std::uint64_t recompiles = s2.recompiles();
+            const bool had = p.response != nullptr;
+            s2.step(*exec);
+            if (!had || s2.recompiles() != recompiles || contacts.empty()) continue;
+            CHECK(p.response->node() == &two.root());
+            CHECK(p.contact_state[0]->position->at(0) == contacts[0].end1.at(x1));
+            CHECK(p.contact_state[1]->position->at(0) == contacts[0].end2.at(x2));
+            CHECK(p.contact_state[1]->position->at(0) != p.second->state().position->at(0));  // a moved since
+            ++seen;
+        }
+        CHECK(seen == 5);
+    }
+
     // J^T against J on random vectors, through the emitted tasks: <J u, w> = <u, J^T w>, with w
     // random in the inactive slots too (J u is zero there, so J^T must ignore them).
     std::mt19937 rng(7);

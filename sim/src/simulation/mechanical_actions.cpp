@@ -130,7 +130,8 @@ std::vector<StateRef> independent_states(const SolveScope& scope) {
 }
 
 void emit_propagate(StepBuilder& sb, const SolveScope& scope) {
-    for (Mapping* m : collect<Mapping>(scope)) m->emit_apply(sb);
+    for (Mapping* m : collect<Mapping>(scope))
+        if (!sb.propagated_at_step_start(m)) m->emit_apply(sb);
 }
 
 void emit_propagate_deriv(StepBuilder& sb, const SolveScope& scope, int id) {

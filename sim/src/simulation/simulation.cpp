@@ -69,7 +69,13 @@ void emit_contact_points(StepBuilder& sb, const CollisionPipeline& pipeline,
         if (!p.response || grouped.contains(p.response)) continue;
         const Node* solve = solve_root(p.response->node());
         for (ContactMapping* m : p.contact_mapping)
-            if (!solve || !in_subtree(m->node(), solve)) m->emit_apply(sb);
+            if (!solve || !in_subtree(m->node(), solve)) {
+                m->emit_apply(sb);
+                // The force field read them; no solve needs them again (a contact state's
+                // positions are read by its pair's force field only). Its forces still go up
+                // through the mapping's J^T in the solve that holds it.
+                sb.propagate_at_step_start(m);
+            }
     }
 }
 

@@ -64,7 +64,8 @@ std::vector<StateRef> independent_states(const SolveScope& scope);
 
 /// v = 0 for derivative vector `id` of every state, mapped ones included (per block).
 void emit_reset(StepBuilder& sb, const SolveScope& scope, int id);
-/// PropagatePositionAndVelocity: every mapping, top-down, sets its output's x and v.
+/// PropagatePositionAndVelocity: every mapping, top-down, sets its output's x and v (but those
+/// the step propagates once at its start: StepBuilder::propagate_at_step_start).
 void emit_propagate(StepBuilder& sb, const SolveScope& scope);
 /// Derivative vector `id` carried down: every mapping, top-down, out = J in.
 void emit_propagate_deriv(StepBuilder& sb, const SolveScope& scope, int id);

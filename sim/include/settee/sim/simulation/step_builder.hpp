@@ -23,6 +23,7 @@
 #include <string>
 #include <type_traits>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "settee/runtime/compiled_graph.hpp"
@@ -106,6 +107,16 @@ public:
         return h;
     }
 
+    /// Marks `mapping` (any object: the builder does not look into it) as propagated once, at
+    /// the start of the step, for the whole step: emit_propagate of the solves then leaves it
+    /// out (mechanical_actions.hpp). For the contact points of a force field evaluated before
+    /// the solves (simulation.cpp): nothing after that force field reads them, so a solve's
+    /// propagations of them were two tasks of work nobody used.
+    void propagate_at_step_start(const void* mapping) { entries_->at_start.insert(mapping); }
+    [[nodiscard]] bool propagated_at_step_start(const void* mapping) const {
+        return entries_->at_start.contains(mapping);
+    }
+
     /// Elements per block of a per-element task.
     [[nodiscard]] std::size_t block_size() const noexcept { return block_size_; }
 
@@ -145,6 +156,7 @@ private:
         };
         std::vector<Entry> list;
         std::unordered_map<Key, std::size_t, Hash> index;
+        std::unordered_set<const void*> at_start;  // propagate_at_step_start's mappings
 
         [[nodiscard]] const Entry* find(const void* state, int kind, int id) const {
             const auto it = index.find(Key{state, kind, id});

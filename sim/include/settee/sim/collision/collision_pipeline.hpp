@@ -17,16 +17,44 @@
 // The problem: contacts change the scene, and the step is one compiled task graph. The design:
 // the set of model pairs in contact is structure, their contact points are data.
 //
-//   step graph:  [contact forces of the pairs in contact] -> [solves] -> [visual mappings]
+//   structure of a pair that keeps a response (SOFA's contact mapper and penalty contact):
+//
+//     <model 1's node>                         <model 2's node>
+//       MechanicalObject (the model's state)     MechanicalObject
+//       CollisionModel 1                         CollisionModel 2
+//       contact<k>a/                             contact<k>b/
+//         points  (MechanicalObject, capacity)     points
+//         mapping (ContactMapping: state -> points, slot j = response contact j's end)
+//     PenalityContactForceField "contact /m1 /m2" between the two `points` states, at the first
+//     common ancestor, or in the simulated model's node when the other has simulated="0"
+//
+//   step graph:  [contact points the force fields read before any solve (simulation.hpp)]
+//                -> [explicit contact forces] -> [solves: contact points down, forces and
+//                   products up through the contact mappings] -> [visual mappings]
 //                -> boxes (per moving model) -> broad (per pair) -> narrow (per block of a
-//                   pair's first model's elements)
-//                      writes the pair's contacts, read by its force field in the next step
+//                   pair's first model's elements) -> keep the closest per id (per pair)
+//                      writes the pair's response contacts, read by its mappings and force
+//                      field in the next step
 //                (with DirectSAP: boxes -> one sweep -> a fixed number of narrow tasks over the
 //                 near pairs' blocks -> one response task; direct_sap.hpp)
-//   after a run: update_response(): a pair that started touching gets a
+//   after a run: update_response(): a pair that started touching gets its contact nodes and a
 //                PenaltyContactForceField in the scene, one whose boxes (grown by the alarm
-//                distance) no longer meet loses it; if any did, Simulation rebuilds
+//                distance) no longer meet loses them, and a pair with more contacts than its
+//                contact states hold gets larger ones; if any did, Simulation rebuilds
 //                (recompiles) the step graph.
+//
+// Contact counts change every step, the structure does not: a buffer has the size its compile
+// declared. A pair's contact states have a capacity (contact_mapping.hpp): the next power of two
+// of its contacts, at least min_contact_capacity() (64), at most the contacts it can keep (one
+// per id); slots past the count map to zero and get no force. The capacity stays while the
+// response does (a rebuild for another pair keeps it) and grows when a detection finds more
+// contacts, which then rebuilds before the step that uses them. Why 64: SOFA's torus chain's
+// pairs start with 1 to 4 contacts and reach nearly 40; a minimum of 8 rebuilt 24 more times in
+// 100 steps, 64 none, and a slot costs a few Vec3 per vector. Other ways were weighed: a state
+// per pair sized by the most contacts the pair can keep (the ids, hundreds per torus pair) has
+// no growth but makes every per-slot task and the memory scale with the models; a state per
+// model shared by all its pairs would need its slots split between pairs and a rebuild whenever
+// that split changes.
 //
 // Why the force field outlives the contacts: pairs in resting or rolling contact touch and stop
 // touching from one step to the next while their boxes stay near (SOFA's torus chain: 75
@@ -38,8 +66,13 @@
 // for explicit forces and for a solve's own contacts; integration groups (simulation.hpp) are
 // formed from the kept force fields, so a group lasts while its pair's boxes are near, and a
 // group's joint CG differs from two separate ones within the CG's tolerance. After a state set
-// from outside (and at the first step), only touching pairs keep one: a restart from a saved
-// state gets the structure of that state, whatever the run did before.
+// from outside (and at the first step), only touching pairs keep one, and capacities start from
+// the contacts alone: a restart from a saved state gets the structure of that state, whatever
+// the run did before.
+//
+// Contact nodes are made at run time: state files (StateRecorder, SOFA's numbering of the
+// scene's states), VTK output, the step's finite checks and Simulation::state_hash() leave their
+// states out (is_contact_state).
 //
 // Detection runs at the end of a step, on the positions the next step starts from (SOFA detects
 // at the start of a step: the same positions, as nothing moves the states in between); a
@@ -59,7 +92,9 @@
 // simulated model's node (its forces and stiffness then belong to that node's implicit solve);
 // otherwise in the first common ancestor of the two models' nodes: at a node without a solver it
 // is evaluated explicitly before the solves (StepBuilder::explicit_interactions), and under a
-// solver it is part of that solve.
+// solver it is part of that solve. Its contact nodes are always under the models' nodes, so a
+// solve holds the contact states of its own objects: their mappings carry the contact forces
+// (and, in a CG product, dx down and df up) like any mapping.
 //
 // Narrow phase: each element of a block of the first model is tested against the second
 // model's elements whose boxes are near its own (grown by the alarm distance), found through

@@ -16,6 +16,14 @@
 // the capacity could not be reached, which is why the rebuild happens before the step that
 // would use them.
 //
+// Who propagates the points: a solve holding the contact state (its force field is part of that
+// solve) propagates it as any mapping, x and v at the solve's start and end, dx in its CG
+// products. Points a force field reads before any solve holding them propagates them (a force
+// field evaluated explicitly at a node without a solver; a simulated="0" side outside the
+// force field's solve) are propagated once at the step's start instead, and the solves leave
+// them out (Simulation, StepBuilder::propagate_at_step_start): they then hold, after the step,
+// the points their force field read. Forces always go up through the solve that holds the state.
+//
 // Every task reads the pair's entry of `collision.responses`, so the graph orders it after the
 // detection that writes it and before the next one (the same rule the force field follows).
 // One task per call, over all slots (contacts are few); applyJT adds in slot order, then the

@@ -12,9 +12,9 @@
 // the step and the first bad component (found again, serially, only then).
 //
 // Collision (a CollisionPipeline at the root, collision/collision_pipeline.hpp): the step graph
-// ends with the detection tasks, and after each run the contact manager updates the scene (a
-// contact force field per pair of models that touch); when that changed the structure, the step
-// graph is rebuilt before the next step (recompiles() counts it). Contacts are detected on the
+// ends with the detection tasks, and after each run the contact manager updates the scene
+// (contact nodes and a force field per pair of models that touch); when that changed the
+// structure, the step graph is rebuilt before the next step (recompiles() counts it). Contacts are detected on the
 // state a step starts from: the end of the previous step, or, for the first step or a state set
 // from outside (its bytes differ from those detection saw), a detection-only graph run first.
 // That test keeps a copy of every state's positions and velocities at the end of a step and
@@ -36,8 +36,10 @@
 // states it holds up to date itself (its first propagation). The step graph starts with the
 // contact mappings that no solve evaluating their force field does so before that force field
 // reads them: those of force fields at nodes without a solver (evaluated explicitly before every
-// solve) and those of a side outside the force field's solve (a simulated="0" model). The state
-// checks, the detection's copy of the states and state_hash() leave the contact states out.
+// solve) and those of a side outside the force field's solve (a simulated="0" model); the solves
+// then leave those out of their propagations (nothing else reads contact points), and carry
+// their forces up as usual. The state checks, the detection's copy of the states and
+// state_hash() leave the contact states out: they follow from the other states and the contacts.
 //
 //   Simulation sim(scene);
 //   for (int i = 0; i < 100; ++i) sim.step(executor);

@@ -3,12 +3,15 @@
 // the pair parts, the contact states' positions against the weighted contact points computed
 // here, the mapping's J^T against the transpose of its J on random vectors, the forces reaching a
 // model's state against the penalty law evaluated here, and the growth of a contact state's
-// capacity against a run that never needs one.
+// capacity against a run that never needs one; and Scene::remove_node, which takes contact nodes
+// out again.
 #include <catch2/catch.hpp>
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <random>
+#include <stdexcept>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -406,4 +409,31 @@ TEST_CASE("a contact state that fills up grows in a rebuild, with the forces of 
         CHECK(small.hashes[i] == large.hashes[i]);
         CHECK(small.forces[i] == large.forces[i]);
     }
+}
+
+TEST_CASE("Scene::remove_node takes a subtree and its objects out of the scene", "[sim][scene]") {
+    Scene scene = build("<Node name=\"root\"><Node name=\"a\"><MechanicalObject name=\"sa\" position=\"0 0 0\"/>"
+                        "<Node name=\"a1\"><MechanicalObject name=\"sa1\" position=\"0 0 0\"/></Node></Node>"
+                        "<Node name=\"b\"><MechanicalObject name=\"sb\" position=\"0 0 0\"/></Node></Node>");
+    const auto names = [&] {
+        std::string out;
+        for (const Object* o : scene.objects_in_order()) out += o->name() + " ";
+        return out;
+    };
+    REQUIRE(names() == "sa sa1 sb ");
+    Node& a = *scene.root().child("a");
+    // A node added at run time goes last among its parent's children and is found by path.
+    Node& extra = scene.add_node(a, "extra");
+    scene.add_object(extra, std::make_unique<MechanicalObject<Vec3Types>>(), "se", "MechanicalObject");
+    CHECK(names() == "sa sa1 se sb ");
+    CHECK(scene.resolve_link(scene.root(), "@/a/extra/se").object != nullptr);
+    scene.remove_node(extra);
+    CHECK(names() == "sa sa1 sb ");
+    CHECK(a.children().size() == 1);
+    CHECK(scene.resolve_link(scene.root(), "@/a/extra/se").object == nullptr);
+    scene.remove_node(a);  // with its child a1
+    CHECK(names() == "sb ");
+    CHECK(scene.root().children().size() == 1);
+    CHECK(scene.root().child("a") == nullptr);
+    CHECK_THROWS_AS(scene.remove_node(scene.root()), std::invalid_argument);
 }

@@ -567,10 +567,11 @@ bool CollisionPipeline::pair_near(std::size_t k) const {
 }
 
 /// The smallest contact state (the default of CollisionPipeline::min_contact_capacity). A
-/// pair's contacts start few and grow as its models interlock: in SOFA's torus chain pairs first touch with 1 to 4 contacts and reach up to 38. With a
-/// minimum of 8 the chain rebuilt its step graph 24 more times in 100 steps (71 instead of 47),
-/// with 16 13 more, with 32 5 more, with 64 none; a slot costs a few vectors of one Vec3 each
-/// (some kilobytes per state) and a few copies a step, a rebuild some milliseconds.
+/// pair's contacts start few and grow as its models interlock: in SOFA's torus chain pairs
+/// first touch with 1 to 4 contacts and reach up to 38. With a minimum of 8 the chain rebuilt
+/// its step graph 24 more times in 100 steps (71 instead of 47), with 16 13 more, with 32 5
+/// more, with 64 none; a slot costs a few vectors of one Vec3 each (some kilobytes per state)
+/// and a few copies a step, a rebuild some milliseconds.
 constexpr std::uint32_t kMinContactCapacity = 64;
 
 CollisionPipeline::CollisionPipeline() : min_capacity_(kMinContactCapacity) {}
@@ -588,11 +589,12 @@ std::size_t max_contacts(const ModelPair& p) {
 
 /// The capacity of a pair's contact states holding `count` contacts: a power of two of at least
 /// the minimum (a pair whose count grows steadily rebuilds a logarithmic number of times), never
-/// above what the pair can keep (a pair of spheres has one slot).
+/// above what the pair can keep (a pair of spheres has one slot), and never empty (a state's
+/// buffer has one element at least, and binding checks the size).
 std::uint32_t capacity_for(const ModelPair& p, std::size_t count, std::uint32_t min) {
     std::size_t c = std::max<std::uint32_t>(min, 1);
     while (c < count) c *= 2;
-    return static_cast<std::uint32_t>(std::max<std::size_t>(std::min(c, max_contacts(p)), count));
+    return static_cast<std::uint32_t>(std::max({std::min(c, max_contacts(p)), count, std::size_t{1}}));
 }
 
 }  // namespace
@@ -623,7 +625,7 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
         if (p.response) {
             scene.remove_object(*p.response);
             p.response = nullptr;
-            // A self pair's two contact nodes are both under its model's node: two nodes still.
+            // Both sides' nodes (for a self pair, two children of the one model's node).
             for (Node*& n : p.contact_node) {
                 scene.remove_node(*n);
                 n = nullptr;

@@ -252,6 +252,12 @@ std::string detection_path(const std::string& dot) {
 int graph(const Common& c, const std::string& dot) {
     sim::Scene scene = load(c, roots_of(c));
     sim::Simulation simulation(scene);
+    // The graphs of the first step: with the contact nodes and force fields of the scene's
+    // initial state (its detection runs here, on one thread, as the first step would run it).
+    scheduler::Options o;
+    o.kind = scheduler::parse_executor_kind("serial");
+    o.threads = 1;
+    simulation.detect_contacts(*scheduler::make_executor(o));
     const auto write = [](runtime::CompiledGraph& g, const std::string& file, const char* what, const std::string& scn) {
         std::ofstream out(file);
         g.write_dot(out);
@@ -261,10 +267,7 @@ int graph(const Common& c, const std::string& dot) {
     };
     write(simulation.step_graph(), dot, "step graph", c.scene);
     // A scene with a collision pipeline also runs the detection graph after it, every step.
-    if (simulation.collision()) {
-        simulation.prepare(runtime::Strategy::fine, 1);
-        write(simulation.detection_graph(), detection_path(dot), "detection graph", c.scene);
-    }
+    if (simulation.collision()) write(simulation.detection_graph(), detection_path(dot), "detection graph", c.scene);
     return 0;
 }
 

@@ -310,7 +310,7 @@ TEST_CASE("two spheres in a head-on collision conserve momentum, touch once and 
 TEST_CASE("detection is a graph of its own, compiled once, that rebuilds leave alone", "[sim][collision]") {
     // The head-on scene above: its step graph is rebuilt when the contact starts and when it
     // ends. Every collision task is in the detection graph and none in the step graph, the
-    // detection graph is compiled at the first step and never again (its tasks keep the costs
+    // detection graph is compiled with the simulation and never again (its tasks keep the costs
     // set on them before the rebuilds), and the step's task count is both graphs'.
     Scene scene = build("<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + pipeline(0.2, 0.1) +
                         "<Node name=\"a\"><EulerExplicitSolver/><MechanicalObject position=\"0 0 0\" velocity=\"1 0 0\"/>"

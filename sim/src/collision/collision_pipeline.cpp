@@ -6,6 +6,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "settee/sim/collision/contact_mapping.hpp"
 #include "settee/sim/core/node.hpp"
 #include "settee/sim/core/scene.hpp"
 
@@ -565,8 +566,42 @@ bool CollisionPipeline::pair_near(std::size_t k) const {
     return pairs_[k]->overlap.front().near;
 }
 
+/// The smallest contact state (the default of CollisionPipeline::min_contact_capacity). A
+/// pair's contacts start few and grow as its models interlock: in SOFA's torus chain pairs
+/// first touch with 1 to 4 contacts and reach up to 38. With a minimum of 8 the chain rebuilt
+/// its step graph 24 more times in 100 steps (71 instead of 47), with 16 13 more, with 32 5
+/// more, with 64 none; a slot costs a few vectors of one Vec3 each (some kilobytes per state)
+/// and a few copies a step, a rebuild some milliseconds.
+constexpr std::uint32_t kMinContactCapacity = 64;
+
+CollisionPipeline::CollisionPipeline() : min_capacity_(kMinContactCapacity) {}
+
+namespace {
+
+/// The most contacts the pair's response can keep: one per contact id, and the ids are the
+/// elements of one model, except triangle-triangle's (3 per triangle of the first, 12 per
+/// triangle of the second).
+std::size_t max_contacts(const ModelPair& p) {
+    if (p.first->element_kind() == ElementKind::triangle && p.second->element_kind() == ElementKind::triangle)
+        return 3 * p.first->elements().size() + 12 * p.second->elements().size();
+    return (p.id_from_first ? p.first : p.second)->elements().size();
+}
+
+/// The capacity of a pair's contact states holding `count` contacts: a power of two of at least
+/// the minimum (a pair whose count grows steadily rebuilds a logarithmic number of times), never
+/// above what the pair can keep (a pair of spheres has one slot), and never empty (a state's
+/// buffer has one element at least, and binding checks the size).
+std::uint32_t capacity_for(const ModelPair& p, std::size_t count, std::uint32_t min) {
+    std::size_t c = std::max<std::uint32_t>(min, 1);
+    while (c < count) c *= 2;
+    return static_cast<std::uint32_t>(std::max({std::min(c, max_contacts(p)), count, std::size_t{1}}));
+}
+
+}  // namespace
+
 bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
     bool changed = false;
+    std::vector<bool> kept(pairs_.size());
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         ModelPair& p = *pairs_[k];
         const bool touching = p.contact_count() > 0;
@@ -574,29 +609,58 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
         p.touching = touching;
         // Contacts imply near boxes (the narrow phase runs only on near pairs), so a kept force
         // field is one whose pair touches or touched and is still near.
-        const bool keep = touching || (!fresh && p.response != nullptr && pair_near(k));
-        if (keep != (p.response != nullptr)) changed = true;
+        kept[k] = touching || (!fresh && p.response != nullptr && pair_near(k));
+        if (kept[k] != (p.response != nullptr)) changed = true;
+        // More contacts than the contact states hold: the same pairs, larger states.
+        if (kept[k] && p.response && p.contact_count() > p.capacity) changed = true;
     }
     if (!changed) return false;
     // The structure must depend on which pairs keep a force field, never on the order they
-    // began in (a force field's place among its node's objects is its order of accumulation):
-    // every response is taken out and those of the kept pairs put back in pair order.
-    std::vector<bool> kept(pairs_.size());
+    // began in (a force field's place among its node's objects is its order of accumulation,
+    // a contact node's place among its parent's children its order of propagation): every
+    // response is taken out with its contact nodes and those of the kept pairs put back in pair
+    // order.
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         ModelPair& p = *pairs_[k];
-        kept[k] = p.touching || (!fresh && p.response != nullptr && pair_near(k));
         if (p.response) {
             scene.remove_object(*p.response);
             p.response = nullptr;
+            // Both sides' nodes (for a self pair, two children of the one model's node).
+            for (Node*& n : p.contact_node) {
+                scene.remove_node(*n);
+                n = nullptr;
+            }
+            p.contact_state = {};
+            p.contact_mapping = {};
         }
+        // A pair keeps its capacity while its response stands (a rebuild for another pair does
+        // not shrink it back into a regrowth); a new response, or one kept across a state set
+        // from outside, starts from its contacts alone.
+        if (!kept[k] || fresh) p.capacity = 0;
     }
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         if (!kept[k]) continue;
         ModelPair& p = *pairs_[k];
+        p.capacity = std::max(p.capacity, capacity_for(p, p.contact_count(), min_capacity_));
         CollisionModel& a = *p.first;
         CollisionModel& b = *p.second;
+        // SOFA's contact mapper: a child node of each model's node, with a state of contact
+        // points and the mapping that feeds it from the model's state.
+        for (int side = 0; side < 2; ++side) {
+            CollisionModel& m = side == 0 ? a : b;
+            Node& n = scene.add_node(*m.node(), "contact" + std::to_string(k) + (side == 0 ? "a" : "b"), where());
+            auto state = std::make_unique<MechanicalObject<Vec3Types>>();
+            state->resize(p.capacity);
+            auto& s = static_cast<MechanicalObject<Vec3Types>&>(
+                scene.add_object(n, std::move(state), "points", "MechanicalObject", where()));
+            auto map = std::make_unique<ContactMapping>(p, side == 0, m.state(), s);
+            p.contact_mapping[side] = map.get();
+            scene.add_object(n, std::move(map), "mapping", "ContactMapping", where());
+            p.contact_node[side] = &n;
+            p.contact_state[side] = &s;
+        }
         Node& at = !*a.simulated ? *b.node() : !*b.simulated ? *a.node() : common_ancestor(*a.node(), *b.node());
-        auto ff = std::make_unique<PenaltyContactForceField>(p);
+        auto ff = std::make_unique<PenaltyContactForceField>(p, *p.contact_state[0], *p.contact_state[1]);
         p.response = ff.get();
         scene.add_object(at, std::move(ff), "contact " + StepBuilder::qualified(a) + " " + StepBuilder::qualified(b),
                          "PenalityContactForceField", where());

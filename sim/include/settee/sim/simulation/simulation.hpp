@@ -13,7 +13,7 @@
 //
 // Collision (a CollisionPipeline at the root, collision/collision_pipeline.hpp): every step runs
 // the step graph, then the detection graph on the positions it wrote; after that the contact
-// manager updates the scene (a contact force field per pair of models that touch), and when
+// manager updates the scene (contact nodes and a force field per pair of models that touch), and when
 // that changed the structure the step graph is rebuilt before the next step (recompiles()
 // counts it). Contacts are detected on the state a step starts from: the end of the previous
 // step, or, for the first step or a state set from outside (its bytes differ from those
@@ -23,7 +23,7 @@
 // pair of models) are fixed for the whole run, since the pairs are fixed at the first emission
 // and contacts are data, while the step graph changes with every contact that starts or ends.
 // Inside the step graph they were re-emitted and recompiled on every rebuild: in SOFA's torus
-// chain 5,000 of the step's 7,000 tasks, and 47 rebuilds in 100 steps, for 11.7% of the
+// chain 6,040 of the step's 6,982 tasks, and 47 rebuilds in 100 steps, for 11.7% of the
 // stepping time on 1 thread, serial on any number. Compiled once, a rebuild only re-emits the
 // mechanics. The price is one more run per step: a join between the solves and the detection,
 // so boxes of objects whose solve ended early no longer start before the last solve ends.
@@ -40,6 +40,16 @@
 // for all), the joining contact force fields inside it (their stiffness in the CG's products).
 // Groups follow the pairs that have a force field (touching, or touched and still near:
 // collision_pipeline.hpp), and change only when that set does, which rebuilds the graph anyway.
+//
+// Contact points (collision/contact_mapping.hpp): each pair with a force field has a contact
+// node under each model's node, its state mapped from the model's. A solve brings the contact
+// states it holds up to date itself (its first propagation). The step graph starts with the
+// contact mappings that no solve evaluating their force field does so before that force field
+// reads them: those of force fields at nodes without a solver (evaluated explicitly before every
+// solve) and those of a side outside the force field's solve (a simulated="0" model); the solves
+// then leave those out of their propagations (nothing else reads contact points), and carry
+// their forces up as usual. The state checks, the detection's copy of the states and
+// state_hash() leave the contact states out: they follow from the other states and the contacts.
 //
 //   Simulation sim(scene);
 //   for (int i = 0; i < 100; ++i) sim.step(executor);
@@ -99,8 +109,8 @@ public:
     [[nodiscard]] double recompile_seconds() const noexcept { return recompile_s_; }
     /// The step graph: the mechanics of one step (without detection, see above).
     [[nodiscard]] runtime::CompiledGraph& step_graph() noexcept { return graph_; }
-    /// The detection graph run after it (compiled at the first step; empty without a collision
-    /// pipeline or before).
+    /// The detection graph run after it (compiled with the simulation, which fixes the
+    /// pipeline's pairs; empty without a collision pipeline).
     [[nodiscard]] runtime::CompiledGraph& detection_graph() noexcept { return detection_; }
     /// Tasks and edges run per step: the step graph's and the detection graph's (once compiled).
     [[nodiscard]] std::size_t tasks_per_step() const noexcept;
@@ -114,7 +124,14 @@ public:
     /// The scene's collision pipeline (at the root), or null.
     [[nodiscard]] CollisionPipeline* collision() const noexcept { return pipeline_; }
 
-    /// A hash of every state's positions and velocities (their bits), to compare runs.
+    /// Runs the detection of the current state now if the next step would (the first step, or
+    /// a state set from outside), so that step_graph() already has the contact nodes and force
+    /// fields of that state (`settee graph` shows them); step() then does not detect again.
+    void detect_contacts(scheduler::Executor& exec);
+
+    /// A hash of every state's positions and velocities (their bits), to compare runs. The
+    /// contact nodes' states are left out: they are functions of the others and of the
+    /// contacts, and the hash then compares with a run that has no contact nodes.
     [[nodiscard]] std::uint64_t state_hash() const;
 
     /// What the last step's run of the step graph recorded, kept by step() because a step

@@ -78,7 +78,8 @@ InstanceKey instance_of(const Json& row) {
 /// row says it, as the ratios between thread counts depend on it on a shared machine.
 std::string scheduling_policy() {
 #if defined(__linux__)
-    switch (sched_getscheduler(0)) {
+    // chrt -R adds SCHED_RESET_ON_FORK to the policy sched_getscheduler returns.
+    switch (sched_getscheduler(0) & ~SCHED_RESET_ON_FORK) {
         case SCHED_FIFO: return "fifo";
         case SCHED_RR: return "rr";
         default: return "normal";

@@ -36,6 +36,7 @@
 
 #include "plain_step.hpp"
 #include "settee/runtime/strategy.hpp"
+#include "settee/sim/collision/contact_mapping.hpp"
 #include "settee/sim/components.hpp"
 #include "settee/sim/io/data_path.hpp"
 #include "settee/sim/io/scene_builder.hpp"
@@ -84,7 +85,8 @@ struct LoadedScene {
     void reset() const {
         for (const auto& r : restore) r();
     }
-    /// Simulation::state_hash's mix over every state's positions and velocities.
+    /// Simulation::state_hash's mix over every state's positions and velocities (the contact
+    /// states left out, as there).
     [[nodiscard]] std::uint64_t hash() const {
         std::uint64_t h = 0x51ed270b27c0ffeeull;
         std::vector<double> flat;
@@ -94,6 +96,7 @@ struct LoadedScene {
             h ^= bits + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2);
         };
         for (sim::BaseMechanicalState* s : sim::collect<sim::BaseMechanicalState>(scene->root())) {
+            if (sim::is_contact_state(*s)) continue;
             s->flatten_position(flat);
             for (double v : flat) mix(v);
             s->flatten_velocity(flat);

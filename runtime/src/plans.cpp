@@ -700,9 +700,9 @@ ListPlan& CompiledData::static_plan(unsigned workers) {
         p.pending[k] = p.init[k];
     }
     // Nested runs: a loop or composite task (marked as such by emit_loop and emit with a
-    // graph, whatever category it was given afterwards) runs its sub-graph with that sub-graph's own static plan, over every worker,
-    // only when every other such task on another list is its ancestor or descendant (so none
-    // can run beside it). Where loops of several objects can run side by side (22 CG loops on
+    // graph, whatever category it was given afterwards) runs its sub-graph with that
+    // sub-graph's own static plan, over every worker, only when every other such task on
+    // another list is its ancestor or descendant (so none can run beside it). Where loops of several objects can run side by side (22 CG loops on
     // 2 workers in SOFA's torus chain), each body split over both workers made every body wait
     // on the other list and moved its blocks between workers: a traced step had 509 of 544
     // body runs on both workers, the bodies' tasks 1.6-3x slower than under fine, and steps

@@ -338,6 +338,25 @@ TEST_CASE("detection is a graph of its own, compiled once, that rebuilds leave a
     REQUIRE(sim.recompiles() == 2);
     REQUIRE(det.task_count() == detection_tasks);
     for (std::uint32_t t = 0; t < det.task_count(); ++t) CHECK(det.task_cost(runtime::TaskId{t}) == 7.0 + t);
+
+    // A traced step's record covers both runs: every detection task once in the category
+    // times, the step graph's tasks in theirs, and one trace naming both graphs.
+    sim.set_keep_trace(true);
+    sim.set_learn_costs(false);
+    runtime::RunOptions traced;
+    traced.trace = true;
+    traced.stats = true;
+    sim.step(*exec, traced);
+    std::uint64_t collision = 0, all = 0;
+    for (const runtime::CategoryTime& c : sim.last_category_times()) {
+        all += c.tasks;
+        if (c.category == "collision") collision += c.tasks;
+    }
+    CHECK(collision == detection_tasks);
+    CHECK(all == sim.tasks_per_step());  // no loops or composites in these graphs
+    CHECK(sim.last_run_stats().tasks == sim.tasks_per_step());
+    CHECK(sim.last_trace().find("\"graph\":\"detection\"") != std::string::npos);
+    CHECK(sim.last_trace().find("\"graph\":\"step\"") != std::string::npos);
 }
 
 TEST_CASE("a recompile on a contact keeps the costs set on the step graph for unchanged tasks", "[sim][collision]") {

@@ -613,6 +613,10 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
         if (kept[k] != (p.response != nullptr)) changed = true;
         // More contacts than the contact states hold: the same pairs, larger states.
         if (kept[k] && p.response && p.contact_count() > p.capacity) changed = true;
+        // After a state set from outside, capacities start from the contacts alone, as at a cold
+        // start: a restart gets the structure of its state, not of the run before it.
+        if (fresh && kept[k] && p.response && p.capacity != capacity_for(p, p.contact_count(), min_capacity_))
+            changed = true;
     }
     if (!changed) return false;
     // The structure must depend on which pairs keep a force field, never on the order they

@@ -267,6 +267,10 @@ Simulation::Simulation(Scene& scene, std::size_t block_size) : scene_(scene), bl
 
 void Simulation::rebuild() {
     const auto start = std::chrono::steady_clock::now();
+    // Until this rebuild succeeds the step graph may name objects the contact manager has
+    // already removed: step() rebuilds first rather than run it (a throwing emission or
+    // compile leaves the old graph in graph_).
+    stale_ = true;
     // compile() leaves the builder empty; an emission or compile that threw may not have.
     if (!builder_empty_) builder_ = runtime::Graph("step");
     builder_empty_ = false;
@@ -289,33 +293,29 @@ void Simulation::rebuild() {
     graph_ = g.compile(std::move(graph_));
     builder_empty_ = true;
     sb.bind(graph_);
+    stale_ = false;
     if (compiles_++ > 0) recompile_s_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
 void Simulation::compile_detection() {
-    if (detection_compiled_) return;
     runtime::Graph g("detection");
     StepBuilder sb(g, block_size_);
     pipeline_->emit_detection(sb);
     detection_ = g.compile();
     sb.bind(detection_);
-    detection_compiled_ = true;
 }
 
 void Simulation::prepare(runtime::Strategy strategy, unsigned workers) {
     graph_.prepare(strategy, workers);
-    if (pipeline_) {
-        compile_detection();
-        detection_.prepare(strategy, workers);
-    }
+    if (pipeline_) detection_.prepare(strategy, workers);
 }
 
 std::size_t Simulation::tasks_per_step() const noexcept {
-    return graph_.task_count() + (detection_compiled_ ? detection_.task_count() : 0);
+    return graph_.task_count() + (pipeline_ ? detection_.task_count() : 0);
 }
 
 std::size_t Simulation::edges_per_step() const noexcept {
-    return graph_.edge_count() + (detection_compiled_ ? detection_.edge_count() : 0);
+    return graph_.edge_count() + (pipeline_ ? detection_.edge_count() : 0);
 }
 
 void Simulation::set_contact_solve(ContactSolve mode) {
@@ -332,7 +332,6 @@ void Simulation::set_contact_solve(ContactSolve mode) {
 }
 
 void Simulation::detect(scheduler::Executor& exec, const runtime::RunOptions& options) {
-    compile_detection();
     runtime::RunOptions o = options;
     o.trace = false;  // the step's record is that of the step graph and the detection after it
     o.stats = false;
@@ -358,13 +357,11 @@ void Simulation::step(scheduler::Executor& exec, runtime::Strategy strategy) {
 void Simulation::step(scheduler::Executor& exec, const runtime::RunOptions& options) {
     runtime::RunOptions o = options;
     o.params = params_;
+    if (stale_) rebuild();
     if (pipeline_ && (!detected_ || !unchanged_since_detection())) detect(exec, o);
     graph_.run(exec, o);
     // Detection on the positions the next step starts from (the step graph's run wrote them).
-    if (pipeline_) {
-        compile_detection();
-        detection_.run(exec, o);
-    }
+    if (pipeline_) detection_.run(exec, o);
     // Before a rebuild replaces the graph (the step's record would go with it).
     last_categories_.clear();
     last_trace_.clear();

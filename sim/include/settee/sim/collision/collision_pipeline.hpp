@@ -76,9 +76,9 @@
 // states out (is_contact_state).
 //
 // Detection runs at the end of a step, on the positions the next step starts from (SOFA detects
-// at the start of a step: the same positions, as nothing moves the states in between); a
-// detection-only graph (emit_detection alone) serves the first step and any step whose start
-// state was changed from outside (Simulation compares state hashes).
+// at the start of a step: the same positions, as nothing moves the states in between); the same
+// detection graph also runs before the first step and before any step whose start state was
+// changed from outside (Simulation compares the states' bytes with those detection saw).
 //
 // Pairs, fixed at the first emission, as SOFA's BruteForceBroadPhase makes them: each model of the
 // pipeline's subtree (scene order) with every earlier one it can_collide_with() and that a test

@@ -24,8 +24,9 @@
 // them out (Simulation, StepBuilder::propagate_at_step_start): they then hold, after the step,
 // the points their force field read. Forces always go up through the solve that holds the state.
 //
-// Every task reads the pair's entry of `collision.responses`, so the graph orders it after the
-// detection that writes it and before the next one (the same rule the force field follows).
+// Every task reads the pair's entry of `collision.responses`, which the detection graph writes
+// after the step graph has run (Simulation runs them one after the other): the contacts a
+// step's mappings and force field read are those of the detection that ended the step before.
 // One task per call, over all slots (contacts are few); applyJT adds in slot order, then the
 // end's term order, one fixed order for every worker count and strategy.
 #pragma once

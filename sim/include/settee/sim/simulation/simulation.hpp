@@ -13,11 +13,14 @@
 //
 // Collision (a CollisionPipeline at the root, collision/collision_pipeline.hpp): every step runs
 // the step graph, then the detection graph on the positions it wrote; after that the contact
-// manager updates the scene (contact nodes and a force field per pair of models that touch), and when
-// that changed the structure the step graph is rebuilt before the next step (recompiles()
-// counts it). Contacts are detected on the state a step starts from: the end of the previous
-// step, or, for the first step or a state set from outside (its bytes differ from those
-// detection saw), the detection graph run once more first.
+// manager updates the scene (contact nodes and a force field per pair of models that touch),
+// and when that changed the structure the step graph is rebuilt before the next step
+// (recompiles() counts it). Contacts are detected on the state a step starts from: the end of
+// the previous step, or, for the first step or a state set from outside (its bytes differ from
+// those detection saw), the detection graph run once more first. That test keeps a copy of
+// every state's positions and velocities at the end of a step and compares it with the states
+// at the next one (a copy and a memcmp of some 400 kB in chainAll, where hashing them twice per
+// step, serially, took about 0.5 ms of a 28 ms step).
 //
 // Why detection is a graph of its own: its tasks (boxes, broad, narrow and filter tasks of every
 // pair of models) are fixed for the whole run, since the pairs are fixed at the first emission
@@ -27,9 +30,6 @@
 // stepping time on 1 thread, serial on any number. Compiled once, a rebuild only re-emits the
 // mechanics. The price is one more run per step: a join between the solves and the detection,
 // so boxes of objects whose solve ended early no longer start before the last solve ends.
-// That test keeps a copy of every state's positions and velocities at the end of a step and
-// compares it with the states at the next one (a copy and a memcmp of some 400 kB in chainAll,
-// where hashing them twice per step, serially, took about 0.5 ms of a 28 ms step).
 //
 // Contacts between objects that different solvers integrate (ContactSolve): SOFA's way is
 // explicit forces (the contact force field sits at a node without a solver and adds its forces
@@ -116,8 +116,7 @@ public:
     [[nodiscard]] std::size_t tasks_per_step() const noexcept;
     [[nodiscard]] std::size_t edges_per_step() const noexcept;
     /// Builds the plans of `strategy` for `workers` workers of both graphs now, so that the
-    /// first step allocates none (runtime::CompiledGraph::prepare); compiles the detection
-    /// graph if it is not yet.
+    /// first step allocates none (runtime::CompiledGraph::prepare).
     void prepare(runtime::Strategy strategy, unsigned workers);
     [[nodiscard]] Scene& scene() noexcept { return scene_; }
     [[nodiscard]] StepParams& params() noexcept { return params_; }
@@ -158,7 +157,7 @@ private:
     void check_finite() const;
     /// Detection on the current state (the detection graph), then the response.
     void detect(scheduler::Executor& exec, const runtime::RunOptions& options);
-    /// Emits and compiles the detection graph unless it is (once per simulation: see above).
+    /// Emits and compiles the detection graph (once, in the constructor: see above).
     void compile_detection();
 
     Scene& scene_;
@@ -173,8 +172,8 @@ private:
     CollisionPipeline* pipeline_ = nullptr;
     std::vector<BaseMechanicalState*> states_;  // every mechanical state, depth-first (rebuild)
     std::vector<std::uint8_t> finite_;          // per state of states_: 1 when all finite (step graph)
-    runtime::CompiledGraph detection_;   // compiled on first use, then kept
-    bool detection_compiled_ = false;
+    runtime::CompiledGraph detection_;   // compiled in the constructor, then kept
+    bool stale_ = false;                 // a rebuild started and has not succeeded (rebuild())
     bool detected_ = false;              // contacts are those of the states in detected_state_
     std::vector<unsigned char> detected_state_;  // states_' positions and velocities, byte for byte
     /// Copies states_' positions and velocities into detected_state_.

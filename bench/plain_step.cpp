@@ -3,18 +3,25 @@
 #include "plain_step.hpp"
 
 #include <cmath>
-#include <typeinfo>
+#include <limits>
+#include <stdexcept>
+
+#include "settee/runtime/data_handle.hpp"
 
 #include "settee/sim/constraint/fixed_projective_constraint.hpp"
 #include "settee/sim/core/node.hpp"
 #include "settee/sim/forcefield/mesh_spring_force_field.hpp"
 #include "settee/sim/forcefield/plane_force_field.hpp"
 #include "settee/sim/forcefield/spring_force_field.hpp"
+#include "settee/sim/forcefield/spring_tasks.hpp"
+#include "settee/sim/loader/mesh_loader.hpp"
 #include "settee/sim/mass/uniform_mass.hpp"
 #include "settee/sim/mechanics/behavior.hpp"
 #include "settee/sim/simulation/mechanical_actions.hpp"
 #include "settee/sim/solver/cg_linear_solver.hpp"
 #include "settee/sim/solver/euler_implicit_solver.hpp"
+#include "settee/sim/topology/topology.hpp"
+#include "settee/sim/visual/visual_model.hpp"
 
 namespace settee::bench {
 
@@ -30,11 +37,91 @@ struct Vectors {
     std::vector<Vec3> f, r, p, q, dv;
 };
 
+/// Blocks of a per-element task over n elements (StepBuilder::blocks).
+std::size_t blocks_of(std::size_t n, std::size_t block_size) { return n == 0 ? 1 : (n + block_size - 1) / block_size; }
+
+/// [begin, end) of block k of nb over n > 0 elements: the runtime's own split (DataHandle::block).
+std::pair<std::size_t, std::size_t> block_range(std::size_t n, std::size_t k, std::size_t nb) {
+    const runtime::DataHandle b = runtime::DataHandle(runtime::BufferId{}, 0, n).block(k, nb);
+    return {static_cast<std::size_t>(b.begin()), static_cast<std::size_t>(b.end())};
+}
+
+/// A spring force field's two loops, in the order of additions of its block tasks
+/// (spring_tasks.hpp), and its linearisation, kept from addForce for addDForce as the step
+/// keeps it. The kernels are the library's: sim::spring_force (which fills the SpringLinear)
+/// and sim::spring_dforce from a SpringLinear.
+///
+/// The tasks' order, per point: first the springs of the point's block (the block of their a
+/// end) that reach it, in spring order (a spring whose b end is in the same block subtracts
+/// its force there directly), then the springs crossing into it from another block (or from
+/// the other state), in spring order. A point's sum only depends on the order of its own
+/// terms, so one pass over the springs in spring order, deferring the crossing springs' -F,
+/// then one pass adding the deferred terms in spring order, gives the tasks' bits. When both
+/// states are one block each the step runs the plain loop (nothing deferred), and so does this.
+struct SpringSet {
+    const std::vector<sim::Spring>* springs = nullptr;
+    std::vector<std::uint32_t> slot;       ///< per spring: its deferred slot, or kDirect
+    std::vector<std::uint32_t> deferred;   ///< per slot: its spring (ascending)
+    std::vector<Vec3> cross;               ///< per slot: the deferred -F (or -dF)
+    std::vector<sim::SpringLinear> linear;  ///< per spring, from the last add_force
+
+    static constexpr std::uint32_t kDirect = std::numeric_limits<std::uint32_t>::max();
+
+    SpringSet(const std::vector<sim::Spring>& sp, std::size_t na, std::size_t nb, bool same, std::size_t block_size)
+        : springs(&sp), slot(sp.size(), kDirect), linear(sp.size()) {
+        const std::size_t ba = blocks_of(na, block_size), bb = same ? ba : blocks_of(nb, block_size);
+        std::vector<std::uint32_t> block(na, 0);  // the block of each point of state a
+        for (std::size_t k = 0; k < ba && na > 0; ++k) {
+            const auto [lo, hi] = block_range(na, k, ba);
+            for (std::size_t i = lo; i < hi; ++i) block[i] = static_cast<std::uint32_t>(k);
+        }
+        const bool one_block_each = ba == 1 && bb == 1;
+        for (std::uint32_t s = 0; s < sp.size(); ++s)
+            if (!one_block_each && (!same || block[sp[s].a] != block[sp[s].b])) {
+                slot[s] = static_cast<std::uint32_t>(deferred.size());
+                deferred.push_back(s);
+            }
+        cross.assign(deferred.size(), Vec3::Zero());
+    }
+
+    void add_force(std::span<const Vec3> xa, std::span<const Vec3> va, std::span<const Vec3> xb,
+                   std::span<const Vec3> vb, std::span<Vec3> fa, std::span<Vec3> fb) {
+        const std::vector<sim::Spring>& sp = *springs;
+        for (std::uint32_t s = 0; s < sp.size(); ++s) {
+            const sim::Spring& q = sp[s];
+            const Vec3 f = sim::spring_force(q, xa[q.a], va[q.a], xb[q.b], vb[q.b], linear[s]);
+            fa[q.a] += f;
+            if (slot[s] == kDirect)
+                fb[q.b] -= f;
+            else
+                cross[slot[s]] = -f;  // added below: o + (-f) has the bits of o - f
+        }
+        for (std::size_t j = 0; j < deferred.size(); ++j) fb[sp[deferred[j]].b] += cross[j];
+    }
+
+    /// dfa, dfb += k K (dxa, dxb) at the linearisation of the last add_force.
+    void add_dforce(std::span<const Vec3> dxa, std::span<const Vec3> dxb, std::span<Vec3> dfa, std::span<Vec3> dfb,
+                    double k) {
+        const std::vector<sim::Spring>& sp = *springs;
+        for (std::uint32_t s = 0; s < sp.size(); ++s) {
+            const sim::Spring& q = sp[s];
+            const Vec3 f = sim::spring_dforce(linear[s], dxa[q.a], dxb[q.b], k);
+            dfa[q.a] += f;
+            if (slot[s] == kDirect)
+                dfb[q.b] -= f;
+            else
+                cross[slot[s]] = -f;
+        }
+        for (std::size_t j = 0; j < deferred.size(); ++j) dfb[sp[deferred[j]].b] += cross[j];
+    }
+};
+
 /// A force field or mass in the graph's order, and the states it touches.
 struct Force {
-    enum Kind { gravity, springs, mesh_springs, plane } kind;
+    enum Kind { gravity, springs, plane } kind;
     const sim::Object* object;
     std::size_t a, b;  ///< indices into the group's vectors
+    std::size_t set = 0;  ///< springs: index into the group's spring sets
 };
 
 enum class Which { f, r, p, q, dv, v };
@@ -66,6 +153,7 @@ struct PlainStep::Group {
     unsigned max_iterations = 0;
     std::vector<Vectors> states;
     std::vector<Force> forces;                                 // collect<ForceField> order
+    std::vector<SpringSet> spring_sets;
     std::vector<std::pair<const sim::UniformMass*, std::size_t>> masses;  // collect<Mass> order
     std::vector<std::pair<const sim::FixedProjectiveConstraint*, std::size_t>> fixed;
     std::vector<double> partials;
@@ -89,10 +177,9 @@ struct PlainStep::Group {
             const std::vector<Vec3>& as = vec(s, a);
             const std::vector<Vec3>& bs = vec(s, b);
             const std::size_t n = as.size();
-            const std::size_t nb = n == 0 ? 1 : (n + block_size - 1) / block_size;
-            const std::size_t q = n / nb, rem = n % nb;
+            const std::size_t nb = blocks_of(n, block_size);
             for (std::size_t k = 0; k < nb; ++k) {
-                const std::size_t lo = k * q + (k < rem ? k : rem), hi = lo + q + (k < rem ? 1 : 0);
+                const auto [lo, hi] = n == 0 ? std::pair<std::size_t, std::size_t>{0, 0} : block_range(n, k, nb);
                 double sum = 0;
                 for (std::size_t i = lo; i < hi; ++i) sum += as[i].dot(bs[i]);
                 partials.push_back(sum);
@@ -114,15 +201,8 @@ struct PlainStep::Group {
                 break;
             }
             case Force::springs:
-                static_cast<const sim::SpringForceField*>(f.object)
-                    ->tasks()
-                    .add_forces_serial(block_size, xa, va, b.state->coord(sim::vec::position),
-                                       b.state->deriv(sim::vec::velocity), a.f, b.f);
-                break;
-            case Force::mesh_springs:
-                static_cast<const sim::MeshSpringForceField*>(f.object)
-                    ->tasks()
-                    .add_forces_serial(block_size, xa, va, xa, va, a.f, a.f);
+                spring_sets[f.set].add_force(xa, va, b.state->coord(sim::vec::position),
+                                             b.state->deriv(sim::vec::velocity), a.f, b.f);
                 break;
             case Force::plane: static_cast<const sim::PlaneForceField*>(f.object)->add_forces(xa, va, a.f); break;
             }
@@ -135,24 +215,12 @@ struct PlainStep::Group {
         for (const Force& f : forces) {
             Vectors& a = states[f.a];
             Vectors& b = states[f.b];
-            const auto& xa = a.state->coord(sim::vec::position);
-            const auto& va = a.state->deriv(sim::vec::velocity);
             switch (f.kind) {
             case Force::gravity: break;
-            case Force::springs:
-                static_cast<const sim::SpringForceField*>(f.object)
-                    ->tasks()
-                    .add_dforces_serial(block_size, xa, va, b.state->coord(sim::vec::position),
-                                        b.state->deriv(sim::vec::velocity), vec(a, in), vec(b, in), vec(a, out),
-                                        vec(b, out), k);
-                break;
-            case Force::mesh_springs:
-                static_cast<const sim::MeshSpringForceField*>(f.object)
-                    ->tasks()
-                    .add_dforces_serial(block_size, xa, va, xa, va, vec(a, in), vec(a, in), vec(a, out), vec(a, out), k);
-                break;
+            case Force::springs: spring_sets[f.set].add_dforce(vec(a, in), vec(b, in), vec(a, out), vec(b, out), k); break;
             case Force::plane: {
                 const auto& pl = *static_cast<const sim::PlaneForceField*>(f.object);
+                const auto& xa = a.state->coord(sim::vec::position);
                 const double kk = k * *pl.stiffness;
                 const Vec3 n = *pl.normal;
                 const auto& ds = vec(a, in);
@@ -246,6 +314,28 @@ PlainStep::~PlainStep() = default;
 
 namespace {
 
+/// The first object under `node` that the plain loop does not model, or nullptr. Everything a
+/// step computes comes from an object of the scene, so a scene made of these only is one whose
+/// step the plain loop computes entirely; anything else (collision models and pipeline, other
+/// solvers, force fields, masses, constraints, mappings, visual mappings) may add work or
+/// change states, and a ratio against a loop without it would not be the runtime's overhead.
+/// Topologies, loaders and visual models are data the step does not touch (a visual model
+/// changes only through a visual mapping, which is not modelled).
+const sim::Object* first_unmodelled(sim::Node& node) {
+    for (sim::Object* o : node.objects()) {
+        const bool modelled = dynamic_cast<sim::EulerImplicitSolver*>(o) || dynamic_cast<sim::CGLinearSolver*>(o) ||
+                              dynamic_cast<State*>(o) || dynamic_cast<sim::UniformMass*>(o) ||
+                              dynamic_cast<sim::SpringForceField*>(o) || dynamic_cast<sim::MeshSpringForceField*>(o) ||
+                              dynamic_cast<sim::PlaneForceField*>(o) ||
+                              dynamic_cast<sim::FixedProjectiveConstraint*>(o) || dynamic_cast<sim::Topology*>(o) ||
+                              dynamic_cast<sim::MeshLoader*>(o) || dynamic_cast<sim::VisualModel*>(o);
+        if (!modelled) return o;
+    }
+    for (sim::Node* c : node.children())
+        if (const sim::Object* o = first_unmodelled(*c)) return o;
+    return nullptr;
+}
+
 /// Adds the groups of the Animate action's solver nodes under `node`; false with `why` set
 /// when something is not supported.
 bool collect_groups(sim::Node& node, std::size_t block_size, std::vector<std::unique_ptr<PlainStep::Group>>& out,
@@ -254,7 +344,7 @@ bool collect_groups(sim::Node& node, std::size_t block_size, std::vector<std::un
     if (!solver) {
         for (sim::Object* o : node.objects())
             if (dynamic_cast<sim::ForceField*>(o)) {
-                why = "the plain loop has no interaction force fields outside solvers (" + o->name() + ")";
+                why = "the plain loop has no interaction force fields outside solvers (" + o->label() + ")";
                 return false;
             }
         for (sim::Node* c : node.children())
@@ -263,7 +353,7 @@ bool collect_groups(sim::Node& node, std::size_t block_size, std::vector<std::un
     }
     auto* implicit = dynamic_cast<sim::EulerImplicitSolver*>(solver);
     if (!implicit) {
-        why = "the plain loop implements EulerImplicitSolver only, not " + solver->name();
+        why = "the plain loop implements EulerImplicitSolver only, not " + solver->label();
         return false;
     }
     auto g = std::make_unique<PlainStep::Group>();
@@ -286,7 +376,7 @@ bool collect_groups(sim::Node& node, std::size_t block_size, std::vector<std::un
     for (sim::BaseMechanicalState* s : sim::collect<sim::BaseMechanicalState>(node)) {
         auto* v = dynamic_cast<State*>(s);
         if (!v) {
-            why = "the plain loop has Vec3 states only, not " + s->name();
+            why = "the plain loop has Vec3 states only, not " + s->label();
             return false;
         }
         g->states.push_back({v, {}, {}, {}, {}, {}});
@@ -301,23 +391,27 @@ bool collect_groups(sim::Node& node, std::size_t block_size, std::vector<std::un
         } else if (auto* s = dynamic_cast<sim::SpringForceField*>(f)) {
             const std::size_t a = g->index_of(s->state1()), b = g->index_of(s->state2());
             if (a == g->states.size() || b == g->states.size()) {
-                why = "the plain loop needs " + s->name() + "'s states inside its solver's subtree";
+                why = "the plain loop needs " + s->label() + "'s states inside its solver's subtree";
                 return false;
             }
-            g->forces.push_back({Force::springs, s, a, b});
+            g->forces.push_back({Force::springs, s, a, b, g->spring_sets.size()});
+            g->spring_sets.emplace_back(s->springs(), s->state1().size(), s->state2().size(), a == b, block_size);
         } else if (auto* ms = dynamic_cast<sim::MeshSpringForceField*>(f)) {
-            g->forces.push_back({Force::mesh_springs, ms, index(*ms), index(*ms)});
+            const std::size_t a = index(*ms);
+            g->forces.push_back({Force::springs, ms, a, a, g->spring_sets.size()});
+            const std::size_t n = g->states[a].state->size();
+            g->spring_sets.emplace_back(ms->springs(), n, n, true, block_size);
         } else if (auto* p = dynamic_cast<sim::PlaneForceField*>(f)) {
             g->forces.push_back({Force::plane, p, index(*p), index(*p)});
         } else {
-            why = "the plain loop does not implement " + f->name();
+            why = "the plain loop does not implement " + f->label();
             return false;
         }
     }
     for (sim::Mass* m : sim::collect<sim::Mass>(node)) {
         auto* u = dynamic_cast<sim::UniformMass*>(m);
         if (!u) {
-            why = "the plain loop does not implement the mass " + m->name();
+            why = "the plain loop does not implement the mass " + m->label();
             return false;
         }
         g->masses.emplace_back(u, index(*u));
@@ -325,7 +419,7 @@ bool collect_groups(sim::Node& node, std::size_t block_size, std::vector<std::un
     for (sim::ProjectiveConstraint* c : sim::collect<sim::ProjectiveConstraint>(node)) {
         auto* fc = dynamic_cast<sim::FixedProjectiveConstraint*>(c);
         if (!fc) {
-            why = "the plain loop does not implement the constraint " + c->name();
+            why = "the plain loop does not implement the constraint " + c->label();
             return false;
         }
         g->fixed.emplace_back(fc, index(*fc));
@@ -339,16 +433,45 @@ bool collect_groups(sim::Node& node, std::size_t block_size, std::vector<std::un
 std::unique_ptr<PlainStep> PlainStep::make(sim::Scene& scene, std::size_t block_size, std::string& why_not) {
     auto p = std::make_unique<PlainStep>();
     p->block_size_ = block_size;
+    if (const sim::Object* o = first_unmodelled(scene.root())) {
+        why_not = "the plain loop does not implement " + o->label();
+        return nullptr;
+    }
     if (!collect_groups(scene.root(), block_size, p->groups_, why_not)) return nullptr;
     if (p->groups_.empty()) {
         why_not = "the scene has no solver";
         return nullptr;
     }
+    for (sim::BaseMechanicalState* s : sim::collect<sim::BaseMechanicalState>(scene.root())) {
+        auto* v = dynamic_cast<State*>(s);
+        if (!v) {
+            why_not = "the plain loop has Vec3 states only, not " + s->label();
+            return nullptr;
+        }
+        p->states_.push_back(v);
+    }
+    p->finite_.assign(p->states_.size(), 1);
     return p;
 }
 
+namespace {
+
+bool finite(const Vec3& v) { return std::isfinite(v.x()) && std::isfinite(v.y()) && std::isfinite(v.z()); }
+
+}  // namespace
+
 void PlainStep::step(const sim::StepParams& params) {
     for (auto& g : groups_) g->step(params);
+    // The step's last tasks: a flag per state, set when its positions and velocities are all
+    // finite; the simulation throws on a cleared one after the run.
+    for (std::size_t k = 0; k < states_.size(); ++k) {
+        bool ok = true;
+        for (const Vec3& x : states_[k]->coord(sim::vec::position)) ok = ok && finite(x);
+        for (const Vec3& v : states_[k]->deriv(sim::vec::velocity)) ok = ok && finite(v);
+        finite_[k] = ok ? 1 : 0;
+    }
+    for (std::size_t k = 0; k < states_.size(); ++k)
+        if (finite_[k] == 0) throw std::runtime_error(states_[k]->label() + ": a position or velocity is not finite");
 }
 
 }  // namespace settee::bench

@@ -16,11 +16,13 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "settee/sim/core/scene.hpp"
+#include "settee/sim/mechanics/mechanical_state.hpp"
 #include "settee/sim/simulation/step_builder.hpp"
 
 namespace settee::bench {
@@ -42,6 +44,8 @@ public:
 private:
     std::size_t block_size_ = 256;
     std::vector<std::unique_ptr<Group>> groups_;
+    std::vector<sim::MechanicalObject<sim::Vec3Types>*> states_;  ///< every state, for the finite checks
+    std::vector<std::uint8_t> finite_;                             ///< per state: 1 when finite
 };
 
 }  // namespace settee::bench

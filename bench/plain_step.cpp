@@ -8,6 +8,8 @@
 
 #include "settee/runtime/data_handle.hpp"
 
+#include "settee/sim/collision/collision_model.hpp"
+#include "settee/sim/collision/collision_pipeline.hpp"
 #include "settee/sim/constraint/fixed_projective_constraint.hpp"
 #include "settee/sim/core/node.hpp"
 #include "settee/sim/forcefield/mesh_spring_force_field.hpp"
@@ -320,19 +322,22 @@ namespace {
 /// solvers, force fields, masses, constraints, mappings, visual mappings) may add work or
 /// change states, and a ratio against a loop without it would not be the runtime's overhead.
 /// Topologies, loaders and visual models are data the step does not touch (a visual model
-/// changes only through a visual mapping, which is not modelled).
-const sim::Object* first_unmodelled(sim::Node& node) {
+/// changes only through a visual mapping, which is not modelled), and so are collision models
+/// when the root holds no CollisionPipeline (the simulation detects only through the root's;
+/// `pipeline`: whether there is one).
+const sim::Object* first_unmodelled(sim::Node& node, bool pipeline) {
     for (sim::Object* o : node.objects()) {
         const bool modelled = dynamic_cast<sim::EulerImplicitSolver*>(o) || dynamic_cast<sim::CGLinearSolver*>(o) ||
                               dynamic_cast<State*>(o) || dynamic_cast<sim::UniformMass*>(o) ||
                               dynamic_cast<sim::SpringForceField*>(o) || dynamic_cast<sim::MeshSpringForceField*>(o) ||
                               dynamic_cast<sim::PlaneForceField*>(o) ||
                               dynamic_cast<sim::FixedProjectiveConstraint*>(o) || dynamic_cast<sim::Topology*>(o) ||
-                              dynamic_cast<sim::MeshLoader*>(o) || dynamic_cast<sim::VisualModel*>(o);
+                              dynamic_cast<sim::MeshLoader*>(o) || dynamic_cast<sim::VisualModel*>(o) ||
+                              (!pipeline && dynamic_cast<sim::CollisionModel*>(o));
         if (!modelled) return o;
     }
     for (sim::Node* c : node.children())
-        if (const sim::Object* o = first_unmodelled(*c)) return o;
+        if (const sim::Object* o = first_unmodelled(*c, pipeline)) return o;
     return nullptr;
 }
 
@@ -433,8 +438,10 @@ bool collect_groups(sim::Node& node, std::size_t block_size, std::vector<std::un
 std::unique_ptr<PlainStep> PlainStep::make(sim::Scene& scene, std::size_t block_size, std::string& why_not) {
     auto p = std::make_unique<PlainStep>();
     p->block_size_ = block_size;
-    if (const sim::Object* o = first_unmodelled(scene.root())) {
-        why_not = "the plain loop does not implement " + o->label();
+    if (const sim::Object* o = first_unmodelled(scene.root(), scene.root().find<sim::CollisionPipeline>() != nullptr)) {
+        const auto* s = dynamic_cast<const sim::BaseMechanicalState*>(o);
+        why_not = s ? "the plain loop has Vec3 states only, not " + o->label() + " (" + std::string(s->template_name()) + ")"
+                    : "the plain loop does not implement " + o->label();
         return nullptr;
     }
     if (!collect_groups(scene.root(), block_size, p->groups_, why_not)) return nullptr;

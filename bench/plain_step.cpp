@@ -86,35 +86,53 @@ struct SpringSet {
         cross.assign(deferred.size(), Vec3::Zero());
     }
 
+    // The loops read through local pointers: the stores into the force vectors would otherwise
+    // make the compiler reload every vector's bounds per spring (as plain code, the task
+    // bodies do the same with the spans they are handed).
     void add_force(std::span<const Vec3> xa, std::span<const Vec3> va, std::span<const Vec3> xb,
                    std::span<const Vec3> vb, std::span<Vec3> fa, std::span<Vec3> fb) {
-        const std::vector<sim::Spring>& sp = *springs;
-        for (std::uint32_t s = 0; s < sp.size(); ++s) {
+        const sim::Spring* sp = springs->data();
+        const std::uint32_t n = static_cast<std::uint32_t>(springs->size());
+        const std::uint32_t* sl = slot.data();
+        sim::SpringLinear* lin = linear.data();
+        Vec3* cr = cross.data();
+        for (std::uint32_t s = 0; s < n; ++s) {
             const sim::Spring& q = sp[s];
-            const Vec3 f = sim::spring_force(q, xa[q.a], va[q.a], xb[q.b], vb[q.b], linear[s]);
+            const Vec3 f = sim::spring_force(q, xa[q.a], va[q.a], xb[q.b], vb[q.b], lin[s]);
             fa[q.a] += f;
-            if (slot[s] == kDirect)
+            if (sl[s] == kDirect)
                 fb[q.b] -= f;
             else
-                cross[slot[s]] = -f;  // added below: o + (-f) has the bits of o - f
+                cr[sl[s]] = -f;  // added below: o + (-f) has the bits of o - f
         }
-        for (std::size_t j = 0; j < deferred.size(); ++j) fb[sp[deferred[j]].b] += cross[j];
+        add_deferred(fb);
     }
 
     /// dfa, dfb += k K (dxa, dxb) at the linearisation of the last add_force.
     void add_dforce(std::span<const Vec3> dxa, std::span<const Vec3> dxb, std::span<Vec3> dfa, std::span<Vec3> dfb,
                     double k) {
-        const std::vector<sim::Spring>& sp = *springs;
-        for (std::uint32_t s = 0; s < sp.size(); ++s) {
+        const sim::Spring* sp = springs->data();
+        const std::uint32_t n = static_cast<std::uint32_t>(springs->size());
+        const std::uint32_t* sl = slot.data();
+        const sim::SpringLinear* lin = linear.data();
+        Vec3* cr = cross.data();
+        for (std::uint32_t s = 0; s < n; ++s) {
             const sim::Spring& q = sp[s];
-            const Vec3 f = sim::spring_dforce(linear[s], dxa[q.a], dxb[q.b], k);
+            const Vec3 f = sim::spring_dforce(lin[s], dxa[q.a], dxb[q.b], k);
             dfa[q.a] += f;
-            if (slot[s] == kDirect)
+            if (sl[s] == kDirect)
                 dfb[q.b] -= f;
             else
-                cross[slot[s]] = -f;
+                cr[sl[s]] = -f;
         }
-        for (std::size_t j = 0; j < deferred.size(); ++j) dfb[sp[deferred[j]].b] += cross[j];
+        add_deferred(dfb);
+    }
+
+    void add_deferred(std::span<Vec3> fb) const {
+        const sim::Spring* sp = springs->data();
+        const std::uint32_t* d = deferred.data();
+        const Vec3* cr = cross.data();
+        for (std::size_t j = 0, m = deferred.size(); j < m; ++j) fb[sp[d[j]].b] += cr[j];
     }
 };
 

@@ -187,15 +187,14 @@ struct PlainStep::Group {
 
     void zero(Which w) {
         for (Vectors& s : states)
-            for (Vec3& x : vec(s, w)) x.setZero();
+            for (Vec3& x : std::span<Vec3>(vec(s, w))) x = Vec3::Zero();
     }
 
     /// The dot product of a and b over the (state, block) pieces, as emit_dot computes it.
     double dot(Which a, Which b) {
         partials.clear();
         for (Vectors& s : states) {
-            const std::vector<Vec3>& as = vec(s, a);
-            const std::vector<Vec3>& bs = vec(s, b);
+            const std::span<const Vec3> as = vec(s, a), bs = vec(s, b);
             const std::size_t n = as.size();
             const std::size_t nb = blocks_of(n, block_size);
             for (std::size_t k = 0; k < nb; ++k) {
@@ -259,8 +258,8 @@ struct PlainStep::Group {
     void add_mdx(Which in, Which out, StepFactor factor, double dt) {
         for (const auto& [m, s] : masses) {
             const double k = m->point_mass() * factor.at(dt);
-            const auto& ds = vec(states[s], in);
-            auto& os = vec(states[s], out);
+            const std::span<const Vec3> ds = vec(states[s], in);
+            const std::span<Vec3> os = vec(states[s], out);
             for (std::size_t i = 0; i < ds.size(); ++i) os[i] += k * ds[i];
         }
     }
@@ -273,7 +272,7 @@ struct PlainStep::Group {
     }
 
     /// y += k x (emit_peq_blocks' kernel).
-    static void peq(std::vector<Vec3>& y, const std::vector<Vec3>& x, double k) {
+    static void peq(std::span<Vec3> y, std::span<const Vec3> x, double k) {
         for (std::size_t i = 0; i < y.size(); ++i) y[i] += k * x[i];
     }
 
@@ -296,8 +295,12 @@ struct PlainStep::Group {
             return c.normb2 > 0 && std::sqrt(c.rho / c.normb2) > tolerance;
         };
         while (more()) {
-            for (Vectors& s : states)
-                for (std::size_t i = 0; i < s.p.size(); ++i) s.p[i] = s.r[i] + c.beta * s.p[i];
+            for (Vectors& s : states) {
+                const double beta = c.beta;
+                const std::span<const Vec3> rs = s.r;
+                const std::span<Vec3> ps = s.p;
+                for (std::size_t i = 0; i < ps.size(); ++i) ps[i] = rs[i] + beta * ps[i];
+            }
             zero(Which::q);
             add_mdx(Which::p, Which::q, StepFactor{1, rm, 0}, h);
             add_dforce(Which::p, Which::q, StepFactor{0, -rk, -1}, h);
@@ -310,11 +313,15 @@ struct PlainStep::Group {
                 c.alpha = c.rho / den;
             }
             if (!c.stop)
-                for (Vectors& s : states)
-                    for (std::size_t i = 0; i < s.dv.size(); ++i) {
-                        s.dv[i] += c.alpha * s.p[i];
-                        s.r[i] -= c.alpha * s.q[i];
+                for (Vectors& s : states) {
+                    const double a = c.alpha;
+                    const std::span<Vec3> xs = s.dv, rs = s.r;
+                    const std::span<const Vec3> ps = s.p, qs = s.q;
+                    for (std::size_t i = 0; i < xs.size(); ++i) {
+                        xs[i] += a * ps[i];
+                        rs[i] -= a * qs[i];
                     }
+                }
             const double rr = dot(Which::r, Which::r);
             ++c.iterations;
             if (c.stop) continue;

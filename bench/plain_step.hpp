@@ -2,17 +2,27 @@
 // without the runtime: the baseline `settee-bench scene` measures the runtime's overhead
 // against.
 //
-// It computes what the step graph computes, operation for operation per element, so that it
-// produces the same bits (the bench checks the final states' hash against every runtime row):
-//   f = 0; every force field and mass in the graph's order adds into f (springs through
-//   SpringTasks::add_forces_serial: the order of additions of the block tasks as a plain loop,
-//   sim/forcefield/spring_tasks.hpp); r = h (f + (h + rK) K v - rM M v), projected; the CG
-//   loop with the same condition, the same per-block dot partials folded in ScalarReduction's
-//   tree (split at lo + (hi - lo) / 2); v += dv; x += h v.
+// It computes what the step graph computes, with the same kernels and the same order of
+// additions per element, so that it produces the same bits (the bench checks the final states'
+// hash against every runtime row and aborts on a difference):
+//   f = 0; every force field and mass in the graph's order adds into f; springs through
+//   sim::spring_force, which also fills each spring's SpringLinear (direction, F/d, ks - F/d)
+//   as the spring tasks keep it; r = h (f + (h + rK) K v - rM M v), projected, the springs'
+//   K from their SpringLinear through sim::spring_dforce; the CG loop with the same condition,
+//   its products q = ((1 + h rM) M - h (h + rK) K) p from the same SpringLinear (no square
+//   root or division per spring and iteration, as in the step), the same per-block dot
+//   partials folded in ScalarReduction's tree (blocks split by DataHandle::block); v += dv;
+//   x += h v; then the step's finite checks of every state.
+// The springs' additions follow the order of their block tasks as one loop (spring_tasks.hpp:
+// a point gets the springs of its own block in spring order, then the ones crossing into it
+// in spring order), which is why the bits match for any block size.
 // Supported: subtrees of EulerImplicitSolver + CGLinearSolver holding Vec3 MechanicalObjects,
-// UniformMass, SpringForceField, MeshSpringForceField, PlaneForceField,
-// FixedProjectiveConstraint, topologies and loaders (no mappings, no other solvers). make()
-// says why not for anything else.
+// UniformMass, SpringForceField (both states in the subtree), MeshSpringForceField,
+// PlaneForceField, FixedProjectiveConstraint; topologies, loaders, visual models, and
+// collision models when the root has no CollisionPipeline (data the step does not touch).
+// make() refuses any scene with another object anywhere in it (a collision pipeline, another
+// solver, force field, mass, constraint, mapping or visual mapping), and says which, so that
+// the bench prints no ratio against a loop that leaves out part of the step.
 #pragma once
 
 #include <cstddef>

@@ -2,6 +2,7 @@
 #ifdef SETTEE_BENCH_HAS_SIM
 #include "plain_step.hpp"
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -16,7 +17,9 @@
 #include "settee/sim/forcefield/plane_force_field.hpp"
 #include "settee/sim/forcefield/spring_force_field.hpp"
 #include "settee/sim/forcefield/spring_tasks.hpp"
+#include "settee/sim/forcefield/tetrahedron_fem_force_field.hpp"
 #include "settee/sim/loader/mesh_loader.hpp"
+#include "settee/sim/mass/diagonal_mass.hpp"
 #include "settee/sim/mass/uniform_mass.hpp"
 #include "settee/sim/mechanics/behavior.hpp"
 #include "settee/sim/simulation/mechanical_actions.hpp"
@@ -136,12 +139,83 @@ struct SpringSet {
     }
 };
 
+/// A TetrahedronFEMForceField's two loops with the library's kernels: element_force per
+/// element in addForce (which leaves each element's Frame, R and B, for addDForce) and
+/// pair_dforce two elements at a time in every product, on Frames laid out as the force field
+/// lays them out for its tasks (TetrahedronFEMForceField::Lanes). Each element's four nodal
+/// forces are added in element order, then corner order: the order of the tasks' gather
+/// (a point's corners in increasing element), so the bits are the tasks'.
+struct FemSet {
+    using Fem = sim::TetrahedronFEMForceField;
+    std::span<const Fem::Element> elements;
+    Fem::Method method;
+    bool update;
+    std::vector<Fem::Lanes> lanes;  ///< element 2 p + l in lane l of lanes[p]
+
+    FemSet(const Fem& f, std::span<const Vec3> rest)
+        : elements(f.elements()),
+          method(f.resolved_method()),
+          update(*f.update_stiffness_matrix && f.resolved_method() == Fem::Method::polar),
+          lanes((f.elements().size() + 1) / 2) {
+        // The Frames start as the rest frames, as the force field's do; every addForce then
+        // writes what it changes (R, and B with `update`).
+        for (std::size_t i = 0; i < elements.size(); ++i) {
+            Fem::Frame rest_frame;
+            static_cast<void>(Fem::make_element(elements[i].nodes, rest, *f.young_modulus, *f.poisson_ratio, method,
+                                                rest_frame));
+            Fem::Lanes& p = lanes[i / 2];
+            const int l = static_cast<int>(i % 2);
+            store(rest_frame, p, l);
+            p.d[0][l] = elements[i].d0;
+            p.d[1][l] = elements[i].d1;
+            p.d[2][l] = elements[i].d2;
+            for (int j = 0; j < 4; ++j) p.nodes[j][l] = p.nodes[j][1] = elements[i].nodes[j];  // lane 1 until its own
+        }
+    }
+
+    /// Lane l of p as a Frame, and back (the layout Lanes documents).
+    static Fem::Frame load(const Fem::Lanes& p, int l) {
+        Fem::Frame f;
+        for (int j = 0; j < 9; ++j) f.rotation.data()[j] = p.rotation[j][l];
+        for (int i = 0; i < 4; ++i) f.grad[i] = Vec3(p.grad[3 * i][l], p.grad[3 * i + 1][l], p.grad[3 * i + 2][l]);
+        return f;
+    }
+    static void store(const Fem::Frame& f, Fem::Lanes& p, int l) {
+        for (int j = 0; j < 9; ++j) p.rotation[j][l] = f.rotation.data()[j];
+        for (int i = 0; i < 4; ++i)
+            for (int c = 0; c < 3; ++c) p.grad[3 * i + c][l] = f.grad[i][c];
+    }
+
+    void add_force(std::span<const Vec3> x, std::span<Vec3> f) {
+        std::array<Vec3, 4> out;
+        for (std::size_t i = 0; i < elements.size(); ++i) {
+            Fem::Lanes& p = lanes[i / 2];
+            const int l = static_cast<int>(i % 2);
+            Fem::Frame frame = load(p, l);
+            Fem::element_force(elements[i], method, update, x, frame, out);
+            store(frame, p, l);
+            for (int c = 0; c < 4; ++c) f[elements[i].nodes[c]] += out[c];
+        }
+    }
+
+    void add_dforce(std::span<const Vec3> dx, std::span<Vec3> df, double k) const {
+        std::array<Vec3, 4> out[2];
+        const std::size_t n = elements.size();
+        for (std::size_t p = 0; p < lanes.size(); ++p) {
+            const int count = 2 * p + 1 < n ? 2 : 1;
+            Fem::pair_dforce(lanes[p], dx.data(), k, out, count);
+            for (int l = 0; l < count; ++l)
+                for (int c = 0; c < 4; ++c) df[lanes[p].nodes[c][l]] += out[l][c];
+        }
+    }
+};
+
 /// A force field or mass in the graph's order, and the states it touches.
 struct Force {
-    enum Kind { gravity, springs, plane } kind;
+    enum Kind { gravity, lumped_gravity, springs, plane, fem } kind;
     const sim::Object* object;
     std::size_t a, b;  ///< indices into the group's vectors
-    std::size_t set = 0;  ///< springs: index into the group's spring sets
+    std::size_t set = 0;  ///< springs, fem: index into the group's spring or FEM sets
 };
 
 enum class Which { f, r, p, q, dv, v };
@@ -174,7 +248,14 @@ struct PlainStep::Group {
     std::vector<Vectors> states;
     std::vector<Force> forces;                                 // collect<ForceField> order
     std::vector<SpringSet> spring_sets;
-    std::vector<std::pair<const sim::UniformMass*, std::size_t>> masses;  // collect<Mass> order
+    std::vector<FemSet> fem_sets;
+    /// A mass in collect<Mass> order: UniformMass's point mass, or DiagonalMass's per point.
+    struct MassTerm {
+        double uniform = 0;
+        const double* lumped = nullptr;
+        std::size_t state = 0;
+    };
+    std::vector<MassTerm> masses;
     std::vector<std::pair<const sim::FixedProjectiveConstraint*, std::size_t>> fixed;
     std::vector<double> partials;
     std::size_t block_size = 256;
@@ -219,6 +300,14 @@ struct PlainStep::Group {
                 for (Vec3& v : a.f) v += mg;
                 break;
             }
+            case Force::lumped_gravity: {
+                const double* m = static_cast<const sim::DiagonalMass*>(f.object)->point_masses().data();
+                const Vec3 g = params.gravity;
+                const std::span<Vec3> fs = a.f;
+                for (std::size_t i = 0; i < fs.size(); ++i) fs[i] += m[i] * g;
+                break;
+            }
+            case Force::fem: fem_sets[f.set].add_force(xa, a.f); break;
             case Force::springs:
                 spring_sets[f.set].add_force(xa, va, b.state->coord(sim::vec::position),
                                              b.state->deriv(sim::vec::velocity), a.f, b.f);
@@ -235,7 +324,9 @@ struct PlainStep::Group {
             Vectors& a = states[f.a];
             Vectors& b = states[f.b];
             switch (f.kind) {
-            case Force::gravity: break;
+            case Force::gravity:
+            case Force::lumped_gravity: break;
+            case Force::fem: fem_sets[f.set].add_dforce(vec(a, in), vec(a, out), k); break;
             case Force::springs: spring_sets[f.set].add_dforce(vec(a, in), vec(b, in), vec(a, out), vec(b, out), k); break;
             case Force::plane: {
                 const auto& pl = *static_cast<const sim::PlaneForceField*>(f.object);
@@ -256,11 +347,16 @@ struct PlainStep::Group {
     }
 
     void add_mdx(Which in, Which out, StepFactor factor, double dt) {
-        for (const auto& [m, s] : masses) {
-            const double k = m->point_mass() * factor.at(dt);
-            const std::span<const Vec3> ds = vec(states[s], in);
-            const std::span<Vec3> os = vec(states[s], out);
-            for (std::size_t i = 0; i < ds.size(); ++i) os[i] += k * ds[i];
+        for (const MassTerm& m : masses) {
+            const std::span<const Vec3> ds = vec(states[m.state], in);
+            const std::span<Vec3> os = vec(states[m.state], out);
+            if (m.lumped) {
+                const double k = factor.at(dt);
+                for (std::size_t i = 0; i < ds.size(); ++i) os[i] += k * m.lumped[i] * ds[i];
+            } else {
+                const double k = m.uniform * factor.at(dt);
+                for (std::size_t i = 0; i < ds.size(); ++i) os[i] += k * ds[i];
+            }
         }
     }
 
@@ -354,6 +450,7 @@ const sim::Object* first_unmodelled(sim::Node& node, bool pipeline) {
     for (sim::Object* o : node.objects()) {
         const bool modelled = dynamic_cast<sim::EulerImplicitSolver*>(o) || dynamic_cast<sim::CGLinearSolver*>(o) ||
                               dynamic_cast<State*>(o) || dynamic_cast<sim::UniformMass*>(o) ||
+                              dynamic_cast<sim::DiagonalMass*>(o) || dynamic_cast<sim::TetrahedronFEMForceField*>(o) ||
                               dynamic_cast<sim::SpringForceField*>(o) || dynamic_cast<sim::MeshSpringForceField*>(o) ||
                               dynamic_cast<sim::PlaneForceField*>(o) ||
                               dynamic_cast<sim::FixedProjectiveConstraint*>(o) || dynamic_cast<sim::Topology*>(o) ||
@@ -418,6 +515,12 @@ bool collect_groups(sim::Node& node, std::size_t block_size, std::vector<std::un
     for (sim::ForceField* f : sim::collect<sim::ForceField>(node)) {
         if (auto* m = dynamic_cast<sim::UniformMass*>(f)) {
             g->forces.push_back({Force::gravity, m, index(*m), index(*m)});
+        } else if (auto* dm = dynamic_cast<sim::DiagonalMass*>(f)) {
+            g->forces.push_back({Force::lumped_gravity, dm, index(*dm), index(*dm)});
+        } else if (auto* fem = dynamic_cast<sim::TetrahedronFEMForceField*>(f)) {
+            const std::size_t a = index(*fem);
+            g->forces.push_back({Force::fem, fem, a, a, g->fem_sets.size()});
+            g->fem_sets.emplace_back(*fem, *g->states[a].state->rest_position);
         } else if (auto* s = dynamic_cast<sim::SpringForceField*>(f)) {
             const std::size_t a = g->index_of(s->state1()), b = g->index_of(s->state2());
             if (a == g->states.size() || b == g->states.size()) {
@@ -439,12 +542,14 @@ bool collect_groups(sim::Node& node, std::size_t block_size, std::vector<std::un
         }
     }
     for (sim::Mass* m : sim::collect<sim::Mass>(node)) {
-        auto* u = dynamic_cast<sim::UniformMass*>(m);
-        if (!u) {
+        if (auto* u = dynamic_cast<sim::UniformMass*>(m)) {
+            g->masses.push_back({u->point_mass(), nullptr, index(*u)});
+        } else if (auto* d = dynamic_cast<sim::DiagonalMass*>(m)) {
+            g->masses.push_back({0, d->point_masses().data(), index(*d)});
+        } else {
             why = "the plain loop does not implement the mass " + m->label();
             return false;
         }
-        g->masses.emplace_back(u, index(*u));
     }
     for (sim::ProjectiveConstraint* c : sim::collect<sim::ProjectiveConstraint>(node)) {
         auto* fc = dynamic_cast<sim::FixedProjectiveConstraint*>(c);

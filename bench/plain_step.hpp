@@ -10,16 +10,19 @@
 //   as the spring tasks keep it; r = h (f + (h + rK) K v - rM M v), projected, the springs'
 //   K from their SpringLinear through sim::spring_dforce; the CG loop with the same condition,
 //   its products q = ((1 + h rM) M - h (h + rK) K) p from the same SpringLinear (no square
-//   root or division per spring and iteration, as in the step), the same per-block dot
-//   partials folded in ScalarReduction's tree (blocks split by DataHandle::block); v += dv;
-//   x += h v; then the step's finite checks of every state.
+//   root or division per spring and iteration, as in the step), the FEM's from the Frames its
+//   addForce left (element_force, then pair_dforce on the force field's Lanes layout), the
+//   same per-block dot partials folded in ScalarReduction's tree (blocks split by
+//   DataHandle::block); v += dv; x += h v; then the step's finite checks of every state.
 // The springs' additions follow the order of their block tasks as one loop (spring_tasks.hpp:
 // a point gets the springs of its own block in spring order, then the ones crossing into it
-// in spring order), which is why the bits match for any block size.
+// in spring order), which is why the bits match for any block size; the FEM's nodal forces go
+// in element then corner order, its gather's.
 // Supported: subtrees of EulerImplicitSolver + CGLinearSolver holding Vec3 MechanicalObjects,
-// UniformMass, SpringForceField (both states in the subtree), MeshSpringForceField,
-// PlaneForceField, FixedProjectiveConstraint; topologies, loaders, visual models, and
-// collision models when the root has no CollisionPipeline (data the step does not touch).
+// UniformMass, DiagonalMass, SpringForceField (both states in the subtree),
+// MeshSpringForceField, TetrahedronFEMForceField, PlaneForceField, FixedProjectiveConstraint;
+// topologies, loaders, visual models, and collision models when the root has no
+// CollisionPipeline (data the step does not touch).
 // make() refuses any scene with another object anywhere in it (a collision pipeline, another
 // solver, force field, mass, constraint, mapping or visual mapping), and says which, so that
 // the bench prints no ratio against a loop that leaves out part of the step.

@@ -136,7 +136,16 @@ if(SETTEE_BUILD_TESTS)
     add_test(NAME settee-bench-scene-smoke COMMAND settee-bench scene "${PROJECT_SOURCE_DIR}/scenes/many_cubes.scn"
                                                    --steps 2 --strategy ws,serial --graph-strategy fine,static
                                                    ${settee_bench_smoke_common})
-    list(APPEND settee_bench_smoke_tests settee-bench-scene-smoke)
+    # The plain loop's FEM and its blocked springs (crossing springs at block size 1000), each
+    # checked bit for bit against every runtime row.
+    add_test(NAME settee-bench-scene-fem-smoke COMMAND settee-bench scene "${PROJECT_SOURCE_DIR}/scenes/fem_beam.scn"
+                                                       --steps 2 --strategy ws,serial --graph-strategy fine,static
+                                                       --block-size 32 ${settee_bench_smoke_common})
+    add_test(NAME settee-bench-scene-cloth-smoke COMMAND settee-bench scene "${PROJECT_SOURCE_DIR}/scenes/cloth.scn"
+                                                         --steps 1 --strategy ws,serial --graph-strategy fine,static
+                                                         --block-size 1000 ${settee_bench_smoke_common})
+    list(APPEND settee_bench_smoke_tests settee-bench-scene-smoke settee-bench-scene-fem-smoke
+         settee-bench-scene-cloth-smoke)
   endif()
   if(settee_bench_fiber)
     add_test(NAME settee-bench-fiber-smoke COMMAND settee-bench fiber --switches 10000 --reps 1 --json)

@@ -8,6 +8,9 @@
 #include <catch2/catch.hpp>
 
 #include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <map>
 #include <cmath>
 #include <memory>
 #include <random>
@@ -436,4 +439,76 @@ TEST_CASE("Scene::remove_node takes a subtree and its objects out of the scene",
     CHECK(scene.root().children().size() == 1);
     CHECK(scene.root().child("a") == nullptr);
     CHECK_THROWS_AS(scene.remove_node(scene.root()), std::invalid_argument);
+}
+
+TEST_CASE("contact nodes and force fields stay in pair order as pairs start and end", "[sim][collision][contact-node]") {
+    // The contact manager edits only the pairs whose response changed. The structure must be
+    // the one that putting every kept pair back in pair order would give: in every node, the
+    // contact nodes after the other children, ordered by pair and side, and the contact force
+    // fields after the other objects, ordered by pair; one pair of nodes per response. Checked
+    // after every step of the 64-object pile, where pairs start and end all the time.
+    std::ifstream in(std::filesystem::path(test::scenes_dir()) / "pile.scn");
+    REQUIRE(in);
+    std::stringstream text;
+    text << in.rdbuf();
+    Scene scene = build(text.str());
+    Simulation sim(scene);
+    auto exec = executor();
+    const CollisionPipeline& pipe = *sim.collision();
+    std::uint64_t rebuilds_checked = 0;
+    for (int i = 0; i < (test::kSanitizedBuild ? 60 : 200); ++i) {
+        const std::uint64_t before = sim.recompiles();
+        sim.step(*exec);
+        if (sim.recompiles() == before) continue;
+        ++rebuilds_checked;
+        std::map<const Node*, std::uint64_t> node_key;
+        std::map<const Object*, std::uint64_t> field_key;
+        std::size_t responses = 0;
+        for (std::size_t k = 0; k < pipe.pairs().size(); ++k) {
+            const ModelPair& p = *pipe.pairs()[k];
+            if (!p.response) continue;
+            ++responses;
+            node_key[p.contact_node[0]] = 2 * k;
+            node_key[p.contact_node[1]] = 2 * k + 1;
+            field_key[p.response] = k;
+            CHECK(p.contact_node[0]->parent() == p.first->node());
+            CHECK(p.contact_node[1]->parent() == p.second->node());
+        }
+        std::size_t nodes_seen = 0, fields_seen = 0;
+        std::vector<const Node*> stack{&scene.root()};
+        while (!stack.empty()) {
+            const Node* n = stack.back();
+            stack.pop_back();
+            bool in_contacts = false;
+            std::uint64_t last = 0;
+            for (const Node* c : n->children()) {
+                stack.push_back(c);
+                const auto it = node_key.find(c);
+                if (it == node_key.end()) {
+                    CHECK_FALSE(in_contacts);  // another child after a contact node
+                    continue;
+                }
+                if (in_contacts) CHECK(it->second > last);
+                in_contacts = true;
+                last = it->second;
+                ++nodes_seen;
+            }
+            in_contacts = false;
+            for (const Object* o : n->objects()) {
+                const auto it = field_key.find(o);
+                if (it == field_key.end()) {
+                    CHECK_FALSE(in_contacts);
+                    continue;
+                }
+                if (in_contacts) CHECK(it->second > last);
+                in_contacts = true;
+                last = it->second;
+                ++fields_seen;
+            }
+        }
+        CHECK(nodes_seen == 2 * responses);
+        CHECK(fields_seen == responses);
+        CHECK(cn_contact_mappings_in(scene) == 2 * responses);
+    }
+    CHECK(rebuilds_checked > 20);
 }

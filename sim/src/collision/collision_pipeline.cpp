@@ -621,11 +621,24 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
     if (!changed) return false;
     // The structure must depend on which pairs keep a force field, never on the order they
     // began in (a force field's place among its node's objects is its order of accumulation,
-    // a contact node's place among its parent's children its order of propagation): every
-    // response is taken out with its contact nodes and those of the kept pairs put back in pair
-    // order.
+    // a contact node's place among its parent's children its order of propagation): it is the
+    // structure that taking every response out with its contact nodes and putting those of the
+    // kept pairs back in pair order would give, all of them after their node's other objects
+    // and children. It is reached by editing only what changed: a pair whose response stands
+    // with the same capacity keeps its nodes, states, mapping and force field; the others are
+    // taken out, and the new ones inserted among the contact nodes and force fields already
+    // there by pair order. (Taking all out and putting all back made and destroyed every
+    // contact state at every change: in the 64-object pile a quarter of all instructions.)
+    // A pair keeps its capacity while its response stands (a rebuild for another pair does not
+    // shrink it back into a regrowth); a new response, or one kept across a state set from
+    // outside, starts from its contacts alone.
+    std::vector<std::uint32_t> add(pairs_.size(), 0);  // capacity of a response to make, 0: none
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         ModelPair& p = *pairs_[k];
+        std::uint32_t capacity = 0;
+        if (kept[k])
+            capacity = std::max(fresh || !p.response ? 0u : p.capacity, capacity_for(p, p.contact_count(), min_capacity_));
+        if (p.response && kept[k] && capacity == p.capacity) continue;  // stays as it is
         if (p.response) {
             scene.remove_object(*p.response);
             p.response = nullptr;
@@ -637,22 +650,42 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
             p.contact_state = {};
             p.contact_mapping = {};
         }
-        // A pair keeps its capacity while its response stands (a rebuild for another pair does
-        // not shrink it back into a regrowth); a new response, or one kept across a state set
-        // from outside, starts from its contacts alone.
-        if (!kept[k] || fresh) p.capacity = 0;
+        p.capacity = 0;
+        add[k] = capacity;
     }
+    // The pair order of the contact nodes (2 k + side) and force fields (k) in the scene.
+    std::unordered_map<const Node*, std::uint64_t> node_key;
+    std::unordered_map<const Object*, std::uint64_t> field_key;
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
-        if (!kept[k]) continue;
+        const ModelPair& p = *pairs_[k];
+        if (!p.response) continue;
+        node_key.emplace(p.contact_node[0], 2 * k);
+        node_key.emplace(p.contact_node[1], 2 * k + 1);
+        field_key.emplace(p.response, k);
+    }
+    // Where pair order puts key `key` among `items`: before the first contact item of a larger
+    // key, else last.
+    const auto position = [](const auto& items, const auto& keys, std::uint64_t key) {
+        std::size_t i = 0;
+        for (; i < items.size(); ++i)
+            if (const auto it = keys.find(items[i]); it != keys.end() && it->second > key) break;
+        return i;
+    };
+    for (std::size_t k = 0; k < pairs_.size(); ++k) {
+        if (add[k] == 0) continue;
         ModelPair& p = *pairs_[k];
-        p.capacity = std::max(p.capacity, capacity_for(p, p.contact_count(), min_capacity_));
+        p.capacity = add[k];
         CollisionModel& a = *p.first;
         CollisionModel& b = *p.second;
         // SOFA's contact mapper: a child node of each model's node, with a state of contact
         // points and the mapping that feeds it from the model's state.
         for (int side = 0; side < 2; ++side) {
             CollisionModel& m = side == 0 ? a : b;
-            Node& n = scene.add_node(*m.node(), "contact" + std::to_string(k) + (side == 0 ? "a" : "b"), where());
+            Node& parent = *m.node();
+            const std::uint64_t key = 2 * k + static_cast<std::uint64_t>(side);
+            Node& n = scene.add_node(parent, position(parent.children(), node_key, key),
+                                     "contact" + std::to_string(k) + (side == 0 ? "a" : "b"), where());
+            node_key.emplace(&n, key);
             auto state = std::make_unique<MechanicalObject<Vec3Types>>();
             state->resize(p.capacity);
             auto& s = static_cast<MechanicalObject<Vec3Types>&>(
@@ -666,8 +699,10 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
         Node& at = !*a.simulated ? *b.node() : !*b.simulated ? *a.node() : common_ancestor(*a.node(), *b.node());
         auto ff = std::make_unique<PenaltyContactForceField>(p, *p.contact_state[0], *p.contact_state[1]);
         p.response = ff.get();
-        scene.add_object(at, std::move(ff), "contact " + StepBuilder::qualified(a) + " " + StepBuilder::qualified(b),
+        scene.add_object(at, position(at.objects(), field_key, k), std::move(ff),
+                         "contact " + StepBuilder::qualified(a) + " " + StepBuilder::qualified(b),
                          "PenalityContactForceField", where());
+        field_key.emplace(p.response, k);
     }
     return true;
 }

@@ -79,13 +79,27 @@ Scene& Scene::operator=(Scene&&) noexcept = default;
 Scene::~Scene() = default;
 
 Node& Scene::add_node(Node& parent, std::string name, io::SourceLocation where) {
+    return add_node(parent, parent.children_.size(), std::move(name), std::move(where));
+}
+
+Node& Scene::add_node(Node& parent, std::size_t position, std::string name, io::SourceLocation where) {
+    if (position > parent.children_.size())
+        throw std::invalid_argument("node " + parent.path() + " has no child position " + std::to_string(position));
     nodes_.push_back(std::make_unique<Node>(std::move(name), &parent, std::move(where)));
-    parent.children_.push_back(nodes_.back().get());
+    parent.children_.insert(parent.children_.begin() + static_cast<std::ptrdiff_t>(position), nodes_.back().get());
     return *nodes_.back();
 }
 
 Object& Scene::add_object(Node& node, std::unique_ptr<Object> object, std::string name, std::string class_name,
                           io::SourceLocation where) {
+    return add_object(node, node.objects_.size(), std::move(object), std::move(name), std::move(class_name),
+                      std::move(where));
+}
+
+Object& Scene::add_object(Node& node, std::size_t position, std::unique_ptr<Object> object, std::string name,
+                          std::string class_name, io::SourceLocation where) {
+    if (position > node.objects_.size())
+        throw std::invalid_argument("node " + node.path() + " has no object position " + std::to_string(position));
     if (name.empty()) {
         // SOFA names unnamed objects after their class, numbered from 1 when taken.
         name = class_name;
@@ -96,7 +110,7 @@ Object& Scene::add_object(Node& node, std::unique_ptr<Object> object, std::strin
     object->where_ = std::move(where);
     object->node_ = &node;
     object->qualified_ = (node.path() == "/" ? node.path() : node.path() + "/") + object->name_;
-    node.objects_.push_back(object.get());
+    node.objects_.insert(node.objects_.begin() + static_cast<std::ptrdiff_t>(position), object.get());
     objects_.push_back(std::move(object));
     return *objects_.back();
 }

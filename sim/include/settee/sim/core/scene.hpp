@@ -45,12 +45,18 @@ public:
     [[nodiscard]] Node& root() noexcept { return *root_; }
     [[nodiscard]] const Node& root() const noexcept { return *root_; }
 
-    /// A new child node of `parent`.
+    /// A new child node of `parent`, last of its children.
     Node& add_node(Node& parent, std::string name, io::SourceLocation where = {});
+    /// The same at index `position` of `parent`'s children (at most their count): the contact
+    /// manager inserts a contact node where a rebuild of all of them in pair order would put it.
+    Node& add_node(Node& parent, std::size_t position, std::string name, io::SourceLocation where = {});
     /// Takes ownership of `object`, names it and appends it to `node`'s objects. An empty name
     /// becomes the class name, made unique in the node as SOFA does ("MechanicalObject1", ...).
     Object& add_object(Node& node, std::unique_ptr<Object> object, std::string name, std::string class_name,
                        io::SourceLocation where = {});
+    /// The same at index `position` of `node`'s objects (at most their count).
+    Object& add_object(Node& node, std::size_t position, std::unique_ptr<Object> object, std::string name,
+                       std::string class_name, io::SourceLocation where = {});
 
     /// Takes `object` out of its node and destroys it (the contact manager removes the force
     /// field of a contact that ended). Throws std::invalid_argument for an object of another scene.

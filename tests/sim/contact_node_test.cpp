@@ -510,5 +510,5 @@ TEST_CASE("contact nodes and force fields stay in pair order as pairs start and 
         CHECK(fields_seen == responses);
         CHECK(cn_contact_mappings_in(scene) == 2 * responses);
     }
-    CHECK(rebuilds_checked > 20);
+    CHECK(rebuilds_checked > (test::kSanitizedBuild ? 10u : 20u));  // 18 in 60 steps, 143 in 200
 }

@@ -602,6 +602,12 @@ std::uint32_t capacity_for(const ModelPair& p, std::size_t count, std::uint32_t 
 bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
     bool changed = false;
     std::vector<bool> kept(pairs_.size());
+    // The capacity each kept pair's contact states must have (0: not kept). A pair keeps its
+    // capacity while its response stands (a rebuild for another pair does not shrink it back
+    // into a regrowth) and grows it when it has more contacts; a new response, or one kept
+    // across a state set from outside, starts from its contacts alone (a restart gets the
+    // structure of its state, not of the run before it).
+    std::vector<std::uint32_t> capacity(pairs_.size(), 0);
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         ModelPair& p = *pairs_[k];
         const bool touching = p.contact_count() > 0;
@@ -610,13 +616,9 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
         // Contacts imply near boxes (the narrow phase runs only on near pairs), so a kept force
         // field is one whose pair touches or touched and is still near.
         kept[k] = touching || (!fresh && p.response != nullptr && pair_near(k));
-        if (kept[k] != (p.response != nullptr)) changed = true;
-        // More contacts than the contact states hold: the same pairs, larger states.
-        if (kept[k] && p.response && p.contact_count() > p.capacity) changed = true;
-        // After a state set from outside, capacities start from the contacts alone, as at a cold
-        // start: a restart gets the structure of its state, not of the run before it.
-        if (fresh && kept[k] && p.response && p.capacity != capacity_for(p, p.contact_count(), min_capacity_))
-            changed = true;
+        if (kept[k])
+            capacity[k] = std::max(fresh || !p.response ? 0u : p.capacity, capacity_for(p, p.contact_count(), min_capacity_));
+        if (kept[k] != (p.response != nullptr) || (p.response && capacity[k] != p.capacity)) changed = true;
     }
     if (!changed) return false;
     // The structure must depend on which pairs keep a force field, never on the order they
@@ -629,16 +631,9 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
     // taken out, and the new ones inserted among the contact nodes and force fields already
     // there by pair order. (Taking all out and putting all back made and destroyed every
     // contact state at every change: in the 64-object pile a quarter of all instructions.)
-    // A pair keeps its capacity while its response stands (a rebuild for another pair does not
-    // shrink it back into a regrowth); a new response, or one kept across a state set from
-    // outside, starts from its contacts alone.
-    std::vector<std::uint32_t> add(pairs_.size(), 0);  // capacity of a response to make, 0: none
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
         ModelPair& p = *pairs_[k];
-        std::uint32_t capacity = 0;
-        if (kept[k])
-            capacity = std::max(fresh || !p.response ? 0u : p.capacity, capacity_for(p, p.contact_count(), min_capacity_));
-        if (p.response && kept[k] && capacity == p.capacity) continue;  // stays as it is
+        if (p.response && kept[k] && capacity[k] == p.capacity) continue;  // stays as it is
         if (p.response) {
             scene.remove_object(*p.response);
             p.response = nullptr;
@@ -651,7 +646,6 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
             p.contact_mapping = {};
         }
         p.capacity = 0;
-        add[k] = capacity;
     }
     // The pair order of the contact nodes (2 k + side) and force fields (k) in the scene.
     std::unordered_map<const Node*, std::uint64_t> node_key;
@@ -672,9 +666,9 @@ bool CollisionPipeline::update_response(Scene& scene, bool fresh) {
         return i;
     };
     for (std::size_t k = 0; k < pairs_.size(); ++k) {
-        if (add[k] == 0) continue;
         ModelPair& p = *pairs_[k];
-        p.capacity = add[k];
+        if (!kept[k] || p.response) continue;  // not kept, or kept as it was
+        p.capacity = capacity[k];
         CollisionModel& a = *p.first;
         CollisionModel& b = *p.second;
         // SOFA's contact mapper: a child node of each model's node, with a state of contact

@@ -36,6 +36,8 @@ using settee::sim::test::build;
 using settee::sim::test::error_of;
 using settee::sim::test::kAsanBuild;
 using settee::sim::test::kSlowBuild;
+using settee::sim::test::head_on_spheres_scene;
+using settee::sim::test::penalty_pipeline;
 using settee::sim::test::points_text;
 
 namespace {
@@ -48,14 +50,6 @@ namespace {
 
 MechanicalObject<Vec3Types>& state_at(Scene& s, const std::string& node) {
     return *s.root().child(node)->find<MechanicalObject<Vec3Types>>();
-}
-
-std::string pipeline(double alarm, double contact) {
-    std::ostringstream o;
-    o << "<CollisionPipeline/><BruteForceBroadPhase/><BVHNarrowPhase/>"
-      << "<MinProximityIntersection alarmDistance=\"" << alarm << "\" contactDistance=\"" << contact << "\"/>"
-      << "<CollisionResponse response=\"PenalityContactForceField\"/>";
-    return o.str();
 }
 
 /// The closest point of the plane of triangle (a, b, c) to p, and its barycentric weights from
@@ -169,7 +163,7 @@ TEST_CASE("the narrow phase's tasks find the contacts of a brute-force loop, in 
         }
     std::vector<Vec3> pts;
     for (int k = 0; k < 60; ++k) pts.emplace_back(3 * u(rng), 0.6 * (u(rng) - 0.5), 3 * u(rng));
-    Scene scene = build("<Node name=\"root\" gravity=\"0 0 0\">" + pipeline(0.3, 0.05) +
+    Scene scene = build("<Node name=\"root\" gravity=\"0 0 0\">" + penalty_pipeline(0.3, 0.05) +
                         "<Node name=\"floor\"><MechanicalObject position=\"" + points_text(grid) +
                         "\"/><MeshTopology triangles=\"" + tris.str() +
                         "\"/><TriangleCollisionModel simulated=\"0\" moving=\"0\"/></Node>"
@@ -239,7 +233,7 @@ TEST_CASE("a sphere on a triangle floor rests at the penetration of the penalty 
     //   h = d - m g / ks = d - m g d / (k_ball k_floor).
     // With d = 0.1 + 0.3 = 0.4, ks = 200 * 50 / 0.4 = 25000, m g = 0.5 * 10 = 5: h = 0.3998.
     const double r = 0.3, cd = 0.1, kb = 200, kf = 50, m = 0.5, g = 10;
-    Scene scene = build("<Node name=\"root\" dt=\"0.01\" gravity=\"0 -10 0\">" + pipeline(0.5, cd) +
+    Scene scene = build("<Node name=\"root\" dt=\"0.01\" gravity=\"0 -10 0\">" + penalty_pipeline(0.5, cd) +
                         "<Node name=\"ball\"><EulerImplicitSolver rayleighMass=\"1\" rayleighStiffness=\"0.1\"/>"
                         "<CGLinearSolver iterations=\"25\" tolerance=\"1e-12\" threshold=\"1e-30\"/>"
                         "<MechanicalObject position=\"0.2 0.45 0.3\"/><UniformMass totalMass=\"0.5\"/>"
@@ -278,11 +272,7 @@ TEST_CASE("two spheres in a head-on collision conserve momentum, touch once and 
     // Each sphere has its own solver, so their contact force field sits at the root and is
     // evaluated explicitly before both solves: equal and opposite forces, momentum kept to
     // rounding. Masses 1 and 2, velocities 1 and -0.25 along x: momentum 0.5.
-    Scene scene = build("<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + pipeline(0.2, 0.1) +
-                        "<Node name=\"a\"><EulerExplicitSolver/><MechanicalObject position=\"0 0 0\" velocity=\"1 0 0\"/>"
-                        "<UniformMass totalMass=\"1\"/><SphereCollisionModel radius=\"0.5\"/></Node>"
-                        "<Node name=\"b\"><EulerExplicitSolver/><MechanicalObject position=\"2 0.1 0\" velocity=\"-0.25 0 0\"/>"
-                        "<UniformMass totalMass=\"2\"/><SphereCollisionModel radius=\"0.5\"/></Node></Node>");
+    Scene scene = build(head_on_spheres_scene());
     Simulation sim(scene);
     auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
     const auto momentum = [&] {
@@ -312,11 +302,7 @@ TEST_CASE("detection is a graph of its own, compiled once, that rebuilds leave a
     // ends. Every collision task is in the detection graph and none in the step graph, the
     // detection graph is compiled with the simulation and never again (its tasks keep the costs
     // set on them before the rebuilds), and the step's task count is both graphs'.
-    Scene scene = build("<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + pipeline(0.2, 0.1) +
-                        "<Node name=\"a\"><EulerExplicitSolver/><MechanicalObject position=\"0 0 0\" velocity=\"1 0 0\"/>"
-                        "<UniformMass totalMass=\"1\"/><SphereCollisionModel radius=\"0.5\"/></Node>"
-                        "<Node name=\"b\"><EulerExplicitSolver/><MechanicalObject position=\"2 0.1 0\" velocity=\"-0.25 0 0\"/>"
-                        "<UniformMass totalMass=\"2\"/><SphereCollisionModel radius=\"0.5\"/></Node></Node>");
+    Scene scene = build(head_on_spheres_scene());
     Simulation sim(scene);
     auto exec = executor(scheduler::ExecutorKind::work_stealing, 2);
     sim.step(*exec);
@@ -363,11 +349,7 @@ TEST_CASE("a recompile on a contact keeps the costs set on the step graph for un
     // The head-on scene of the test above: its step graph is recompiled when the contact
     // starts. Costs set on the step graph before must reach every task whose name and accesses
     // did not change, found here by a brute-force comparison of the two graphs' descriptions.
-    const std::string text = "<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + pipeline(0.2, 0.1) +
-                             "<Node name=\"a\"><EulerExplicitSolver/><MechanicalObject position=\"0 0 0\" velocity=\"1 0 0\"/>"
-                             "<UniformMass totalMass=\"1\"/><SphereCollisionModel radius=\"0.5\"/></Node>"
-                             "<Node name=\"b\"><EulerExplicitSolver/><MechanicalObject position=\"2 0.1 0\" velocity=\"-0.25 0 0\"/>"
-                             "<UniformMass totalMass=\"2\"/><SphereCollisionModel radius=\"0.5\"/></Node></Node>";
+    const std::string text = head_on_spheres_scene();
     struct Described {
         std::string name;
         std::vector<std::tuple<std::string, std::uint64_t, std::uint64_t, int, int>> accesses;
@@ -457,7 +439,7 @@ std::string cubes_scene() {
           << "<MeshSpringForceField stiffness=\"" << k << "\" damping=\"1\"/>" << models << "</Node>";
         return o.str();
     };
-    return "<Node name=\"root\" dt=\"0.01\" gravity=\"0 -9.81 0\">" + pipeline(0.3, 0.1) +
+    return "<Node name=\"root\" dt=\"0.01\" gravity=\"0 -9.81 0\">" + penalty_pipeline(0.3, 0.1) +
            cube("A", "0 0.5 0", "<SphereCollisionModel radius=\"0.2\"/>", 100) +
            cube("B", "0.3 1.9 0.2", "<TriangleCollisionModel/><LineCollisionModel/><PointCollisionModel/>", 50) +
            cube("C", "3 2.5 0", "<TriangleCollisionModel/><LineCollisionModel/><PointCollisionModel/>", 50) +
@@ -543,13 +525,13 @@ TEST_CASE("collision input errors name the file and line", "[sim][collision][err
         CHECK(e.message().find("MinProximityIntersection") != std::string::npos);
     }
     SECTION("a pipeline below the root") {
-        const io::SceneError e = error_of([&] { (void)build("<Node><Node name=\"sub\">\n" + pipeline(1, 0.5) + "</Node>" + ball + "</Node>"); });
+        const io::SceneError e = error_of([&] { (void)build("<Node><Node name=\"sub\">\n" + penalty_pipeline(1, 0.5) + "</Node>" + ball + "</Node>"); });
         CHECK(e.where().line == 2);
         CHECK(e.message().find("root") != std::string::npos);
     }
     SECTION("a triangle model without a topology") {
         const io::SceneError e = error_of([&] {
-            (void)build("<Node>" + pipeline(1, 0.5) +
+            (void)build("<Node>" + penalty_pipeline(1, 0.5) +
                         "<Node name=\"b\">\n\n<MechanicalObject position=\"0 0 0\"/>\n<TriangleCollisionModel/></Node></Node>");
         });
         CHECK(e.where().line == 4);
@@ -691,7 +673,7 @@ TEST_CASE("SOFA's chainAll gives the same bits on several executors and strategi
 TEST_CASE("NewProximity's triangle-triangle test: owned vertices and edges", "[sim][collision]") {
     // Ownership: two triangles sharing the edge 1-2; the first owns all its vertices and edges,
     // the second only its own vertex 3 and its two edges not shared.
-    Scene scene = build("<Node>" + pipeline(0.5, 0.1) +
+    Scene scene = build("<Node>" + penalty_pipeline(0.5, 0.1) +
                         "<Node name=\"s\"><MechanicalObject position=\"0 0 0  1 0 0  0 1 0  1 1 0\"/>"
                         "<MeshTopology triangles=\"0 1 2  2 1 3\"/><TriangleCollisionModel/></Node></Node>");
     const auto& m = *scene.root().child("s")->find<CollisionModel>();

@@ -31,18 +31,12 @@ using namespace settee;
 using namespace settee::sim;
 using settee::sim::test::build;
 using settee::sim::test::executor;
+using settee::sim::test::head_on_spheres_scene;
+using settee::sim::test::penalty_pipeline;
 using settee::sim::test::points_text;
 using settee::sim::test::run_alone;
 
 namespace {
-
-std::string cn_pipeline(double alarm, double contact) {
-    std::ostringstream o;
-    o << "<CollisionPipeline/><BruteForceBroadPhase/><BVHNarrowPhase/>"
-      << "<MinProximityIntersection alarmDistance=\"" << alarm << "\" contactDistance=\"" << contact << "\"/>"
-      << "<CollisionResponse response=\"PenalityContactForceField\"/>";
-    return o.str();
-}
 
 /// An n x n grid of points over [x0, x0 + size] x [z0, z0 + size] in the plane y, and its
 /// triangles.
@@ -77,7 +71,7 @@ std::string cn_plate_scene(double speed, const std::string& floor_models = "") {
     std::ostringstream v;
     for (std::size_t i = 0; i < plate.x.size(); ++i) v << "0 " << -speed << " 0  ";
     const std::string k = std::to_string(kCnPlateStiffness), kf = std::to_string(kCnFloorStiffness);
-    return "<Node name=\"root\" dt=\"0.002\" gravity=\"0 0 0\">" + cn_pipeline(0.2, kCnIntersectionContact) +
+    return "<Node name=\"root\" dt=\"0.002\" gravity=\"0 0 0\">" + penalty_pipeline(0.2, kCnIntersectionContact) +
            "<Node name=\"plate\"><EulerImplicitSolver rayleighMass=\"0\" rayleighStiffness=\"0\"/>"
            "<CGLinearSolver iterations=\"100\" tolerance=\"1e-14\" threshold=\"1e-30\"/>"
            "<MechanicalObject position=\"" + points_text(plate.x) + "\" velocity=\"" + v.str() + "\"/>"
@@ -173,11 +167,7 @@ TEST_CASE("a touching pair has a contact node under each model's node, removed w
         CHECK(sim.collision()->contacts_ended() >= 1);
     }
     SECTION("two objects of their own solvers: the force field at their common ancestor") {
-        Scene scene = build("<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + cn_pipeline(0.2, 0.1) +
-                            "<Node name=\"a\"><EulerExplicitSolver/><MechanicalObject position=\"0 0 0\" velocity=\"1 0 0\"/>"
-                            "<UniformMass totalMass=\"1\"/><SphereCollisionModel radius=\"0.5\"/></Node>"
-                            "<Node name=\"b\"><EulerExplicitSolver/><MechanicalObject position=\"2 0.1 0\" velocity=\"-0.25 0 0\"/>"
-                            "<UniformMass totalMass=\"2\"/><SphereCollisionModel radius=\"0.5\"/></Node></Node>");
+        Scene scene = build(head_on_spheres_scene());
         Simulation sim(scene);
         auto exec = executor();
         bool touched = false, parted = false;
@@ -250,7 +240,7 @@ TEST_CASE("contact states hold the weighted contact points of their pair; J^T is
     // step's start state: its contact states are propagated then, once, and hold the points it
     // read (those of the start state) after the step.
     {
-        Scene two = build("<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + cn_pipeline(0.2, 0.1) +
+        Scene two = build("<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + penalty_pipeline(0.2, 0.1) +
                           "<Node name=\"a\"><EulerExplicitSolver/><MechanicalObject position=\"0 0 0\" velocity=\"1 0 0\"/>"
                           "<UniformMass totalMass=\"1\"/><SphereCollisionModel radius=\"0.5\"/></Node>"
                           "<Node name=\"b\"><EulerExplicitSolver/><MechanicalObject position=\"1.2 0.1 0\"/>"
@@ -363,7 +353,7 @@ TEST_CASE("a contact state that fills up grows in a rebuild, with the forces of 
     const CnGrid plate = cn_grid(5, 0, 1, 0, 0.1);
     const CnGrid floor = cn_grid(2, -2, 5, 0, -2.3);
     const std::string text =
-        "<Node name=\"root\" dt=\"0.005\" gravity=\"0 -10 0\">" + cn_pipeline(0.1, 0.02) +
+        "<Node name=\"root\" dt=\"0.005\" gravity=\"0 -10 0\">" + penalty_pipeline(0.1, 0.02) +
         "<Node name=\"plate\"><EulerImplicitSolver rayleighMass=\"0.1\" rayleighStiffness=\"0.1\"/>"
         "<CGLinearSolver iterations=\"50\" tolerance=\"1e-12\" threshold=\"1e-30\"/>"
         "<MechanicalObject position=\"" + points_text(plate.x) + "\" rx=\"20\" translation=\"0 0.5 0\"/>"

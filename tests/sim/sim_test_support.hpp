@@ -65,6 +65,27 @@ inline std::unique_ptr<scheduler::Executor> executor(scheduler::ExecutorKind s, 
     return scheduler::make_executor(o);
 }
 
+/// A collision pipeline for the root of an inline scene: brute-force broad phase, BVH narrow
+/// phase, MinProximityIntersection with these distances, penalty contacts.
+inline std::string penalty_pipeline(double alarm, double contact) {
+    std::ostringstream o;
+    o << "<CollisionPipeline/><BruteForceBroadPhase/><BVHNarrowPhase/>"
+      << "<MinProximityIntersection alarmDistance=\"" << alarm << "\" contactDistance=\"" << contact << "\"/>"
+      << "<CollisionResponse response=\"PenalityContactForceField\"/>";
+    return o.str();
+}
+
+/// Two spheres on their own explicit solvers in a head-on collision, without gravity: masses 1
+/// and 2, velocities 1 and -0.25 along x, centres 0.1 apart across; they touch once (their
+/// contact force field at the root) and part, within 1500 steps of 0.001 s.
+inline std::string head_on_spheres_scene() {
+    return "<Node name=\"root\" dt=\"0.001\" gravity=\"0 0 0\">" + penalty_pipeline(0.2, 0.1) +
+           "<Node name=\"a\"><EulerExplicitSolver/><MechanicalObject position=\"0 0 0\" velocity=\"1 0 0\"/>"
+           "<UniformMass totalMass=\"1\"/><SphereCollisionModel radius=\"0.5\"/></Node>"
+           "<Node name=\"b\"><EulerExplicitSolver/><MechanicalObject position=\"2 0.1 0\" velocity=\"-0.25 0 0\"/>"
+           "<UniformMass totalMass=\"2\"/><SphereCollisionModel radius=\"0.5\"/></Node></Node>";
+}
+
 /// Points as a `position` attribute, every digit kept.
 inline std::string points_text(const std::vector<Vec3>& ps) {
     std::ostringstream o;
